@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(hybrid_vs)
+
+find_package(catkin REQUIRED)
+
+catkin_python_setup()
+
+catkin_package()
+
+# Every node in scripts/ is a Python executable.
+file(GLOB HYBRID_VS_NODES RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/scripts/*)
+catkin_install_python(PROGRAMS ${HYBRID_VS_NODES}
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+install(DIRECTORY launch config urdf rviz
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
+
+  file(GLOB HYBRID_VS_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/*.test)
+  foreach(test_file ${HYBRID_VS_ROSTESTS})
+    add_rostest(${test_file})
+  endforeach()
+
+  file(GLOB HYBRID_VS_LAUNCH_FILES RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/launch/*.launch)
+  foreach(launch_file ${HYBRID_VS_LAUNCH_FILES})
+    roslaunch_add_file_check(${launch_file} USE_TEST_DEPENDENCIES)
+  endforeach()
+endif()

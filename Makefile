@@ -1,0 +1,83 @@
+# hybrid_vs: `make demo` and `make test` take a fresh Debian 12 machine (as root) to ready and
+# then run. A second run reinstalls nothing: each step checks what is already there.
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+ROOT := $(abspath .)
+VENV := $(ROOT)/.venv
+WS := $(ROOT)/.ws
+STAMPS := $(ROOT)/.stamps
+SYSTEM_PYTHON := /usr/bin/python3
+
+# Debian's own ROS 1 packages and the tools the tests use (Xvfb, xwd, ImageMagick, ss, ip).
+APT_PACKAGES := \
+	ros-core catkin catkin-lint rosbash \
+	python3-rospy python3-roslaunch python3-rostest librostest-dev python3-rosunit \
+	python3-rostopic python3-rosnode python3-rosparam python3-rosservice python3-rosbag \
+	python3-std-msgs python3-rosgraph-msgs python3-geometry-msgs python3-sensor-msgs \
+	python3-stereo-msgs python3-visualization-msgs python3-trajectory-msgs \
+	python3-diagnostic-msgs python3-diagnostic-updater \
+	python3-tf2-ros python3-tf2-geometry-msgs python3-pykdl python3-yaml python3-venv \
+	ros-robot-state-publisher rviz \
+	xvfb x11-apps imagemagick iproute2 cmake g++ make
+
+.PHONY: help setup apt venv workspace demo test unit-tests ros-tests bench lint clean
+
+help:
+	@echo "make demo   install what is missing, build, run the simulated workcell demo"
+	@echo "make test   install what is missing, build, run every test (pytest + rostest)"
+	@echo "make bench  run the benchmarks and write bench/results.json"
+
+setup: apt venv workspace
+
+# apt-get only what is missing; `apt-get update` only when something is.
+apt:
+	@missing=""; \
+	for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' "$$p" 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "apt-get install:$$missing"; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  apt-get update -q && apt-get install -y -q --no-install-recommends $$missing; \
+	else echo "apt: all Debian packages present"; fi
+
+venv: $(STAMPS)/venv
+
+$(STAMPS)/venv: requirements.txt
+	@[ -x $(SYSTEM_PYTHON) ] || { echo "need $(SYSTEM_PYTHON) (Debian's python3)"; exit 1; }
+	@[ -x $(VENV)/bin/python ] || $(SYSTEM_PYTHON) -m venv --system-site-packages $(VENV)
+	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
+	@mkdir -p $(STAMPS) && touch $@
+
+# A catkin workspace in .ws with this repository linked into its src/.
+workspace: venv
+	@mkdir -p $(WS)/src
+	@[ -L $(WS)/src/hybrid_vs ] || ln -s $(ROOT) $(WS)/src/hybrid_vs
+	cd $(WS) && catkin_make -DPYTHON_EXECUTABLE=$(VENV)/bin/python -DCATKIN_ENABLE_TESTING=ON \
+	  -DCMAKE_BUILD_TYPE=Release > $(WS)/catkin_make.log 2>&1 \
+	  || { tail -40 $(WS)/catkin_make.log; exit 1; }
+	@echo "workspace: built in $(WS) (log: $(WS)/catkin_make.log)"
+
+demo: setup
+	. ./env.sh && python -m hybrid_vs.demo
+
+unit-tests: setup
+	. ./env.sh && python -m pytest -q tests/unit
+
+ros-tests: setup
+	. ./env.sh && python -m hybrid_vs.tools.run_rostests --workspace $(WS)
+
+test: setup
+	. ./env.sh && python -m pytest -q tests/unit
+	. ./env.sh && python -m hybrid_vs.tools.run_rostests --workspace $(WS)
+
+bench: setup
+	. ./env.sh && python bench/run.py --json bench/results.json
+
+lint: setup
+	cd $(WS)/src && catkin_lint --strict -W2 hybrid_vs
+
+clean:
+	rm -rf $(WS) $(STAMPS)

@@ -1,0 +1,41 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>hybrid_vs</name>
+  <version>0.1.0</version>
+  <description>
+    Hybrid eye-to-hand / eye-in-hand visual servoing of an inverted UR10 to a moving target,
+    after Cuevas-Velasquez et al., "Hybrid Multi-camera Visual Servoing to Moving Target"
+    (IROS 2018): four Kinect v2 trackers with EtoH fusion, a wrist stereo tracker, a Master
+    that switches between them, a segmented KDL replanner and a pybullet workcell simulator.
+  </description>
+  <maintainer email="hybrid-vs@localhost">hybrid_vs maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>stereo_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>diagnostic_updater</exec_depend>
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>python_orocos_kdl</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rosbag</exec_depend>
+  <exec_depend>rviz</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>rosunit</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+  </export>
+</package>

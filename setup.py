@@ -1,0 +1,9 @@
+"""Python package set-up for catkin (catkin_python_setup in CMakeLists.txt)."""
+from setuptools import setup
+
+from catkin_pkg.python_setup import generate_distutils_setup
+
+setup(**generate_distutils_setup(
+    packages=["hybrid_vs", "hybrid_vs.sim"],
+    package_dir={"": "src"},
+))
