@@ -67,11 +67,11 @@ unit-tests: setup
 	. ./env.sh && python -m pytest -q tests/unit
 
 ros-tests: setup
-	. ./env.sh && python -m hybrid_vs.tools.run_rostests --workspace $(WS)
+	. ./env.sh && tests/run_ros_tests.sh $(WS)
 
 test: setup
 	. ./env.sh && python -m pytest -q tests/unit
-	. ./env.sh && python -m hybrid_vs.tools.run_rostests --workspace $(WS)
+	. ./env.sh && tests/run_ros_tests.sh $(WS)
 
 bench: setup
 	. ./env.sh && python bench/run.py --json bench/results.json

@@ -8,7 +8,7 @@
     (IROS 2018): four Kinect v2 trackers with EtoH fusion, a wrist stereo tracker, a Master
     that switches between them, a segmented KDL replanner and a pybullet workcell simulator.
   </description>
-  <maintainer email="hybrid-vs@localhost">hybrid_vs maintainers</maintainer>
+  <maintainer email="hybrid-vs@example.org">hybrid_vs maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>

@@ -29,7 +29,7 @@ kinect_body:
 # The EinH stereo sensor on the wrist bracket: its optical frame in tool0, looking along
 # tool0's z (the tool's axis) and tilted so that its axis meets the tool axis at `aim_at_z`.
 stereo:
-  mount_xyz: [0.0, -0.075, -0.02]   # in tool0
+  mount_xyz: [-0.075, 0.0, -0.02]   # in tool0 (tool0 -x is "up" in the home pose)
   aim_at_z: 0.30                    # m along tool0 z
   body_size: [0.04, 0.10, 0.03]    # along the optical axis, across, thickness
   color: [0.1, 0.1, 0.12, 1.0]

@@ -159,7 +159,7 @@
   <joint name="world_to_base_link" type="fixed">
     <parent link="world" />
     <child link="base_link" />
-    <origin xyz="-0.7 0 1.45" rpy="3.14159265 0 0" />
+    <origin xyz="-0.7 0 1.45" rpy="3.14159265358979 0 0" />
   </joint>
   <link name="base_link_inertia">
     <visual>
@@ -184,7 +184,7 @@
   <joint name="base_link-base_link_inertia" type="fixed">
     <parent link="base_link" />
     <child link="base_link_inertia" />
-    <origin xyz="0 0 0" rpy="0 0 3.14159265" />
+    <origin xyz="0 0 0" rpy="0 0 3.14159265358979" />
   </joint>
   <link name="base">
     <inertial>
@@ -196,7 +196,7 @@
   <joint name="base_link-base_fixed_joint" type="fixed">
     <parent link="base_link" />
     <child link="base" />
-    <origin xyz="0 0 0" rpy="0 0 3.14159265" />
+    <origin xyz="0 0 0" rpy="0 0 3.14159265358979" />
   </joint>
   <link name="shoulder_link">
     <visual>
@@ -213,14 +213,14 @@
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0 -0.088 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 -0.088 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.09" length="0.266" />
       </geometry>
       <material name="ur_blue" />
     </visual>
     <collision>
-      <origin xyz="0 -0.088 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 -0.088 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.09" length="0.266" />
       </geometry>
@@ -240,14 +240,14 @@
   </joint>
   <link name="upper_arm_link">
     <visual>
-      <origin xyz="-0.306 0 0.176" rpy="0 1.57079633 0" />
+      <origin xyz="-0.306 0 0.176" rpy="0 1.5707963267949 0" />
       <geometry>
         <cylinder radius="0.065" length="0.612" />
       </geometry>
       <material name="ur_grey" />
     </visual>
     <collision>
-      <origin xyz="-0.306 0 0.176" rpy="0 1.57079633 0" />
+      <origin xyz="-0.306 0 0.176" rpy="0 1.5707963267949 0" />
       <geometry>
         <cylinder radius="0.065" length="0.612" />
       </geometry>
@@ -274,20 +274,20 @@
   <joint name="shoulder_lift_joint" type="revolute">
     <parent link="shoulder_link" />
     <child link="upper_arm_link" />
-    <origin xyz="0 0 0" rpy="1.57079633 0 0" />
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
     <limit lower="-6.28318531" upper="6.28318531" velocity="2.0944" effort="330" />
   </joint>
   <link name="forearm_link">
     <visual>
-      <origin xyz="-0.28615 0 0.045" rpy="0 1.57079633 0" />
+      <origin xyz="-0.28615 0 0.045" rpy="0 1.5707963267949 0" />
       <geometry>
         <cylinder radius="0.05" length="0.5723" />
       </geometry>
       <material name="ur_grey" />
     </visual>
     <collision>
-      <origin xyz="-0.28615 0 0.045" rpy="0 1.57079633 0" />
+      <origin xyz="-0.28615 0 0.045" rpy="0 1.5707963267949 0" />
       <geometry>
         <cylinder radius="0.05" length="0.5723" />
       </geometry>
@@ -333,14 +333,14 @@
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0 -0.05785 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 -0.05785 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.045" length="0.1157" />
       </geometry>
       <material name="ur_blue" />
     </visual>
     <collision>
-      <origin xyz="0 -0.05785 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 -0.05785 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.045" length="0.1157" />
       </geometry>
@@ -373,14 +373,14 @@
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0 0.0461 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 0.0461 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.045" length="0.0922" />
       </geometry>
       <material name="ur_blue" />
     </visual>
     <collision>
-      <origin xyz="0 0.0461 0" rpy="1.57079633 0 0" />
+      <origin xyz="0 0.0461 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.045" length="0.0922" />
       </geometry>
@@ -394,7 +394,7 @@
   <joint name="wrist_2_joint" type="revolute">
     <parent link="wrist_1_link" />
     <child link="wrist_2_link" />
-    <origin xyz="0 -0.1157 0" rpy="1.57079633 0 0" />
+    <origin xyz="0 -0.1157 0" rpy="1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
     <limit lower="-6.28318531" upper="6.28318531" velocity="3.1416" effort="54" />
   </joint>
@@ -421,7 +421,7 @@
   <joint name="wrist_3_joint" type="revolute">
     <parent link="wrist_2_link" />
     <child link="wrist_3_link" />
-    <origin xyz="0 0.0922 0" rpy="1.57079633 3.14159265 3.14159265" />
+    <origin xyz="0 0.0922 0" rpy="1.5707963267949 3.14159265358979 3.14159265358979" />
     <axis xyz="0 0 1" />
     <limit lower="-6.28318531" upper="6.28318531" velocity="3.1416" effort="54" />
   </joint>
@@ -435,7 +435,7 @@
   <joint name="wrist_3-flange" type="fixed">
     <parent link="wrist_3_link" />
     <child link="flange" />
-    <origin xyz="0 0 0" rpy="0 -1.57079633 -1.57079633" />
+    <origin xyz="0 0 0" rpy="0 -1.5707963267949 -1.5707963267949" />
   </joint>
   <link name="tool0">
     <inertial>
@@ -447,7 +447,7 @@
   <joint name="flange-tool0" type="fixed">
     <parent link="flange" />
     <child link="tool0" />
-    <origin xyz="0 0 0" rpy="1.57079633 0 1.57079633" />
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 1.5707963267949" />
   </joint>
   <material name="stereo">
     <color rgba="0.1 0.1 0.12 1" />
@@ -475,7 +475,7 @@
   <joint name="stereo_mount_joint" type="fixed">
     <parent link="tool0" />
     <child link="stereo_link" />
-    <origin xyz="0 -0.075 -0.02" rpy="0 -1.34057674 1.57079633" />
+    <origin xyz="-0.075 0 -0.02" rpy="-0 -1.34057673951805 0" />
   </joint>
   <link name="stereo_nominal_optical_frame">
     <inertial>
@@ -487,7 +487,7 @@
   <joint name="stereo_nominal_optical_joint" type="fixed">
     <parent link="stereo_link" />
     <child link="stereo_nominal_optical_frame" />
-    <origin xyz="0 0 0" rpy="-1.57079633 0 -1.57079633" />
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 -1.5707963267949" />
   </joint>
   <material name="touch_tool">
     <color rgba="0.75 0.75 0.78 1" />
@@ -783,7 +783,7 @@
   <joint name="kinect1_mount_joint" type="fixed">
     <parent link="world" />
     <child link="kinect1_link" />
-    <origin xyz="1.1 1.1 1.3" rpy="0 0.519404874 -2.30861139" />
+    <origin xyz="1.1 1.1 1.3" rpy="0 0.519404873973351 -2.30861138691536" />
   </joint>
   <link name="kinect1_nominal_optical_frame">
     <inertial>
@@ -795,7 +795,7 @@
   <joint name="kinect1_nominal_optical_joint" type="fixed">
     <parent link="kinect1_link" />
     <child link="kinect1_nominal_optical_frame" />
-    <origin xyz="0 0 0" rpy="-1.57079633 0 -1.57079633" />
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 -1.5707963267949" />
   </joint>
   <link name="kinect1_pole">
     <visual>
@@ -845,7 +845,7 @@
   <joint name="kinect2_mount_joint" type="fixed">
     <parent link="world" />
     <child link="kinect2_link" />
-    <origin xyz="-1.1 1.1 1.3" rpy="-0 0.48121085 -0.741947268" />
+    <origin xyz="-1.1 1.1 1.3" rpy="-0 0.481210850043949 -0.741947268005917" />
   </joint>
   <link name="kinect2_nominal_optical_frame">
     <inertial>
@@ -857,7 +857,7 @@
   <joint name="kinect2_nominal_optical_joint" type="fixed">
     <parent link="kinect2_link" />
     <child link="kinect2_nominal_optical_frame" />
-    <origin xyz="0 0 0" rpy="-1.57079633 0 -1.57079633" />
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 -1.5707963267949" />
   </joint>
   <link name="kinect2_pole">
     <visual>
@@ -907,7 +907,7 @@
   <joint name="kinect3_mount_joint" type="fixed">
     <parent link="world" />
     <child link="kinect3_link" />
-    <origin xyz="-1.1 -1.1 1.3" rpy="0 0.48121085 0.741947268" />
+    <origin xyz="-1.1 -1.1 1.3" rpy="0 0.481210850043949 0.741947268005917" />
   </joint>
   <link name="kinect3_nominal_optical_frame">
     <inertial>
@@ -919,7 +919,7 @@
   <joint name="kinect3_nominal_optical_joint" type="fixed">
     <parent link="kinect3_link" />
     <child link="kinect3_nominal_optical_frame" />
-    <origin xyz="0 0 0" rpy="-1.57079633 0 -1.57079633" />
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 -1.5707963267949" />
   </joint>
   <link name="kinect3_pole">
     <visual>
@@ -969,7 +969,7 @@
   <joint name="kinect4_mount_joint" type="fixed">
     <parent link="world" />
     <child link="kinect4_link" />
-    <origin xyz="1.1 -1.1 1.3" rpy="0 0.519404874 2.30861139" />
+    <origin xyz="1.1 -1.1 1.3" rpy="0 0.519404873973351 2.30861138691536" />
   </joint>
   <link name="kinect4_nominal_optical_frame">
     <inertial>
@@ -981,7 +981,7 @@
   <joint name="kinect4_nominal_optical_joint" type="fixed">
     <parent link="kinect4_link" />
     <child link="kinect4_nominal_optical_frame" />
-    <origin xyz="0 0 0" rpy="-1.57079633 0 -1.57079633" />
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 -1.5707963267949" />
   </joint>
   <link name="kinect4_pole">
     <visual>

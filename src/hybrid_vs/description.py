@@ -37,7 +37,7 @@ LINK_T_OPTICAL_RPY = (-math.pi / 2, 0.0, -math.pi / 2)
 
 
 def _fmt(values: Sequence[float]) -> str:
-    return " ".join(f"{float(v):.9g}" for v in values)
+    return " ".join(f"{float(v):.15g}" for v in values)
 
 
 class _Builder:

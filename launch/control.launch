@@ -1,0 +1,31 @@
+<?xml version="1.0"?>
+<!-- The control workstation: the driver (or the pybullet bridge), the robot model on tf and the
+     calibrated sensor frames. Included by workcell.launch; runnable on its own. -->
+<launch>
+  <arg name="scenario" default="idle" doc="scenario (config/scenarios.yaml): sets the tool and the targets"/>
+  <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
+  <arg name="sim" default="true" doc="true: start the pybullet bridge; false: expect the real UR driver and sensor drivers"/>
+  <arg name="gui" default="false" doc="show the pybullet GUI"/>
+  <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
+  <arg name="seed" default="7" doc="the simulator's seed"/>
+  <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
+
+  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
+
+  <node if="$(arg sim)" name="pybullet_bridge" pkg="hybrid_vs" type="pybullet_bridge" output="screen" required="true"
+       >
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
+    <param name="gui" value="$(arg gui)"/>
+    <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="seed" value="$(arg seed)"/>
+  </node>
+
+  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher">
+    <param name="publish_frequency" value="50.0"/>
+  </node>
+
+  <node name="calibration_publisher" pkg="hybrid_vs" type="calibration_publisher">
+    <param name="calibration_file" value="$(arg calibration_file)"/>
+  </node>
+</launch>

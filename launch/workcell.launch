@@ -1,0 +1,45 @@
+<?xml version="1.0"?>
+<!-- The whole workcell: the simulator (sim:=true) or the real drivers' topics (sim:=false), the
+     robot model on tf, the calibrated sensor frames, and optionally rviz and a recording. -->
+<launch>
+  <arg name="scenario" default="ball" doc="ball | bullseye | straw | hand | tracking_etoh | tracking_einh | idle"/>
+  <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
+  <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s (ISO 10218 reduced speed: a person shares the cell)"/>
+  <arg name="sim" default="true" doc="true: the pybullet bridge stands in for the UR10 and the sensors; false: the real drivers' topics"/>
+  <arg name="rviz" default="false" doc="open rviz with rviz/workcell.rviz"/>
+  <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
+  <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where recordings and results go"/>
+  <arg name="etoh_machine" default="localhost" doc="host of the Kinect trackers and EtoH fusion (the paper's first workstation)"/>
+  <arg name="control_machine" default="localhost" doc="host of the Master, replanner, stereo tracker and driver/bridge (the second workstation)"/>
+  <arg name="gui" default="false" doc="show the pybullet GUI (needs a display)"/>
+  <arg name="real_time_factor" default="1.0" doc="simulated s per wall s; 0 runs the simulator as fast as it can"/>
+  <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
+  <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
+
+  <!-- Invalid values end the launch with an error naming the arg and the value. -->
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
+  <arg name="_check_mode" value="$(eval mode if mode in ('hybrid', 'kinect_only') else int('invalid value for arg mode: ' + mode))"/>
+  <arg name="_check_tcp_speed_limit" value="$(eval tcp_speed_limit if 0.0 &lt; float(tcp_speed_limit) &lt;= 1.0 else int('invalid value for arg tcp_speed_limit (0 to 1 m/s): ' + str(tcp_speed_limit)))"/>
+  <arg name="_check_sim" value="$(eval str(sim).lower() if str(sim).lower() in ('true', 'false') else int('invalid value for arg sim: ' + str(sim)))"/>
+
+  <param name="/use_sim_time" value="$(arg sim)"/>
+
+  <!-- The paper's two workstations. A machine declared default="true" takes the nodes after it. -->
+  <machine name="etoh" address="$(arg etoh_machine)" env-loader="$(find hybrid_vs)/launch/env_loader.sh"/>
+  <machine name="control" address="$(arg control_machine)" env-loader="$(find hybrid_vs)/launch/env_loader.sh" default="true"/>
+
+  <include file="$(find hybrid_vs)/launch/control.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
+    <arg name="sim" value="$(arg sim)"/>
+    <arg name="gui" value="$(arg gui)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="calibration_file" value="$(arg calibration_file)"/>
+  </include>
+
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>
+
+  <node if="$(arg record)" name="recorder" pkg="rosbag" type="record" machine="control"
+        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics"/>
+</launch>

@@ -1,0 +1,129 @@
+"""The sensors' extrinsic calibration as a YAML file (config/calibration.yaml): each Kinect's
+``kinect{i}_rgb_optical_frame`` in ``world`` and the stereo sensor's ``stereo_optical_frame`` in
+``tool0``, as the launch files publish them on /tf_static.
+
+Until ``scripts/calibrate`` has been run, the shipped file holds the design poses of the URDF
+(``source: nominal``); the real mounts differ from those by an unknown error.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import yaml
+
+from hybrid_vs.config import ConfigError, as_vector, config_path, load_yaml, require_keys
+from hybrid_vs.description import KINECT_NAMES, workcell_urdf
+from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
+from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform
+
+CALIBRATION_FILE = config_path("calibration")
+
+
+@dataclass(frozen=True)
+class CalibratedFrame:
+    """``parent_T_child`` (4x4) of one calibrated sensor frame, with its residual (m) if known."""
+
+    parent: str
+    child: str
+    parent_T_child: np.ndarray
+    residual_m: float | None = None
+
+
+@dataclass
+class Calibration:
+    """All calibrated sensor frames, and where they came from."""
+
+    source: str
+    frames: list[CalibratedFrame] = field(default_factory=list)
+
+    def frame(self, child: str) -> CalibratedFrame:
+        for f in self.frames:
+            if f.child == child:
+                return f
+        raise KeyError(child)
+
+    def to_dict(self) -> dict:
+        out = {"source": self.source, "frames": {}}
+        for f in self.frames:
+            entry = {"parent": f.parent,
+                     "xyz": [float(v) for v in f.parent_T_child[:3, 3]],
+                     "quat_xyzw": [float(v) for v in quaternion_from_matrix(f.parent_T_child[:3, :3])]}
+            if f.residual_m is not None:
+                entry["residual_m"] = float(f.residual_m)
+            out["frames"][f.child] = entry
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "calibration") -> "Calibration":
+        if not isinstance(data, dict):
+            raise ConfigError(f"{where}: expected a mapping")
+        require_keys(data, ("source", "frames"), where)
+        frames = []
+        for child, entry in data["frames"].items():
+            name = f"{where}.frames.{child}"
+            require_keys(entry, ("parent", "xyz", "quat_xyzw"), name)
+            xyz = as_vector(entry["xyz"], f"{name}.xyz", 3)
+            quat = as_vector(entry["quat_xyzw"], f"{name}.quat_xyzw", 4)
+            try:
+                rot = matrix_from_quaternion(quat)
+            except ValueError as err:
+                raise ConfigError(f"{name}.quat_xyzw: {err}") from None
+            frames.append(CalibratedFrame(str(entry["parent"]), str(child), make_transform(rot, xyz),
+                                          entry.get("residual_m")))
+        return cls(str(data["source"]), frames)
+
+
+def expected_frames() -> list[str]:
+    """The frames every calibration file must hold."""
+    return [f"{k}_rgb_optical_frame" for k in KINECT_NAMES] + ["stereo_optical_frame"]
+
+
+def load_calibration(path: Path | str = CALIBRATION_FILE) -> Calibration:
+    """Read and check a calibration file (ConfigError naming what is wrong)."""
+    cal = Calibration.from_dict(load_yaml(path), where=str(path))
+    missing = [f for f in expected_frames() if f not in {fr.child for fr in cal.frames}]
+    if missing:
+        raise ConfigError(f"{path}: missing frames {missing}")
+    return cal
+
+
+def save_calibration(cal: Calibration, path: Path | str = CALIBRATION_FILE, header: str = "") -> None:
+    """Write ``cal`` atomically (a temporary file renamed over the target)."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    text = header + yaml.safe_dump(cal.to_dict(), sort_keys=False, default_flow_style=None)
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def nominal_calibration() -> Calibration:
+    """The design poses of the URDF, as a calibration (no residuals)."""
+    model = UrdfModel.from_string(workcell_urdf("touch"))
+    frames = [CalibratedFrame("world", f"{k}_rgb_optical_frame",
+                              chain_fixed_transform(model, "world", f"{k}_nominal_optical_frame"))
+              for k in KINECT_NAMES]
+    frames.append(CalibratedFrame("tool0", "stereo_optical_frame",
+                                  chain_fixed_transform(model, "tool0", "stereo_nominal_optical_frame")))
+    return Calibration("nominal", frames)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.calibration_io",
+                                     description="Write the nominal (design-pose) calibration file.")
+    parser.add_argument("--nominal", action="store_true", required=True,
+                        help="write the URDF's design poses (no calibration measured)")
+    parser.add_argument("--output", default=str(CALIBRATION_FILE), help="file to write (default: %(default)s)")
+    args = parser.parse_args(argv)
+    save_calibration(nominal_calibration(), args.output,
+                     header="# Sensor extrinsics published on /tf_static. source: nominal = the URDF's design\n"
+                            "# poses, not measured; scripts/calibrate replaces this file.\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

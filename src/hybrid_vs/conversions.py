@@ -1,0 +1,193 @@
+"""Conversions between ROS messages and the core's numpy types: the one module that knows both.
+
+Images are converted with numpy (no cv_bridge). Every ``*_from_msg`` checks what it reads and
+raises :class:`MessageError` naming what is wrong; the nodes log it and refuse the message.
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable, Optional, Sequence
+
+import numpy as np
+from genpy import Duration, Time
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, TransformStamped, Vector3
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Header
+from stereo_msgs.msg import DisparityImage
+from trajectory_msgs.msg import JointTrajectory
+
+from hybrid_vs.sim.arm_controller import CommandRefused, Trajectory, trajectory_from_points
+from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
+
+ENCODINGS = {  # encoding -> (numpy dtype, channels)
+    "bgr8": (np.uint8, 3),
+    "rgb8": (np.uint8, 3),
+    "mono8": (np.uint8, 1),
+    "16UC1": (np.uint16, 1),
+    "32FC1": (np.float32, 1),
+}
+
+
+class MessageError(ValueError):
+    """A message is malformed: wrong frame, size, encoding, non-finite or out-of-range value."""
+
+
+def to_time(seconds: float) -> Time:
+    """ROS time of a float (s)."""
+    return Time.from_sec(max(0.0, float(seconds)))
+
+
+def header(stamp_s: float, frame_id: str) -> Header:
+    return Header(stamp=to_time(stamp_s), frame_id=frame_id)
+
+
+# --- images ---------------------------------------------------------------------------------
+def image_msg(array: np.ndarray, encoding: str, stamp_s: float, frame_id: str) -> Image:
+    """sensor_msgs/Image of a (H, W[, C]) array in ``encoding``."""
+    dtype, channels = ENCODINGS[encoding]
+    arr = np.ascontiguousarray(array, dtype=dtype)
+    h, w = arr.shape[:2]
+    msg = Image(header=header(stamp_s, frame_id), height=h, width=w, encoding=encoding, is_bigendian=0,
+                step=w * channels * arr.itemsize)
+    msg.data = arr.tobytes()
+    return msg
+
+
+def image_from_msg(msg: Image, expect_encoding: Optional[Iterable[str]] = None) -> np.ndarray:
+    """The image as an (H, W[, C]) numpy array (a view of the message data)."""
+    if msg.encoding not in ENCODINGS:
+        raise MessageError(f"image encoding {msg.encoding!r} is not supported ({', '.join(ENCODINGS)})")
+    if expect_encoding is not None and msg.encoding not in set(expect_encoding):
+        raise MessageError(f"image encoding {msg.encoding!r}, expected {', '.join(expect_encoding)}")
+    dtype, channels = ENCODINGS[msg.encoding]
+    itemsize = np.dtype(dtype).itemsize
+    if msg.height == 0 or msg.width == 0:
+        raise MessageError(f"empty image ({msg.width}x{msg.height})")
+    if msg.step < msg.width * channels * itemsize or len(msg.data) < msg.step * msg.height:
+        raise MessageError(f"image of {msg.width}x{msg.height} {msg.encoding} has step {msg.step} and "
+                           f"{len(msg.data)} bytes")
+    if msg.is_bigendian and itemsize > 1:
+        raise MessageError("big-endian images are not supported")
+    rows = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
+    pixels = rows[:, : msg.width * channels * itemsize].view(dtype)
+    shape = (msg.height, msg.width, channels) if channels > 1 else (msg.height, msg.width)
+    return pixels.reshape(shape)
+
+
+def camera_info_msg(width: int, height: int, k: np.ndarray, stamp_s: float, frame_id: str,
+                    p_tx: float = 0.0) -> CameraInfo:
+    """sensor_msgs/CameraInfo of a rectified pinhole camera (no distortion)."""
+    info = CameraInfo(header=header(stamp_s, frame_id), width=width, height=height, distortion_model="plumb_bob")
+    info.D = [0.0] * 5
+    info.K = [float(v) for v in np.asarray(k, dtype=float).reshape(9)]
+    info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    info.P = [info.K[0], 0.0, info.K[2], p_tx, 0.0, info.K[4], info.K[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+    return info
+
+
+def intrinsics_from_camera_info(info: CameraInfo) -> tuple[int, int, float, float, float, float]:
+    """(width, height, fx, fy, cx, cy) of a camera_info, checked."""
+    fx, fy, cx, cy = info.K[0], info.K[4], info.K[2], info.K[5]
+    if info.width == 0 or info.height == 0 or not all(math.isfinite(v) for v in (fx, fy, cx, cy)) \
+            or fx <= 0.0 or fy <= 0.0:
+        raise MessageError(f"camera_info of {info.header.frame_id!r} has no valid intrinsics (K={list(info.K)})")
+    return info.width, info.height, fx, fy, cx, cy
+
+
+def disparity_msg(disparity: np.ndarray, f_px: float, baseline_m: float, min_disparity: float,
+                  max_disparity: float, delta_d: float, stamp_s: float, frame_id: str) -> DisparityImage:
+    """stereo_msgs/DisparityImage; invalid pixels hold 0 (below min_disparity)."""
+    msg = DisparityImage(header=header(stamp_s, frame_id), f=float(f_px), T=float(baseline_m),
+                         min_disparity=float(min_disparity), max_disparity=float(max_disparity),
+                         delta_d=float(delta_d))
+    msg.image = image_msg(disparity, "32FC1", stamp_s, frame_id)
+    msg.valid_window.width = disparity.shape[1]
+    msg.valid_window.height = disparity.shape[0]
+    return msg
+
+
+# --- joints and trajectories ------------------------------------------------------------------
+def joint_state_msg(stamp_s: float, names: Sequence[str], positions: Sequence[float],
+                    velocities: Sequence[float]) -> JointState:
+    msg = JointState(header=header(stamp_s, ""))
+    msg.name = list(names)
+    msg.position = [float(v) for v in positions]
+    msg.velocity = [float(v) for v in velocities]
+    msg.effort = []
+    return msg
+
+
+def trajectory_from_msg(msg: JointTrajectory, joint_names: Sequence[str]) -> Trajectory:
+    """The trajectory in ``joint_names`` order (MessageError if malformed). A header stamp of 0
+    means "start now"; otherwise start_time is the stamp (s)."""
+    points = msg.points
+    if not points:
+        raise MessageError("trajectory has no points")
+    has_vel = all(len(p.velocities) > 0 for p in points)
+    has_acc = has_vel and all(len(p.accelerations) > 0 for p in points)
+    if not has_vel and any(len(p.velocities) > 0 for p in points):
+        raise MessageError("velocities given for some points only")
+    try:
+        traj = trajectory_from_points(
+            joint_names, msg.joint_names, [p.positions for p in points],
+            [p.time_from_start.to_sec() for p in points],
+            [p.velocities for p in points] if has_vel else None,
+            [p.accelerations for p in points] if has_acc else None)
+    except CommandRefused as err:
+        raise MessageError(str(err)) from None
+    traj.start_time = msg.header.stamp.to_sec()
+    return traj
+
+
+def duration(seconds: float) -> Duration:
+    return Duration.from_sec(float(seconds))
+
+
+# --- geometry ---------------------------------------------------------------------------------
+def pose_msg(a_T_b: np.ndarray) -> Pose:
+    q = quaternion_from_matrix(a_T_b[:3, :3])
+    return Pose(position=Point(*[float(v) for v in a_T_b[:3, 3]]), orientation=Quaternion(*[float(v) for v in q]))
+
+
+def pose_stamped_msg(a_T_b: np.ndarray, stamp_s: float, frame_id: str) -> PoseStamped:
+    return PoseStamped(header=header(stamp_s, frame_id), pose=pose_msg(a_T_b))
+
+
+def matrix_from_pose(pose: Pose) -> np.ndarray:
+    """4x4 of a geometry_msgs/Pose (MessageError if not finite or not a rotation)."""
+    p, o = pose.position, pose.orientation
+    values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+    if not all(math.isfinite(v) for v in values):
+        raise MessageError(f"pose has a non-finite value {values}")
+    try:
+        rot = matrix_from_quaternion((o.x, o.y, o.z, o.w))
+    except ValueError as err:
+        raise MessageError(str(err)) from None
+    return make_transform(rot, (p.x, p.y, p.z))
+
+
+def point_stamped_msg(point: Sequence[float], stamp_s: float, frame_id: str) -> PointStamped:
+    return PointStamped(header=header(stamp_s, frame_id), point=Point(*[float(v) for v in point]))
+
+
+def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None) -> np.ndarray:
+    """The point (3,) in m, checked for frame and finiteness."""
+    if expect_frame is not None and msg.header.frame_id != expect_frame:
+        raise MessageError(f"point in frame {msg.header.frame_id!r}, expected {expect_frame!r}")
+    values = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
+    if not np.all(np.isfinite(values)):
+        raise MessageError(f"point has a non-finite value {values.tolist()}")
+    return values
+
+
+def transform_stamped_msg(a_T_b: np.ndarray, parent: str, child: str, stamp_s: float) -> TransformStamped:
+    q = quaternion_from_matrix(a_T_b[:3, :3])
+    msg = TransformStamped(header=header(stamp_s, parent), child_frame_id=child)
+    msg.transform.translation = Vector3(*[float(v) for v in a_T_b[:3, 3]])
+    msg.transform.rotation = Quaternion(*[float(v) for v in q])
+    return msg
+
+
+def matrix_from_transform(msg: TransformStamped) -> np.ndarray:
+    t, r = msg.transform.translation, msg.transform.rotation
+    return make_transform(matrix_from_quaternion((r.x, r.y, r.z, r.w)), (t.x, t.y, t.z))

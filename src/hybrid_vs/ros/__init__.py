@@ -1,0 +1,2 @@
+"""rospy glue shared by the nodes in scripts/: parameters, diagnostics. The algorithms live in
+the ROS-free modules of hybrid_vs."""

@@ -1,0 +1,90 @@
+"""The scripted demonstrator: moves the current target through waypoints at a speed, pausing at
+each, as the person in the paper's experiments does."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+
+def min_jerk(s: float) -> float:
+    """Minimum-jerk progress (0..1) at normalised time s in [0, 1]."""
+    s = min(1.0, max(0.0, s))
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+@dataclass
+class Demonstrator:
+    """Target position over time (s): start at ``waypoints[0]``, pause ``pause_s`` there, then move
+    to each next waypoint with a minimum-jerk profile whose mean speed is ``speed_mps`` and pause
+    again. With ``loop`` it goes back to the first waypoint and starts over; otherwise it stays at
+    the last one."""
+
+    waypoints: np.ndarray
+    speed_mps: float
+    pause_s: float
+    loop: bool = False
+    _starts: np.ndarray = field(init=False, repr=False)
+    _durations: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.waypoints = np.atleast_2d(np.asarray(self.waypoints, dtype=float))
+        if self.waypoints.shape[1] != 3 or len(self.waypoints) == 0 or not np.all(np.isfinite(self.waypoints)):
+            raise ValueError(f"waypoints: expected a non-empty list of finite [x, y, z], got {self.waypoints.tolist()}")
+        if not self.speed_mps > 0.0 or self.pause_s < 0.0:
+            raise ValueError(f"speed_mps must be > 0 and pause_s >= 0, got {self.speed_mps}, {self.pause_s}")
+        legs = self._legs()
+        self._durations = np.array([np.linalg.norm(b - a) / self.speed_mps for a, b in legs])
+        # Each leg k: pause at its start for pause_s, then travel for durations[k].
+        self._starts = np.concatenate([[0.0], np.cumsum(self.pause_s + self._durations)])
+
+    def _legs(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        pts = list(self.waypoints)
+        if self.loop and len(pts) > 1:
+            pts.append(pts[0])
+        return list(zip(pts[:-1], pts[1:]))
+
+    @property
+    def cycle_s(self) -> float:
+        """Time (s) to visit every waypoint once (and return when looping), pauses included."""
+        return float(self._starts[-1]) + (0.0 if self.loop else self.pause_s)
+
+    def waypoint_index(self, t: float) -> int:
+        """Index of the waypoint the demonstrator is at or moving to at time t (s)."""
+        legs = len(self._durations)
+        if legs == 0:
+            return 0
+        t = self._wrap(t)
+        k = int(np.searchsorted(self._starts, t, side="right")) - 1
+        if k >= legs:
+            return len(self.waypoints) - 1
+        in_pause = t - self._starts[k] < self.pause_s
+        return (k if in_pause else k + 1) % len(self.waypoints)
+
+    def _wrap(self, t: float) -> float:
+        if self.loop and self._starts[-1] > 0.0:
+            return float(t % self._starts[-1])
+        return float(t)
+
+    def position(self, t: float) -> np.ndarray:
+        """Target position (m, world) at time t (s)."""
+        legs = self._legs()
+        if not legs:
+            return self.waypoints[0].copy()
+        t = self._wrap(max(0.0, t))
+        k = int(np.searchsorted(self._starts, t, side="right")) - 1
+        if k >= len(legs):
+            return legs[-1][1].copy()
+        a, b = legs[k]
+        moving = t - self._starts[k] - self.pause_s
+        if moving <= 0.0:
+            return a.copy()
+        return a + (b - a) * min_jerk(moving / self._durations[k]) if self._durations[k] > 0 else b.copy()
+
+
+def demonstrator_from_config(spec: dict, waypoints: Sequence[Sequence[float]] | None = None) -> Demonstrator:
+    """A Demonstrator from a scenario's ``demonstrator`` section (``waypoints`` overrides its own)."""
+    pts = spec["waypoints"] if waypoints is None else waypoints
+    return Demonstrator(np.asarray(pts, dtype=float), float(spec["speed"]), float(spec["pause"]),
+                        bool(spec.get("loop", False)))

@@ -1,0 +1,222 @@
+"""Rendering the simulated sensors, inline or in worker processes.
+
+Each camera is always rendered by the same worker with its own noise generator seeded from
+(seed, camera index), so frames are the same for a seed whatever the timing. Rendering dominates
+the simulator's cost (about 30 ms a Kinect frame, 50 ms a stereo frame on one core), so with
+``workers >= 1`` the frames are rendered in other processes while the physics runs on.
+"""
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any, Optional
+
+import numpy as np
+
+from hybrid_vs.sim import camera_models as cm
+from hybrid_vs.sim.world import SceneSnapshot, SimWorld
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """One simulated camera: ``kind`` is 'kinect' or 'stereo'; noise is its model's parameters."""
+
+    name: str
+    kind: str
+    index: int
+    intrinsics: cm.PinholeIntrinsics
+    near_m: float
+    far_m: float
+    color_noise_sigma: float
+    noise: dict = field(default_factory=dict)
+
+
+@dataclass
+class Frame:
+    """A rendered frame: bgr (H, W, 3) uint8 and, for a Kinect, depth_mm (H, W) uint16, for the
+    stereo sensor, disparity (H, W) float32 (0 = invalid)."""
+
+    camera: str
+    capture_time: float
+    bgr: np.ndarray
+    depth_mm: Optional[np.ndarray] = None
+    disparity: Optional[np.ndarray] = None
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """The arguments that build an identical SimWorld in another process."""
+
+    kwargs: dict
+
+    def build(self) -> SimWorld:
+        return SimWorld(**self.kwargs)
+
+
+def stereo_params(spec: CameraSpec) -> "cm.StereoParams":
+    """The stereo model's parameters of a camera spec (its focal length from the intrinsics)."""
+    return cm.StereoParams.from_dict({"f_px": spec.intrinsics.fx, **spec.noise})
+
+
+class CameraRenderer:
+    """Renders the cameras it owns in its own SimWorld and applies their sensor models."""
+
+    def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
+                 world: SimWorld | None = None) -> None:
+        self.world = world if world is not None else world_spec.build()
+        self._owns_world = world is None
+        self.cameras = {c.name: c for c in cameras}
+        self.rngs = {c.name: np.random.default_rng([seed, c.index]) for c in cameras}
+        self.models: dict[str, Any] = {}
+        for c in cameras:
+            rng = self.rngs[c.name]
+            if c.kind == "kinect":
+                self.models[c.name] = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(c.noise), rng)
+            else:
+                self.models[c.name] = cm.StereoDisparityModel(stereo_params(c), rng)
+        self.glossy_ids = np.array(self.world.glossy_body_ids(), dtype=np.int64)
+
+    def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
+               capture_time: float) -> Frame:
+        """Render ``camera`` at the given true pose (and scene snapshot, unless rendering in the
+        simulation's own world) and return what its driver would publish."""
+        if snapshot is not None and self._owns_world:
+            self.world.apply_snapshot(snapshot)
+        spec = self.cameras[camera]
+        bgr, z_m, seg = cm.render(self.world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m,
+                                  need_segmentation=True)
+        glossy = np.isin(seg & 0xFFFFFF, self.glossy_ids) if seg is not None and self.glossy_ids.size else None
+        rng = self.rngs[camera]
+        if spec.kind == "kinect":
+            depth_mm = self.models[camera].apply(z_m, bgr, glossy)
+            return Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng), depth_mm=depth_mm)
+        disparity = self.models[camera].apply(z_m, bgr, glossy)
+        return Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng), disparity=disparity)
+
+    def close(self) -> None:
+        if self._owns_world:
+            self.world.close()
+
+
+def worker_loop(conn: Connection) -> None:
+    """A render worker: receives (world spec, cameras, seed), then render jobs, until None."""
+    world_spec, cameras, seed = conn.recv()
+    renderer = CameraRenderer(world_spec, cameras, seed)
+    conn.send(("ready", None))
+    try:
+        while True:
+            message = conn.recv()
+            if message is None:
+                break
+            ticket, camera, pose, snapshot, capture_time = message
+            conn.send((ticket, renderer.render(camera, pose, snapshot, capture_time)))
+    except EOFError:  # the simulation has gone
+        pass
+    finally:
+        renderer.close()
+        conn.close()
+
+
+def _start_worker(world_spec: WorldSpec, cameras: list[CameraSpec], seed: int) -> tuple[Connection, subprocess.Popen]:
+    """Start a worker in a fresh interpreter, connected by a socket pair."""
+    ours, theirs = socket.socketpair()
+    proc = subprocess.Popen([sys.executable, "-m", "hybrid_vs.sim.render_worker", "--fd", str(theirs.fileno())],
+                            pass_fds=[theirs.fileno()], stdout=subprocess.DEVNULL)
+    theirs.close()
+    conn = Connection(ours.detach())
+    conn.send((world_spec, cameras, seed))
+    return conn, proc
+
+
+class RenderPool:
+    """Cameras rendered asynchronously: ``submit`` returns a ticket, ``result`` waits for it.
+
+    With ``workers == 0`` everything renders inline, in the simulation's own world.
+    """
+
+    def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int, workers: int,
+                 inline_world: SimWorld | None = None, start_timeout_s: float = 60.0) -> None:
+        self.cameras = cameras
+        self.workers = workers
+        self._inline: CameraRenderer | None = None
+        self._conns: list[Connection] = []
+        self._procs: list[subprocess.Popen] = []
+        self._assign: dict[str, int] = {}
+        self._done: dict[int, Frame] = {}
+        self._pending: dict[int, int] = {}
+        self._next = 0
+        if workers <= 0:
+            self._inline = CameraRenderer(world_spec, cameras, seed, world=inline_world)
+            return
+        groups = _balance(cameras, workers)
+        for w, group in enumerate(groups):
+            conn, proc = _start_worker(world_spec, group, seed)
+            self._conns.append(conn)
+            self._procs.append(proc)
+            for c in group:
+                self._assign[c.name] = w
+        for w, conn in enumerate(self._conns):
+            if not conn.poll(start_timeout_s):
+                self.close()
+                raise RuntimeError(f"render worker {w} did not start within {start_timeout_s} s")
+            conn.recv()
+
+    def submit(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot, capture_time: float) -> int:
+        """Start rendering ``camera``; returns a ticket for :meth:`result`."""
+        ticket = self._next
+        self._next += 1
+        if self._inline is not None:
+            self._done[ticket] = self._inline.render(camera, world_T_optical, None, capture_time)
+        else:
+            w = self._assign[camera]
+            self._conns[w].send((ticket, camera, world_T_optical, snapshot, capture_time))
+            self._pending[ticket] = w
+        return ticket
+
+    def result(self, ticket: int, timeout_s: float = 30.0) -> Frame:
+        """The frame of ``ticket``, waiting up to ``timeout_s`` (TimeoutError after)."""
+        while ticket not in self._done:
+            w = self._pending[ticket]
+            if not self._conns[w].poll(timeout_s):
+                raise TimeoutError(f"render worker {w} gave no frame within {timeout_s} s")
+            got, frame = self._conns[w].recv()
+            self._pending.pop(got, None)
+            self._done[got] = frame
+        return self._done.pop(ticket)
+
+    def close(self) -> None:
+        """Stop the workers (each by its own pipe; joined with a timeout)."""
+        if self._inline is not None:
+            self._inline.close()
+            self._inline = None
+        for conn in self._conns:
+            try:
+                conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        for proc in self._procs:
+            try:
+                proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                proc.terminate()
+                proc.wait(timeout=2.0)
+        for conn in self._conns:
+            conn.close()
+        self._conns, self._procs = [], []
+
+
+def _balance(cameras: list[CameraSpec], workers: int) -> list[list[CameraSpec]]:
+    """Share the cameras among workers by their pixel rate (greedy, largest first)."""
+    load = [0.0] * workers
+    groups: list[list[CameraSpec]] = [[] for _ in range(workers)]
+    weight = {c.name: c.intrinsics.width * c.intrinsics.height * (2.0 if c.kind == "stereo" else 1.0)
+              for c in cameras}
+    for c in sorted(cameras, key=lambda c: -weight[c.name]):
+        w = int(np.argmin(load))
+        groups[w].append(c)
+        load[w] += weight[c.name]
+    return [g for g in groups if g]
+

@@ -1,0 +1,238 @@
+"""The simulated workcell as one object that advances in fixed physics steps of simulated time.
+
+It owns the pybullet world, the arm's controllers, the demonstrator and the sensor schedule, and
+says what is due at each step (joint states, camera frames, ground truth). The ROS bridge
+(scripts/pybullet_bridge) turns that into topics; the in-process runner uses it directly.
+
+A frame captured at time t is handed out at t + latency: rendering happens meanwhile, in worker
+processes, so the simulated timing does not depend on the CPU.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
+from hybrid_vs.description import KINECT_NAMES, workcell_urdf
+from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
+from hybrid_vs.sim import camera_models as cm
+from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, CommandRefused, Trajectory
+from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
+from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
+from hybrid_vs.sim.world import SimWorld
+from hybrid_vs.urdf_chain import UrdfModel
+
+SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
+            "render_workers", "seed", "kinect", "stereo", "mount_error", "person"}
+CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise"}
+# How the demonstrator's hand holds each target: hand position relative to the target (m, world).
+HOLD_OFFSET = {"ball": (0.07, 0.0, -0.01), "hand": (0.10, 0.0, -0.02)}
+
+
+@dataclass
+class JointStateSample:
+    """Arm (and finger) joint state at ``stamp`` (s): names, positions (rad | m), velocities."""
+
+    stamp: float
+    names: list[str]
+    positions: np.ndarray
+    velocities: np.ndarray
+
+
+@dataclass
+class TruthSample:
+    """Ground truth of the current target at ``stamp``: world_T_target (4x4) and the tip."""
+
+    stamp: float
+    target: str
+    world_T_target: np.ndarray
+    world_T_tip: np.ndarray
+
+
+@dataclass
+class StepOutput:
+    """What became due during one step."""
+
+    joint_state: Optional[JointStateSample] = None
+    truth: Optional[TruthSample] = None
+    frames: list[Frame] = field(default_factory=list)
+
+
+@dataclass
+class _Schedule:
+    period: float
+    next_time: float
+
+    def due(self, now: float) -> bool:
+        if now + 1e-9 >= self.next_time:
+            self.next_time += self.period
+            return True
+        return False
+
+
+def camera_specs(sim_cfg: dict) -> list[CameraSpec]:
+    """The four Kinects and the stereo sensor as configured (intrinsics as camera_info gives them)."""
+    specs = []
+    k = sim_cfg["kinect"]
+    intr = cm.PinholeIntrinsics(width=int(k["width"]), height=int(k["height"]), fx=float(k["fx"]), fy=float(k["fy"]),
+                                cx=(int(k["width"]) - 1) / 2.0, cy=(int(k["height"]) - 1) / 2.0)
+    for i, name in enumerate(KINECT_NAMES):
+        specs.append(CameraSpec(name, "kinect", i, intr, float(k["near"]), float(k["far"]),
+                                float(k["color_noise_sigma"]), dict(k.get("noise") or {})))
+    s = sim_cfg["stereo"]
+    intr_s = cm.PinholeIntrinsics.from_fov(int(s["width"]), int(s["height"]), float(s["hfov"]))
+    specs.append(CameraSpec("stereo", "stereo", len(KINECT_NAMES), intr_s, float(s["near"]), float(s["far"]),
+                            float(s["color_noise_sigma"]), dict(s.get("noise") or {})))
+    return specs
+
+
+def validate_sim_config(sim_cfg: dict) -> dict:
+    """Check config/sim.yaml's structure and ranges; ConfigError names the bad key and value."""
+    reject_unknown(sim_cfg, SIM_KEYS, "sim")
+    as_float(sim_cfg["physics_dt"], "sim.physics_dt", 1e-4, 0.05)
+    for key in ("joint_state_rate", "truth_rate"):
+        as_float(sim_cfg[key], f"sim.{key}", 1.0, 1000.0)
+    as_float(sim_cfg["velocity_timeout"], "sim.velocity_timeout", 0.0, 10.0)
+    as_float(sim_cfg["real_time_factor"], "sim.real_time_factor", 0.0, 100.0)
+    as_float(sim_cfg["render_workers"], "sim.render_workers", 0, 16)
+    for cam in ("kinect", "stereo"):
+        reject_unknown(sim_cfg[cam], CAMERA_KEYS, f"sim.{cam}")
+        as_float(sim_cfg[cam]["rate"], f"sim.{cam}.rate", 0.1, 60.0)
+        as_float(sim_cfg[cam]["latency"], f"sim.{cam}.latency", 0.0, 1.0)
+    return sim_cfg
+
+
+class Simulation:
+    """The workcell in simulated time. Create it, then call :meth:`step` repeatedly."""
+
+    def __init__(self, scenario: str, tcp_speed_limit: float, seed: Optional[int] = None,
+                 sim_cfg: Optional[dict] = None, waypoints: Optional[Sequence[Sequence[float]]] = None,
+                 render_workers: Optional[int] = None, enable_cameras: bool = True, gui: bool = False,
+                 ur_model: Optional[URModel] = None) -> None:
+        self.sim_cfg = validate_sim_config(dict(sim_cfg if sim_cfg is not None else load_config("sim")))
+        cell = load_config("workcell")
+        scen_all = load_config("scenarios")
+        if scenario not in scen_all["scenarios"]:
+            raise ConfigError(f"scenario: {scenario!r} is not one of {', '.join(scen_all['scenarios'])}")
+        self.scenario_name = scenario
+        self.scenario = scen_all["scenarios"][scenario]
+        self.seed = int(self.sim_cfg["seed"] if seed is None else seed)
+        self.ur = ur_model or load_ur_model()
+        self.dt = float(self.sim_cfg["physics_dt"])
+        self.tool = self.scenario["tool"]
+        self.target = self.scenario["target"]
+        self.urdf = UrdfModel.from_string(workcell_urdf(self.tool))
+        self.tip_solver = IKSolver(self.urdf, "world", "tip")
+        world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=list(self.scenario["props"]),
+                            mount_error=self.sim_cfg["mount_error"], seed=self.seed, physics_dt=self.dt,
+                            floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui)
+        self.world = SimWorld(**world_kwargs)
+        bounds = cell["bounds"]
+        self.limits = ArmLimits(
+            joint_names=tuple(self.ur.joint_names), lower=np.asarray(self.ur.lower), upper=np.asarray(self.ur.upper),
+            velocity=np.asarray(self.ur.velocity_limit), acceleration=np.asarray(self.ur.acceleration_limit),
+            bounds_lower=np.asarray(bounds["lower"], dtype=float), bounds_upper=np.asarray(bounds["upper"], dtype=float),
+            tcp_speed_limit=float(tcp_speed_limit))
+        home_q = np.asarray(self.scenario.get("home_q", scen_all["defaults"]["home_q"]), dtype=float)
+        self.controller = ArmController(self.limits, self.tip_position, home_q,
+                                        velocity_timeout_s=float(self.sim_cfg["velocity_timeout"]))
+        if not self.limits.within_bounds(self.tip_position(home_q)):
+            raise ConfigError(f"home_q puts the tip at {self.tip_position(home_q).round(3).tolist()}, outside the bounds")
+        self.world.set_arm(home_q)
+        self.demonstrator: Demonstrator = demonstrator_from_config(self.scenario["demonstrator"], waypoints)
+        self.time = 0.0
+        self._joint_sched = _Schedule(1.0 / float(self.sim_cfg["joint_state_rate"]), 0.0)
+        self._truth_sched = _Schedule(1.0 / float(self.sim_cfg["truth_rate"]), 0.0)
+        self.cameras = camera_specs(self.sim_cfg) if enable_cameras else []
+        self._cam_sched: dict[str, _Schedule] = {}
+        self._latency: dict[str, float] = {}
+        for spec in self.cameras:
+            section = self.sim_cfg[spec.kind]
+            period = 1.0 / float(section["rate"])
+            # Stagger the Kinects across their period so that their renders spread out.
+            phase = period * spec.index / len(KINECT_NAMES) if spec.kind == "kinect" else 0.0
+            self._cam_sched[spec.name] = _Schedule(period, phase)
+            self._latency[spec.name] = float(section["latency"])
+        self._in_flight: list[tuple[float, int]] = []  # (due time, ticket)
+        self._stereo_meta: Optional[cm.StereoDisparityModel] = None
+        workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
+        self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
+                               inline_world=self.world) if self.cameras else None
+        self._place_target()
+
+    def stereo_model(self) -> "cm.StereoDisparityModel":
+        """The stereo sensor's disparity model (for the DisparityImage fields: f, T, ranges)."""
+        if self._stereo_meta is None:
+            spec = next(c for c in self.cameras if c.kind == "stereo")
+            self._stereo_meta = cm.StereoDisparityModel(stereo_params(spec), np.random.default_rng(0))
+        return self._stereo_meta
+
+    # --- kinematics ---------------------------------------------------------------------------
+    def tip_position(self, q: np.ndarray) -> np.ndarray:
+        """Tip position (m, world) at joint positions q (rad)."""
+        return self.tip_solver.fk(q)[:3, 3]
+
+    # --- commands -----------------------------------------------------------------------------
+    def command_trajectory(self, traj: Trajectory) -> None:
+        """Execute ``traj`` from now on (CommandRefused if it breaks a limit; nothing changes then)."""
+        self.controller.command_trajectory(traj, self.time)
+
+    def command_velocity(self, velocities: Sequence[float]) -> None:
+        """Joint velocities (rad/s) from now on, until the timeout (CommandRefused if unsafe)."""
+        self.controller.command_velocity(velocities, self.time)
+
+    @property
+    def refusals(self) -> dict:
+        return dict(self.controller.refusals)
+
+    def note_refusal(self, kind: str) -> None:
+        """Count a command refused before it reached the controller (malformed message)."""
+        self.controller.refusals[kind] = self.controller.refusals.get(kind, 0) + 1
+
+    # --- stepping -----------------------------------------------------------------------------
+    def _place_target(self) -> None:
+        position = self.demonstrator.position(self.time)
+        self.world.place(self.target, position)
+        offset = HOLD_OFFSET.get(self.target)
+        if offset is not None:
+            self.world.pose_person(position + np.asarray(offset))
+
+    def step(self) -> StepOutput:
+        """Advance by one physics step; returns what became due at the new time."""
+        self.time = round(self.time + self.dt, 9)
+        q, qd = self.controller.step(self.time, self.dt)
+        self.world.set_arm(q, qd)
+        self._place_target()
+        self.world.step_physics()
+        out = StepOutput()
+        if self._joint_sched.due(self.time):
+            out.joint_state = JointStateSample(self.time, list(self.ur.joint_names), q.copy(), qd.copy())
+        if self._truth_sched.due(self.time):
+            out.truth = TruthSample(self.time, self.target, self.world.prop_pose(self.target),
+                                    self.world.link_pose("tip"))
+        if self.pool is not None:
+            snapshot = None
+            for spec in self.cameras:
+                if self._cam_sched[spec.name].due(self.time):
+                    snapshot = snapshot or self.world.snapshot()
+                    pose = self.world.stereo_pose() if spec.kind == "stereo" else self.world.kinect_pose(spec.name)
+                    ticket = self.pool.submit(spec.name, pose, snapshot, self.time)
+                    self._in_flight.append((self.time + self._latency[spec.name], ticket))
+            still = []
+            for due, ticket in self._in_flight:
+                if self.time + 1e-9 >= due:
+                    out.frames.append(self.pool.result(ticket))
+                else:
+                    still.append((due, ticket))
+            self._in_flight = still
+        return out
+
+    def close(self) -> None:
+        """Stop the render workers and disconnect pybullet."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+        self.world.close()
