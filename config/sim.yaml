@@ -9,7 +9,7 @@ render_workers: 2              # processes that render the cameras in parallel
 seed: 7                        # the hidden mount errors and every noise draw
 kinect:
   rate: 5.0                    # Hz: the paper's EtoH detection rate
-  latency: 0.06                # s from capture to publication (rendering happens meanwhile)
+  latency: 0.10                # s from capture to publication (rendering happens meanwhile)
   width: 512
   height: 424
   fx: 365.0                    # 70.1 x 60.3 deg, the Kinect v2 depth camera's field of view
@@ -20,7 +20,7 @@ kinect:
   noise: {}                    # KinectNoiseParams overrides (hybrid_vs.sim.camera_models)
 stereo:
   rate: 10.0
-  latency: 0.04
+  latency: 0.10
   width: 720
   height: 480
   hfov: 0.7853981633974483     # 45 deg

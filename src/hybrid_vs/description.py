@@ -268,7 +268,7 @@ def generate_urdf(cell: dict | None = None, ur: dict | None = None) -> str:
     cell = load_config("workcell") if cell is None else cell
     ur = load_config("ur10") if ur is None else ur
     b = _Builder("hybrid_vs_workcell")
-    b.link("world")
+    b.link("world", mass=0.0)  # KDL wants a root link without inertia
     _add_table_and_gantry(b, cell)
     _add_arm(b, cell, ur)
     _add_stereo(b, cell)
@@ -304,6 +304,71 @@ def select_tool(urdf_xml: str, tool: str) -> str:
         elif joint.get("name") == "tip_joint":
             joint.find("parent").set("link", f"{tool}_tip")
     ET.indent(root, space="  ")
+    return "<?xml version=\"1.0\"?>\n" + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def static_links(urdf_xml: str, root: str = "world") -> set[str]:
+    """Links fixed to ``root`` through fixed joints only (they never move)."""
+    tree = ET.fromstring(urdf_xml)
+    children: dict[str, list[tuple[str, str]]] = {}
+    for joint in tree.findall("joint"):
+        children.setdefault(joint.find("parent").get("link"), []).append(
+            (joint.find("child").get("link"), joint.get("type")))
+    out, todo = {root}, [root]
+    while todo:
+        for child, kind in children.get(todo.pop(), []):
+            if kind == "fixed" and child not in out:
+                out.add(child)
+                todo.append(child)
+    return out
+
+
+def _split_cylinder(visual: ET.Element, max_segments: int) -> list[ET.Element]:
+    """Copies of a cylinder <visual> cut into shorter cylinders along its axis (same shape)."""
+    cyl = visual.find("geometry/cylinder")
+    radius, length = float(cyl.get("radius")), float(cyl.get("length"))
+    n = int(min(max_segments, max(1, math.ceil(length / (4.0 * radius)))))
+    if n == 1:
+        return [visual]
+    origin = visual.find("origin")
+    xyz = np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
+    rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+    axis = rpy_to_matrix(rpy)[:, 2]
+    out = []
+    for k in range(n):
+        seg = ET.fromstring(ET.tostring(visual))
+        centre = xyz + axis * length * ((k + 0.5) / n - 0.5)
+        seg.find("origin").set("xyz", _fmt(centre))
+        seg.find("geometry/cylinder").set("length", f"{length / n:.15g}")
+        out.append(seg)
+    return out
+
+
+def render_urdf(urdf_xml: str, layer: str = "all", max_segments: int = 8) -> str:
+    """The URDF as the simulator's renderers load it.
+
+    - Long cylinders are cut into short ones: TinyRenderer rasterises each triangle's bounding
+      box, so a long, slanted cylinder (thin side triangles) costs several times its area.
+    - ``layer`` keeps the geometry of ``all`` links, only the ``static`` ones (never move), or
+      only the ``dynamic`` ones (the arm and what it carries); the dropped links lose their
+      visuals and collisions (pybullet draws the collision shape of a link that has no visual).
+      Renderers of fixed cameras draw the static layer once and composite the dynamic one.
+    """
+    if layer not in ("all", "static", "dynamic"):
+        raise ValueError(f"layer must be 'all', 'static' or 'dynamic', got {layer!r}")
+    fixed = static_links(urdf_xml)
+    root = ET.fromstring(urdf_xml)
+    for link in root.findall("link"):
+        if layer != "all" and (link.get("name") in fixed) != (layer == "static"):
+            for geometry in link.findall("visual") + link.findall("collision"):
+                link.remove(geometry)
+            continue
+        for visual in link.findall("visual"):
+            if visual.find("geometry/cylinder") is not None:
+                index = list(link).index(visual)
+                link.remove(visual)
+                for k, seg in enumerate(_split_cylinder(visual, max_segments)):
+                    link.insert(index + k, seg)
     return "<?xml version=\"1.0\"?>\n" + ET.tostring(root, encoding="unicode") + "\n"
 
 

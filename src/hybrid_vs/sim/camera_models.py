@@ -12,10 +12,10 @@
 * :func:`add_color_noise` adds Gaussian noise to a colour image.
 
 Randomness comes only from the ``numpy.random.Generator`` each model is given. Per-pixel random
-numbers are drawn as raw bytes from its bit generator and mapped through inverse-CDF tables
-(:func:`_standard_normal_image`), which is several times faster than ``standard_normal`` and is
-just as deterministic for a seed. Probabilities used against such bytes are resolved in steps of
-1/256.
+numbers are drawn as raw bytes from its bit generator (``random_raw``): a byte through a 256-level
+inverse-CDF table is a normal sample (unit variance, tails cut at 2.9 sigma), a byte against a
+threshold a Bernoulli draw (probabilities resolved in steps of 1/256). This is ~10x faster than
+``standard_normal`` on a full frame and just as deterministic for a seed.
 
 Units: lengths in m unless a name says ``_mm`` or ``_px``; angles in rad.
 """
@@ -62,6 +62,7 @@ _MIN_VALID_DEPTH_M = 1e-9
 _MAX_VALID_DEPTH_M = float(np.finfo(np.float32).max)
 _BYTE_LEVELS = 256  # resolution of the 8-bit uniform draws (probabilities in steps of 1/256)
 _MM_PER_M = 1000.0
+_INT16_MAX = 32767
 
 # Bilinear up-sampling of i.i.d. node values keeps on average 4/9 of their variance
 # (the mean of w^2 + (1-w)^2 over a cell is 2/3 per axis); this gain restores it.
@@ -73,9 +74,10 @@ def _quantile_table(levels: int) -> np.ndarray:
     return ndtri((np.arange(levels, dtype=np.float64) + 0.5) / levels)
 
 
-# Two independent 8-bit draws through this table, summed, give a N(0, 1) value (the sum of two
-# discretised normals of variance 1/2; 65536 distinct values, tails to 4.1 sigma).
-_HALF_NORMAL_TABLE = (_quantile_table(_BYTE_LEVELS) / math.sqrt(2.0)).astype(np.float32)
+# An 8-bit uniform draw through this table is a N(0, 1) sample: 256 equal-probability levels,
+# rescaled to unit variance; tails are cut at 2.9 sigma (0.4 % of a true normal lies beyond).
+_NORMAL_TABLE_F64 = _quantile_table(_BYTE_LEVELS) / float(np.std(_quantile_table(_BYTE_LEVELS)))
+_NORMAL_TABLE = _NORMAL_TABLE_F64.astype(np.float32)
 
 
 def _random_bytes(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
@@ -85,10 +87,6 @@ def _random_bytes(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarra
     return words.view(np.uint8)[:count].reshape(shape)
 
 
-def _standard_normal_image(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
-    """float32 (height, width) array of N(0, 1) samples (fast; see the module docstring)."""
-    raw = _random_bytes(rng, (2, height, width))
-    return cv2.add(cv2.LUT(raw[0], _HALF_NORMAL_TABLE), cv2.LUT(raw[1], _HALF_NORMAL_TABLE))
 
 
 def _probability_threshold(prob: float | np.ndarray) -> np.ndarray:
@@ -340,7 +338,7 @@ class KinectNoiseParams:
     smoothing_sigma_px: float = 1.2
     smoothing_kernel_px: int = 7             # odd kernel size
     # -- depth discontinuities
-    edge_jump_rel: float = 0.04              # 3x3 depth range / depth above which a pixel is an edge
+    edge_jump_rel: float = 0.04              # relative depth jump to a 4-neighbour that makes an edge
     edge_band_px: int = 1                    # edge mask grown by this much
     edge_dropout_prob: float = 0.9           # probability an edge pixel reads 0
     # -- dark surfaces (intensity of the colour image, 0..1 of full scale)
@@ -360,8 +358,8 @@ class KinectNoiseParams:
     systematic_enabled: bool = True
     depth_scale_error_min: float = 0.005     # |s| ~ U(min, max), random sign
     depth_scale_error_max: float = 0.01
-    radial_error_min: float = 0.008          # |k| ~ U(min, max), random sign
-    radial_error_max: float = 0.016
+    radial_error_min: float = 0.01           # |k| ~ U(min, max), random sign: 3-6 cm at
+    radial_error_max: float = 0.02           # the corners of a 3 m view, relative to the centre
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -466,6 +464,7 @@ class KinectDepthModel:
         rho2 /= max(float(rho2.max()), np.finfo(np.float64).tiny)
         self._distortion = (1.0 + s + k * rho2).astype(np.float32)
         self._mm_factor = (self._distortion * np.float32(_MM_PER_M)).astype(np.float32)
+        self._distortion_coarse = self._to_angle_grid(self._distortion)
 
         # lateral displacement field: node values of a pixel-coordinate map (exact under
         # bilinear up-sampling), cropped from a grid padded by one cell
@@ -475,13 +474,10 @@ class KinectDepthModel:
         nodes_v = (np.arange(self._lat_lo_shape[0]) + 0.5) * cell - 0.5 - cell
         self._lat_nodes = np.stack(np.meshgrid(nodes_u, nodes_v), axis=-1).astype(np.float32)
 
-        # lookup tables, kernels and thresholds
-        intensity = np.arange(_BYTE_LEVELS, dtype=np.float64) / (_BYTE_LEVELS - 1)
-        if p.dark_intensity > 0.0:
-            p_dark = p.dark_dropout_prob * np.clip(1.0 - intensity / p.dark_intensity, 0.0, 1.0)
-        else:
-            p_dark = np.zeros_like(intensity)
-        self._dark_lut = _probability_threshold(p_dark)
+        # thresholds and kernels; dark: threshold byte = offset - slope * grey level
+        self._dark_offset = p.dark_dropout_prob * _BYTE_LEVELS
+        self._dark_slope = (self._dark_offset / (p.dark_intensity * (_BYTE_LEVELS - 1))
+                            if p.dark_intensity > 0.0 else 0.0)
         self._edge_thr = int(_probability_threshold(p.edge_dropout_prob))
 
         def rect(radius: int) -> np.ndarray:
@@ -494,6 +490,13 @@ class KinectDepthModel:
         self._min_mm = int(math.ceil(p.min_range_m * _MM_PER_M))
         self._max_mm = int(math.floor(p.max_range_m * _MM_PER_M))
         self._zeros16 = np.zeros((h, w), dtype=np.uint16)
+        self._all255 = np.full((h, w), 255, dtype=np.uint8)
+
+    def _to_angle_grid(self, img: np.ndarray) -> np.ndarray:
+        """``img`` (H, W) averaged onto the coarse angle grid (itself if not coarsened)."""
+        if self.params.angle_map_downsample == 1:
+            return img
+        return cv2.resize(img, self._angle_size, interpolation=cv2.INTER_AREA)
 
     def _ray_terms(self, step_u: float, step_v: float, w: int, h: int) -> tuple:
         """(rx, ry, |r|^2, Sobel scale u, Sobel scale v) on a grid of w x h cells of
@@ -547,7 +550,7 @@ class KinectDepthModel:
         a -= b                # |n x r|^2 = |n|^2 |r|^2 - (n.r)^2
         np.maximum(a, 0.0, out=a)
         cv2.sqrt(a, dst=a)
-        return cv2.phase(z, a, dst=n2)
+        return cv2.phase(z, a, angle=n2)
 
     def incidence_angle(self, z_m: np.ndarray) -> np.ndarray:
         """Angle (rad, float32 (H, W)) between each pixel's ray and the surface normal estimated
@@ -556,9 +559,10 @@ class KinectDepthModel:
         work = [np.empty_like(z) for _ in range(4)]
         return self._incidence(z, self._rays_full, work)
 
-    def _sigma_mm(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Axial std (mm, with gain, before distortion) and grazing mask (uint8 0/255) at full
-        resolution, computed on the coarse angle grid; both are scratch arrays."""
+    def _sigma_mm(self, zs: np.ndarray, distorted: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Axial std (mm, with gain; times the systematic distortion factor if ``distorted``)
+        and grazing mask (uint8 0/255) at full resolution, computed on the coarse angle grid;
+        both are scratch arrays."""
         p = self.params
         sc = self._scratch
         w, h = self.intr.width, self.intr.height
@@ -588,11 +592,13 @@ class KinectDepthModel:
         sig *= z2
         sig += np.float32(p.axial_c0_mm * g)
         sig += ang
+        if distorted:
+            sig *= self._distortion_coarse
         if not coarse:
             return sig, grazing2
         # carry the grazing mask through the (linear) up-sampling as the sign of sigma; the noise
         # is symmetric, so the sign does not matter
-        np.negative(sig, out=sig, where=grazing2.view(bool))
+        cv2.copyTo(np.negative(sig, out=ang), grazing2, sig)
         sig_full = cv2.resize(sig, (w, h), dst=sc.get("sig", (h, w), np.float32),
                               interpolation=cv2.INTER_LINEAR)
         grazing = cv2.compare(sig_full, 0.0, cv2.CMP_LT, dst=sc.get("graz", (h, w), np.uint8))
@@ -602,7 +608,7 @@ class KinectDepthModel:
         """Axial noise std (mm, float32 (H, W), with ``axial_noise_gain``, before the systematic
         distortion) and the grazing mask (bool (H, W)) for a (smoothed) depth image ``z_m`` (m),
         as :meth:`apply` computes them (on the grid coarsened by ``angle_map_downsample``)."""
-        sig, grazing = self._sigma_mm(np.ascontiguousarray(z_m, dtype=np.float32))
+        sig, grazing = self._sigma_mm(np.ascontiguousarray(z_m, dtype=np.float32), False)
         return np.abs(sig), grazing > 0
 
     # -- the model ---------------------------------------------------------------------------
@@ -625,28 +631,32 @@ class KinectDepthModel:
         f1 = sc.get("f1", shape, np.float32)
         f2 = sc.get("f2", shape, np.float32)
         t8 = sc.get("t8", shape, np.uint8)
-        valid = cv2.inRange(z_in, _MIN_VALID_DEPTH_M, _MAX_VALID_DEPTH_M,
-                            dst=sc.get("valid", shape, np.uint8))
-        all_valid = cv2.countNonZero(valid) == valid.size
         z = sc.get("z", shape, np.float32)
+        # np.min/max propagate NaN, so this is False for any invalid pixel
+        all_valid = bool(z_in.min() >= _MIN_VALID_DEPTH_M and z_in.max() <= _MAX_VALID_DEPTH_M)
         if all_valid:
+            valid = self._all255
             np.copyto(z, z_in)
         else:
+            valid = cv2.inRange(z_in, _MIN_VALID_DEPTH_M, _MAX_VALID_DEPTH_M,
+                                dst=sc.get("valid", shape, np.uint8))
             z.fill(0.0)
             cv2.copyTo(z_in, valid, z)
 
-        # 1. depth discontinuities: 3x3 depth range above edge_jump_rel of the depth
-        cv2.erode(z, None, dst=f1)
-        cv2.dilate(z, None, dst=f2)
-        f2 *= np.float32(1.0 - p.edge_jump_rel)
-        edge = cv2.compare(f1, f2, cv2.CMP_LT, dst=sc.get("edge0", shape, np.uint8))
+        # 1. depth discontinuities: inverse depth is affine in (u, v) on any plane, so its
+        #    Laplacian is ~0 on smooth surfaces (however steep) and ~ the jump at an edge
+        cv2.divide(1.0, z, dst=f2)                    # inf where nothing is seen
+        cv2.Laplacian(f2, cv2.CV_32F, dst=f1, ksize=1, borderType=cv2.BORDER_REPLICATE)
+        np.abs(f1, out=f1)
+        f2 *= np.float32(p.edge_jump_rel)
+        edge = cv2.compare(f1, f2, cv2.CMP_GT, dst=sc.get("edge0", shape, np.uint8))
 
         # 2. lateral noise: near edges, depth and edges move by a smooth random displacement
         if p.lateral_sigma_px > 0.0 and p.lateral_band_px > 0:
             near = cv2.dilate(edge, self._near_kernel, dst=sc.get("near", shape, np.uint8))
             if cv2.countNonZero(near) > 0:
                 cell = p.lateral_correlation_px
-                nodes = rng.standard_normal(self._lat_nodes.shape, dtype=np.float32)
+                nodes = cv2.LUT(_random_bytes(rng, self._lat_nodes.shape), _NORMAL_TABLE)
                 nodes *= np.float32(p.lateral_sigma_px * _BILINEAR_STD_GAIN)
                 nodes += self._lat_nodes
                 big_shape = (nodes.shape[0] * cell, nodes.shape[1] * cell, 2)
@@ -654,11 +664,12 @@ class KinectDepthModel:
                                  dst=sc.get("lat_map", big_shape, np.float32),
                                  interpolation=cv2.INTER_LINEAR)
                 maps = big[cell:cell + h, cell:cell + w]
+                # move the edge mask along with the depth, as the sign of z (one remap)
+                cv2.copyTo(np.negative(z, out=f2), edge, z)
                 cv2.remap(z, maps, None, cv2.INTER_NEAREST, dst=f1, borderMode=cv2.BORDER_REPLICATE)
                 cv2.copyTo(f1, near, z)
-                edge = cv2.remap(edge, maps, None, cv2.INTER_NEAREST,
-                                 dst=sc.get("edge1", shape, np.uint8),
-                                 borderMode=cv2.BORDER_REPLICATE)
+                edge = cv2.compare(z, 0.0, cv2.CMP_LT, dst=sc.get("edge1", shape, np.uint8))
+                np.abs(z, out=z)
         no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", shape, np.uint8))
         if p.edge_band_px > 0:
             edge = cv2.dilate(edge, self._edge_kernel, dst=sc.get("edge2", shape, np.uint8))
@@ -678,29 +689,28 @@ class KinectDepthModel:
             np.copyto(zs, z)
 
         # 4. axial noise sigma_z(z, theta) with the systematic distortion, in mm; rounding
-        sig, grazing = self._sigma_mm(zs)
-        sig *= self._distortion
-        raw = _random_bytes(rng, (4, h, w))
-        cv2.LUT(raw[0], _HALF_NORMAL_TABLE, dst=f1)
-        cv2.LUT(raw[1], _HALF_NORMAL_TABLE, dst=f2)
-        f1 += f2
-        sig *= f1
+        sig, grazing = self._sigma_mm(zs, True)
+        raw = _random_bytes(rng, (3, h, w))      # normal, edge dropout, dark dropout
+        sig *= cv2.LUT(raw[0], _NORMAL_TABLE, dst=f1)
         cv2.multiply(zs, self._mm_factor, dst=f2)
         out = cv2.add(f2, sig, dtype=cv2.CV_16U)          # rounds; saturates negatives to 0
 
         # 5. dropouts
         keep = cv2.inRange(out, self._min_mm, self._max_mm, dst=sc.get("keep", shape, np.uint8))
         cv2.bitwise_and(keep, valid, dst=keep)
-        bad = cv2.compare(raw[2], self._edge_thr, cv2.CMP_LT, dst=sc.get("bad", shape, np.uint8))
+        bad = cv2.compare(raw[1], self._edge_thr, cv2.CMP_LT, dst=sc.get("bad", shape, np.uint8))
         cv2.bitwise_and(bad, edge, dst=bad)
         cv2.bitwise_not(no_grazing, dst=t8)
         cv2.bitwise_and(t8, grazing, dst=t8)
         cv2.bitwise_or(bad, t8, dst=bad)
-        if bgr is not None:
+        if bgr is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0:
             gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY,
                                 dst=sc.get("gray", shape, np.uint8))
-            cv2.LUT(gray, self._dark_lut, dst=t8)
-            cv2.compare(raw[3], t8, cv2.CMP_LT, dst=t8)
+            # threshold byte = 256 p(gray), p linear from dark_dropout_prob at 0 to 0 at
+            # dark_intensity (saturating arithmetic clips it to [0, 255])
+            cv2.addWeighted(gray, -self._dark_slope, gray, 0.0, self._dark_offset, dst=t8,
+                            dtype=cv2.CV_8U)
+            cv2.compare(raw[2], t8, cv2.CMP_LT, dst=t8)
             cv2.bitwise_or(bad, t8, dst=bad)
         cv2.bitwise_not(keep, dst=t8)
         cv2.bitwise_or(bad, t8, dst=bad)
@@ -716,10 +726,11 @@ class KinectDepthModel:
         mask = np.asarray(glossy_mask, dtype=bool)
         if mask.shape != out.shape:
             raise ValueError(f"KinectDepthModel.apply: glossy_mask shape {mask.shape} != {out.shape}")
-        idx = np.flatnonzero(mask.ravel() & (out.ravel() > 0))
+        flat = out.reshape(-1)
+        idx = np.flatnonzero(mask)
+        idx = idx[flat[idx] > 0]
         if idx.size == 0:
             return
-        flat = out.reshape(-1)
         uu = rng.random(idx.size)
         drop = uu < p.glossy_dropout_prob
         outlier = (~drop) & (uu < p.glossy_dropout_prob + p.glossy_outlier_prob)
@@ -806,7 +817,7 @@ class StereoDisparityModel:
         lut = np.zeros(_BYTE_LEVELS, dtype=np.float32)
         lut[self._INDEX_OFFSET:self._INDEX_OFFSET + p.n_planes] = self.disparity_levels
         self._disp_lut = lut
-        noise = np.clip(p.plane_noise_std * _quantile_table(_BYTE_LEVELS),
+        noise = np.clip(p.plane_noise_std * _NORMAL_TABLE_F64,
                         -p.plane_noise_clip, p.plane_noise_clip)
         self._noise_lut = noise.astype(np.float32)      # plane steps
         self._base_thr = int(_probability_threshold(p.dropout_prob))
@@ -918,7 +929,6 @@ def add_color_noise(bgr: np.ndarray, sigma: float, rng: np.random.Generator) -> 
     if sigma == 0.0:
         return img.copy()
     flat = img.reshape(img.shape[0], -1) if img.ndim >= 2 else img.reshape(1, -1)
-    noise = _standard_normal_image(rng, *flat.shape)
-    noise *= np.float32(sigma)
-    out = cv2.add(flat, noise, dtype=cv2.CV_8U)
-    return out.reshape(img.shape)
+    table = np.clip(np.rint(sigma * _NORMAL_TABLE_F64), -_INT16_MAX, _INT16_MAX).astype(np.int16)
+    noise = cv2.LUT(_random_bytes(rng, flat.shape), table)
+    return cv2.add(flat, noise, dtype=cv2.CV_8U).reshape(img.shape)

@@ -72,6 +72,14 @@ def _compound(client: int, parts: Sequence[dict], mass: float, position: Sequenc
         linkJointTypes=[pb.JOINT_FIXED] * n, linkJointAxis=[[0.0, 0.0, 1.0]] * n, physicsClientId=client)
 
 
+def _cylinder_segments(radius: float, length: float, rgba, segments: int = 3) -> list[dict]:
+    """A cylinder along z, centred at the origin, as ``segments`` shorter ones (cheaper to render:
+    see hybrid_vs.description.render_urdf)."""
+    seg = length / segments
+    return [{"kind": pb.GEOM_CYLINDER, "rgba": rgba, "shape": {"radius": radius, "length": seg},
+             "xyz": (0.0, 0.0, -length / 2 + seg * (k + 0.5))} for k in range(segments)]
+
+
 def _quat_z_to(direction: Sequence[float]) -> tuple[float, ...]:
     """Quaternion turning +z onto ``direction``."""
     d = np.asarray(direction, dtype=float)
@@ -167,12 +175,10 @@ def make_person(client: int, floor_z: float, height: float = 1.75) -> Prop:
         {"kind": pb.GEOM_SPHERE, "rgba": skin, "shape": {"radius": 0.11}, "xyz": (0.0, 0.0, torso_len / 2 + 0.14)},
     ]
     torso = _compound(client, parts, mass=0.0, position=(3, 0, floor_z + leg_len + torso_len / 2), collide=False)
-    upper = _compound(client, [{"kind": pb.GEOM_CYLINDER, "rgba": shirt,
-                                "shape": {"radius": 0.045, "length": PERSON_UPPER_ARM_M}}],
-                      mass=0.0, position=(3, 0, 0), collide=False)
-    fore = _compound(client, [{"kind": pb.GEOM_CYLINDER, "rgba": skin,
-                               "shape": {"radius": 0.035, "length": PERSON_FOREARM_M}}],
-                     mass=0.0, position=(3, 0, 0), collide=False)
+    upper = _compound(client, _cylinder_segments(0.045, PERSON_UPPER_ARM_M, shirt), mass=0.0, position=(3, 0, 0),
+                      collide=False)
+    fore = _compound(client, _cylinder_segments(0.035, PERSON_FOREARM_M, skin), mass=0.0, position=(3, 0, 0),
+                     collide=False)
     prop = Prop("person", torso, extra_ids=[upper, fore])
     prop.torso_centre_height = floor_z + leg_len + torso_len / 2  # type: ignore[attr-defined]
     prop.torso_len = torso_len  # type: ignore[attr-defined]

@@ -10,10 +10,12 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
+import time
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any, Optional
 
+import cv2
 import numpy as np
 
 from hybrid_vs.sim import camera_models as cm
@@ -44,6 +46,7 @@ class Frame:
     bgr: np.ndarray
     depth_mm: Optional[np.ndarray] = None
     disparity: Optional[np.ndarray] = None
+    render_s: float = 0.0  # wall time the renderer spent on it
 
 
 @dataclass(frozen=True)
@@ -52,8 +55,8 @@ class WorldSpec:
 
     kwargs: dict
 
-    def build(self) -> SimWorld:
-        return SimWorld(**self.kwargs)
+    def build(self, layer: str = "all") -> SimWorld:
+        return SimWorld(**{**self.kwargs, "layer": layer})
 
 
 def stereo_params(spec: CameraSpec) -> "cm.StereoParams":
@@ -62,13 +65,29 @@ def stereo_params(spec: CameraSpec) -> "cm.StereoParams":
 
 
 class CameraRenderer:
-    """Renders the cameras it owns in its own SimWorld and applies their sensor models."""
+    """Renders the cameras it owns and applies their sensor models.
+
+    The stereo sensor moves with the arm, so it is drawn whole, in a world with every layer.
+    The Kinects are fixed: the static layer is drawn once per Kinect (the background) and each
+    frame draws only the dynamic layer (arm, props, person) and composites it by depth. Inline
+    (``world`` given), everything is drawn in that world.
+    """
 
     def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
                  world: SimWorld | None = None) -> None:
-        self.world = world if world is not None else world_spec.build()
-        self._owns_world = world is None
+        self.world_spec = world_spec
         self.cameras = {c.name: c for c in cameras}
+        self._inline = world is not None
+        self.worlds: dict[str, SimWorld] = {}
+        if world is not None:
+            self.worlds["all"] = world
+        else:
+            kinds = {c.kind for c in cameras}
+            if "stereo" in kinds:
+                self.worlds["all"] = world_spec.build()
+            if "kinect" in kinds:
+                self.worlds["dynamic"] = world_spec.build(layer="dynamic")
+        self._backgrounds: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.rngs = {c.name: np.random.default_rng([seed, c.index]) for c in cameras}
         self.models: dict[str, Any] = {}
         for c in cameras:
@@ -77,32 +96,64 @@ class CameraRenderer:
                 self.models[c.name] = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(c.noise), rng)
             else:
                 self.models[c.name] = cm.StereoDisparityModel(stereo_params(c), rng)
-        self.glossy_ids = np.array(self.world.glossy_body_ids(), dtype=np.int64)
+        any_world = next(iter(self.worlds.values()))
+        self.glossy_ids = np.array(any_world.glossy_body_ids(), dtype=np.int64)
+
+    def _world_for(self, spec: CameraSpec) -> SimWorld:
+        if self._inline or spec.kind == "stereo":
+            return self.worlds["all"]
+        return self.worlds["dynamic"]
+
+    def _background(self, spec: CameraSpec, world_T_optical: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if spec.name not in self._backgrounds:
+            static = self.world_spec.build(layer="static")
+            self._backgrounds[spec.name] = cm.render(static.client, spec.intrinsics, world_T_optical, spec.near_m,
+                                                     spec.far_m, need_segmentation=True)
+            static.close()
+        return self._backgrounds[spec.name]
+
+    def _draw(self, spec: CameraSpec, world_T_optical: np.ndarray,
+              snapshot: SceneSnapshot | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        world = self._world_for(spec)
+        if snapshot is not None and not self._inline:
+            world.apply_snapshot(snapshot)
+        bgr, z_m, seg = cm.render(world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m,
+                                  need_segmentation=True)
+        if self._inline or spec.kind == "stereo":
+            return bgr, z_m, seg
+        bg_bgr, bg_z, bg_seg = self._background(spec, world_T_optical)
+        front = z_m < bg_z
+        return (np.where(front[..., None], bgr, bg_bgr), np.where(front, z_m, bg_z),
+                np.where(front, seg, -1))
 
     def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
                capture_time: float) -> Frame:
-        """Render ``camera`` at the given true pose (and scene snapshot, unless rendering in the
-        simulation's own world) and return what its driver would publish."""
-        if snapshot is not None and self._owns_world:
-            self.world.apply_snapshot(snapshot)
+        """Render ``camera`` at its true pose ``world_T_optical`` (with the scene ``snapshot``
+        applied, unless rendering inline) and return what its driver would publish."""
+        started = time.perf_counter()
         spec = self.cameras[camera]
-        bgr, z_m, seg = cm.render(self.world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m,
-                                  need_segmentation=True)
-        glossy = np.isin(seg & 0xFFFFFF, self.glossy_ids) if seg is not None and self.glossy_ids.size else None
+        bgr, z_m, seg = self._draw(spec, world_T_optical, snapshot)
+        glossy = np.isin(seg & 0xFFFFFF, self.glossy_ids) & (seg >= 0) if self.glossy_ids.size else None
         rng = self.rngs[camera]
         if spec.kind == "kinect":
-            depth_mm = self.models[camera].apply(z_m, bgr, glossy)
-            return Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng), depth_mm=depth_mm)
-        disparity = self.models[camera].apply(z_m, bgr, glossy)
-        return Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng), disparity=disparity)
+            frame = Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng),
+                          depth_mm=self.models[camera].apply(z_m, bgr, glossy))
+        else:
+            frame = Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng),
+                          disparity=self.models[camera].apply(z_m, bgr, glossy))
+        frame.render_s = time.perf_counter() - started
+        return frame
 
     def close(self) -> None:
-        if self._owns_world:
-            self.world.close()
+        if not self._inline:
+            for world in self.worlds.values():
+                world.close()
+        self.worlds = {}
 
 
 def worker_loop(conn: Connection) -> None:
     """A render worker: receives (world spec, cameras, seed), then render jobs, until None."""
+    cv2.setNumThreads(1)  # one worker, one core: the workers run side by side
     world_spec, cameras, seed = conn.recv()
     renderer = CameraRenderer(world_spec, cameras, seed)
     conn.send(("ready", None))

@@ -158,6 +158,7 @@ class Simulation:
             self._latency[spec.name] = float(section["latency"])
         self._in_flight: list[tuple[float, int]] = []  # (due time, ticket)
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
+        self._target_position: Optional[np.ndarray] = None
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
         self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
                                inline_world=self.world) if self.cameras else None
@@ -195,6 +196,9 @@ class Simulation:
     # --- stepping -----------------------------------------------------------------------------
     def _place_target(self) -> None:
         position = self.demonstrator.position(self.time)
+        if self._target_position is not None and np.array_equal(position, self._target_position):
+            return  # the demonstrator holds still: nothing to move
+        self._target_position = position
         self.world.place(self.target, position)
         offset = HOLD_OFFSET.get(self.target)
         if offset is not None:

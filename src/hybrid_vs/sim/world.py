@@ -14,7 +14,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import pybullet as pb
 
-from hybrid_vs.description import KINECT_NAMES, workcell_urdf
+from hybrid_vs.description import KINECT_NAMES, render_urdf, workcell_urdf
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix, rot_x, rot_y, rot_z
 
@@ -45,18 +45,23 @@ class SceneSnapshot:
 
 
 class SimWorld:
-    """The scene in one pybullet client (DIRECT unless ``gui``)."""
+    """The scene in one pybullet client (DIRECT unless ``gui``).
+
+    ``layer`` selects what is drawn: ``all``; ``static`` (only what never moves: table, gantry,
+    arm base, Kinect mounts; no props); ``dynamic`` (the rest). Renderers of fixed cameras draw
+    the static layer once and composite the dynamic layer over it.
+    """
 
     def __init__(self, tool: str, joint_names: Sequence[str], prop_names: Iterable[str],
                  mount_error: dict, seed: int, physics_dt: float, floor_z: float, person: dict | None,
-                 gui: bool = False) -> None:
+                 gui: bool = False, layer: str = "all") -> None:
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         pb.setGravity(0.0, 0.0, -9.81, physicsClientId=self.client)
         pb.setTimeStep(physics_dt, physicsClientId=self.client)
         self.tool = tool
         with tempfile.TemporaryDirectory(prefix="hybrid_vs_urdf_") as tmp:
             path = Path(tmp) / "workcell.urdf"
-            path.write_text(workcell_urdf(tool), encoding="utf-8")
+            path.write_text(render_urdf(workcell_urdf(tool), layer), encoding="utf-8")
             self.robot = pb.loadURDF(str(path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
                                      physicsClientId=self.client)
         self.link_index: dict[str, int] = {}
@@ -70,6 +75,9 @@ class SimWorld:
                               if n in self.joint_index]
         for j in self.arm_joints + self.finger_joints:  # kinematic joints: no motor fights resetJointState
             pb.setJointMotorControl2(self.robot, j, pb.VELOCITY_CONTROL, force=0.0, physicsClientId=self.client)
+        self.layer = layer
+        if layer == "static":
+            prop_names, person = (), None
         self.props: dict[str, props_mod.Prop] = {}
         for name in prop_names:
             self.props[name] = PROP_BUILDERS[name](self.client)
