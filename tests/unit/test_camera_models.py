@@ -220,13 +220,14 @@ def test_kinect_axial_noise_grows_with_incidence():
     tilt = math.radians(60.0)
     z, theta = tilted_plane([math.sin(tilt), 0.0, -math.cos(tilt)], [0, 0, 1.5])
     frames = np.stack([model.apply(z) for _ in range(60)]).astype(np.float64)
-    crop = (slice(20, -20), slice(20, -20))
-    assert (frames[:, crop[0], crop[1]] > 0).all()
-    std = frames.std(axis=0, ddof=1)[crop]
-    expected = np.sqrt(model.params.sigma_z_mm(z[crop], theta[crop]) ** 2 + 1.0 / 12.0)
+    sel = (theta > math.radians(50)) & (theta < math.radians(70)) & (z < 4.0)
+    sel[:10], sel[-10:], sel[:, :10], sel[:, -10:] = False, False, False, False
+    assert sel.sum() > 10000 and (frames[:, sel] > 0).all()
+    std = frames.std(axis=0, ddof=1)[sel]
+    expected = np.sqrt(model.params.sigma_z_mm(z[sel], theta[sel]) ** 2 + 1.0 / 12.0)
     assert abs(np.median(std / expected) - 1.0) < 0.1
     assert np.mean(np.abs(std / expected - 1.0) < 0.3) > 0.98
-    perpendicular = model.params.sigma_z_mm(z[crop], 0.0)
+    perpendicular = model.params.sigma_z_mm(z[sel], 0.0)
     assert np.median(std / perpendicular) > 1.3
 
 
@@ -426,7 +427,7 @@ def test_stereo_at_most_n_planes_levels():
     assert np.isin(levels, m.disparity_levels).all()
 
 
-@pytest.mark.parametrize("z", [0.15, 0.5, 0.0, np.nan, np.inf])
+@pytest.mark.parametrize("z", [0.15, 0.5, 0.198, 0.402, 0.0, np.nan, np.inf])
 def test_stereo_out_of_range_invalid(z):
     assert (stereo(4).apply(sflat(z), textured()) == 0.0).all()
 

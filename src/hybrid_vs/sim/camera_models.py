@@ -63,6 +63,8 @@ _MAX_VALID_DEPTH_M = float(np.finfo(np.float32).max)
 _BYTE_LEVELS = 256  # resolution of the 8-bit uniform draws (probabilities in steps of 1/256)
 _MM_PER_M = 1000.0
 _INT16_MAX = 32767
+_SOBEL3_GAIN_INV = 1.0 / 8.0  # a 3x3 Sobel derivative is 8x the per-pixel difference
+_HALF = 2.0                   # down-sampling factor of half-resolution grids
 
 # Bilinear up-sampling of i.i.d. node values keeps on average 4/9 of their variance
 # (the mean of w^2 + (1-w)^2 over a cell is 2/3 per axis); this gain restores it.
@@ -690,20 +692,22 @@ class KinectDepthModel:
 
         # 4. axial noise sigma_z(z, theta) with the systematic distortion, in mm; rounding
         sig, grazing = self._sigma_mm(zs, True)
-        raw = _random_bytes(rng, (3, h, w))      # normal, edge dropout, dark dropout
+        dark = bgr is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0
+        raw = _random_bytes(rng, (3 if dark else 2, h, w))   # normal, edge dropout, dark dropout
         sig *= cv2.LUT(raw[0], _NORMAL_TABLE, dst=f1)
         cv2.multiply(zs, self._mm_factor, dst=f2)
         out = cv2.add(f2, sig, dtype=cv2.CV_16U)          # rounds; saturates negatives to 0
 
         # 5. dropouts
         keep = cv2.inRange(out, self._min_mm, self._max_mm, dst=sc.get("keep", shape, np.uint8))
-        cv2.bitwise_and(keep, valid, dst=keep)
+        if not all_valid:
+            cv2.bitwise_and(keep, valid, dst=keep)
         bad = cv2.compare(raw[1], self._edge_thr, cv2.CMP_LT, dst=sc.get("bad", shape, np.uint8))
         cv2.bitwise_and(bad, edge, dst=bad)
         cv2.bitwise_not(no_grazing, dst=t8)
         cv2.bitwise_and(t8, grazing, dst=t8)
         cv2.bitwise_or(bad, t8, dst=bad)
-        if bgr is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0:
+        if dark:
             gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY,
                                 dst=sc.get("gray", shape, np.uint8))
             # threshold byte = 256 p(gray), p linear from dark_dropout_prob at 0 to 0 at
@@ -762,9 +766,9 @@ class StereoParams:
     n_planes: int = 30                       # planes uniformly spaced in depth, ends included
     plane_noise_std: float = 0.3             # depth noise before quantisation (plane steps)
     plane_noise_clip: float = 1.0            # ... clipped to +/- this (steps): at most one plane off
-    texture_window_px: int = 7               # window of the local contrast (grey-level std)
-    texture_contrast_ref: float = 8.0        # contrast (grey levels) at and above which no texture dropout
-    lowtex_dropout_prob: float = 0.8         # dropout probability on a uniform region (contrast 0)
+    texture_window_px: int = 7               # window (px) over which horizontal texture is averaged
+    texture_ref: float = 4.0                 # texture (mean |dI/du|, grey levels/px) with no extra dropout
+    lowtex_dropout_prob: float = 0.6         # extra dropout probability on a uniform region (texture 0)
     dropout_prob: float = 0.005              # dropout probability everywhere
     glossy_bias_m: float = 0.012             # glossy pixels appear this much closer (m)
     glossy_bias_std_m: float = 0.004         # spread of that bias (m)
@@ -778,7 +782,7 @@ class StereoParams:
                f"in [2, {_BYTE_LEVELS - 3}]")
         _check_nonneg(self, "plane_noise_std", "plane_noise_clip", "glossy_bias_m",
                       "glossy_bias_std_m")
-        _check_pos(self, "texture_contrast_ref")
+        _check_pos(self, "texture_ref")
         _check(self.texture_window_px >= 1, name, "texture_window_px", self.texture_window_px, ">= 1")
         _check_prob(self, "lowtex_dropout_prob", "dropout_prob", "glossy_dropout_prob")
 
@@ -796,12 +800,15 @@ class StereoParams:
 class StereoDisparityModel:
     """Plane-sweep stereo: perfect depth (m) -> float32 disparity (px), 0.0 = invalid.
 
-    Depth is quantised to ``n_planes`` planes ``z_k = z_min + k dz``; disparity is
-    ``f T / z_k``. Pixels whose true depth is outside [z_min, z_max] are invalid.
-    Per-call noise comes from ``rng``.
+    Depth plus sub-plane noise is quantised to the nearest of ``n_planes`` planes
+    ``z_k = z_min + k dz`` and reported as disparity ``f T / z_k``. Pixels whose true depth is
+    outside [z_min, z_max] are invalid, as are random dropouts, more of them where the left image
+    has little horizontal texture (as a block matcher's texture threshold) and on glossy pixels,
+    which are also biased toward the camera. Per-call noise comes from ``rng``. An instance keeps
+    work arrays between calls: use one instance per thread.
     """
 
-    # index offset so that byte 0 means "below the nearest plane"
+    # byte index offset: 0 means "below the nearest plane", 1..n_planes the planes
     _INDEX_OFFSET = 1
 
     def __init__(self, params: Optional[StereoParams] = None,
@@ -810,22 +817,35 @@ class StereoDisparityModel:
             raise ValueError("StereoDisparityModel: pass a numpy.random.Generator as rng")
         self.params = params if params is not None else StereoParams()
         self._rng = rng
+        self._scratch = _Scratch()
         p = self.params
+        step = p.plane_step_m
         self._ft = p.f_px * p.baseline_m
-        self.plane_depths_m = p.z_min_m + p.plane_step_m * np.arange(p.n_planes)
-        self.disparity_levels = (self._ft / self.plane_depths_m).astype(np.float32)
+        self.plane_depths_m: np.ndarray = p.z_min_m + step * np.arange(p.n_planes)
+        """Depths of the planes (m), nearest first."""
+        self.disparity_levels: np.ndarray = (self._ft / self.plane_depths_m).astype(np.float32)
+        """Disparity (px) of each plane, largest first."""
         lut = np.zeros(_BYTE_LEVELS, dtype=np.float32)
         lut[self._INDEX_OFFSET:self._INDEX_OFFSET + p.n_planes] = self.disparity_levels
         self._disp_lut = lut
-        noise = np.clip(p.plane_noise_std * _NORMAL_TABLE_F64,
-                        -p.plane_noise_clip, p.plane_noise_clip)
-        self._noise_lut = noise.astype(np.float32)      # plane steps
-        self._base_thr = int(_probability_threshold(p.dropout_prob))
-        self._glossy_thr = int(_probability_threshold(p.glossy_dropout_prob))
-        contrast = np.arange(_BYTE_LEVELS, dtype=np.float64)
-        p_tex = p.dropout_prob + p.lowtex_dropout_prob * np.clip(
-            1.0 - contrast / p.texture_contrast_ref, 0.0, 1.0)
-        self._tex_lut = _probability_threshold(np.minimum(p_tex, 1.0))
+        self._noise_lut = np.clip(p.plane_noise_std * _NORMAL_TABLE_F64, -p.plane_noise_clip,
+                                  p.plane_noise_clip).astype(np.float32)        # plane steps
+        # glossy pixels: sub-plane noise plus a bias toward the camera of glossy_bias_m with
+        # spread glossy_bias_std_m, drawn from the same byte as one normal (plane steps)
+        plane_noise_var = float(np.mean(self._noise_lut.astype(np.float64) ** 2))
+        glossy_std = math.sqrt(plane_noise_var + (p.glossy_bias_std_m / step) ** 2)
+        self._glossy_noise_lut = (glossy_std * _NORMAL_TABLE_F64
+                                  - p.glossy_bias_m / step).astype(np.float32)
+        texture = np.arange(_BYTE_LEVELS, dtype=np.float64)
+        p_tex = p.lowtex_dropout_prob * np.clip(1.0 - texture / p.texture_ref, 0.0, 1.0)
+        p_matte = 1.0 - (1.0 - p.dropout_prob) * (1.0 - p_tex)
+        self._tex_lut = _probability_threshold(p_matte)
+        self._base_thr = int(self._tex_lut[-1])
+        # on glossy pixels, threshold t -> t (1 - p_g) + 256 p_g: P = 1 - (1 - P_t)(1 - p_g)
+        self._glossy_thr_gain = 1.0 - p.glossy_dropout_prob
+        self._glossy_thr_offset = _BYTE_LEVELS * p.glossy_dropout_prob
+        self._scale = 1.0 / step
+        self._offset = self._INDEX_OFFSET - p.z_min_m / step
 
     # -- message fields ----------------------------------------------------------------------
     @property
@@ -860,59 +880,82 @@ class StereoDisparityModel:
         np.divide(np.float32(self._ft), d, out=out, where=d > 0.0)
         return out
 
-    def local_contrast(self, bgr: np.ndarray) -> np.ndarray:
-        """Local grey-level std (uint8 (H, W), grey levels) over ``texture_window_px`` windows,
-        computed at half resolution."""
-        gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY)
-        h, w = gray.shape
-        small = cv2.resize(gray, (w // 2, h // 2), interpolation=cv2.INTER_AREA).astype(np.float32)
-        win = max(1, self.params.texture_window_px // 2)
-        mean = cv2.blur(small, (win, win))
-        sq = cv2.blur(small * small, (win, win))
-        var = sq - mean * mean
-        np.maximum(var, 0.0, out=var)
-        std = cv2.sqrt(var)
-        std8 = cv2.convertScaleAbs(std)
-        return cv2.resize(std8, (w, h), interpolation=cv2.INTER_NEAREST)
+    def _texture_half(self, bgr: np.ndarray) -> np.ndarray:
+        """Horizontal texture on a half-resolution grid (scratch uint8 array)."""
+        sc = self._scratch
+        img = np.asarray(bgr, dtype=np.uint8)
+        h, w = img.shape[:2]
+        half = (max(1, -(-h // 2)), max(1, -(-w // 2)))
+        gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY, dst=sc.get("gray", (h, w), np.uint8))
+        small = cv2.resize(gray, (half[1], half[0]), dst=sc.get("gray2", half, np.uint8),
+                           interpolation=cv2.INTER_AREA)
+        grad = cv2.Sobel(small, cv2.CV_16S, 1, 0, dst=sc.get("grad2", half, np.int16), ksize=3)
+        # 3x3 Sobel = 8 x the difference per half-res pixel = 16 x per full-res pixel
+        mag = cv2.convertScaleAbs(grad, dst=sc.get("mag2", half, np.uint8),
+                                  alpha=_SOBEL3_GAIN_INV / _HALF)
+        win = max(1, int(round(self.params.texture_window_px / _HALF)))
+        return cv2.blur(mag, (win, win), dst=sc.get("tex2", half, np.uint8))
+
+    def texture(self, bgr: np.ndarray) -> np.ndarray:
+        """Horizontal texture (uint8 (H, W), grey levels per px, saturating) of the left image:
+        mean |dI/du| over ``texture_window_px`` windows, the quantity a block matcher's texture
+        threshold tests (3x3 Sobel, estimated on a half-resolution grid)."""
+        h, w = bgr.shape[:2]
+        return cv2.resize(self._texture_half(bgr), (w, h), interpolation=cv2.INTER_NEAREST)
 
     def apply(self, z_m: np.ndarray, bgr: Optional[np.ndarray] = None,
               glossy_mask: Optional[np.ndarray] = None) -> np.ndarray:
-        """Disparity image (float32 (H, W), px; 0.0 = invalid) of the perfect depth ``z_m``
-        (m), the left colour image ``bgr`` (uint8, optional: no texture dropout without it) and
-        ``glossy_mask`` (bool, optional)."""
+        """Disparity image (new float32 (H, W) array, px; 0.0 = invalid) of the perfect depth
+        ``z_m`` (m; non-finite or <= 0 = nothing seen), the left colour image ``bgr`` (uint8
+        (H, W, 3), optional: no texture dropout without it) and ``glossy_mask`` (bool (H, W),
+        optional)."""
         p = self.params
         rng = self._rng
-        z = np.asarray(z_m, dtype=np.float32)
+        sc = self._scratch
+        z = np.ascontiguousarray(z_m, dtype=np.float32)
         if z.ndim != 2:
             raise ValueError(f"StereoDisparityModel.apply: z_m must be (H, W), got {z.shape}")
-        h, w = z.shape
-        step = p.plane_step_m
-        u = _random_bytes(rng, (2, h, w))
-        noise = cv2.LUT(u[0], self._noise_lut)                       # plane steps
+        shape = z.shape
+        gm = None
         if glossy_mask is not None:
-            gm = np.asarray(glossy_mask, dtype=bool)
-            if gm.shape != (h, w):
-                raise ValueError(f"StereoDisparityModel.apply: glossy_mask shape {gm.shape} != {(h, w)}")
-            idx = np.flatnonzero(gm)
-            if idx.size:
-                bias = p.glossy_bias_m + p.glossy_bias_std_m * rng.standard_normal(idx.size)
-                noise.reshape(-1)[idx] -= (bias / step).astype(np.float32)
+            gm = np.ascontiguousarray(glossy_mask, dtype=bool).view(np.uint8)
+            if gm.shape != shape:
+                raise ValueError(f"StereoDisparityModel.apply: glossy_mask shape {gm.shape} != {shape}")
+        if bgr is not None and bgr.shape[:2] != shape:
+            raise ValueError(f"StereoDisparityModel.apply: bgr shape {bgr.shape} != {shape}")
+        u = _random_bytes(rng, (2,) + shape)         # depth noise, dropout
+        noise = cv2.LUT(u[0], self._noise_lut, dst=sc.get("noise", shape, np.float32))
+        if gm is not None:
+            glossy = cv2.LUT(u[0], self._glossy_noise_lut, dst=sc.get("gnoise", shape, np.float32))
+            cv2.copyTo(glossy, gm, noise)
         # plane index + offset, rounded and saturated to a byte in one pass
-        index = cv2.addWeighted(z, 1.0 / step, noise, 1.0,
-                                self._INDEX_OFFSET - p.z_min_m / step, dtype=cv2.CV_8U)
-        keep = cv2.inRange(z, float(p.z_min_m), float(p.z_max_m))
-        if bgr is not None:
-            thr = cv2.LUT(self.local_contrast(bgr), self._tex_lut)
-            drop = cv2.compare(u[1], thr, cv2.CMP_LT)
+        index = cv2.addWeighted(z, self._scale, noise, 1.0, self._offset,
+                                dst=sc.get("index", shape, np.uint8), dtype=cv2.CV_8U)
+        keep = cv2.compare(z, float(p.z_min_m), cv2.CMP_GE, dst=sc.get("keep", shape, np.uint8))
+        t8 = cv2.compare(z, float(p.z_max_m), cv2.CMP_LE, dst=sc.get("t8", shape, np.uint8))
+        cv2.bitwise_and(keep, t8, dst=keep)
+        if bgr is None and gm is None:
+            drop = cv2.compare(u[1], self._base_thr, cv2.CMP_LT, dst=t8)
         else:
-            drop = cv2.compare(u[1], self._base_thr, cv2.CMP_LT)
-        if glossy_mask is not None and self._glossy_thr > 0:
-            extra = _random_bytes(rng, (h, w))
-            gdrop = cv2.compare(extra, self._glossy_thr, cv2.CMP_LT)
-            gdrop[~gm] = 0
-            drop = cv2.bitwise_or(drop, gdrop)
-        keep = cv2.bitwise_and(keep, cv2.bitwise_not(drop))
-        index = cv2.bitwise_and(index, keep)
+            thr = t8
+            if bgr is not None:
+                tex = self._texture_half(bgr)
+                thr_half = cv2.LUT(tex, self._tex_lut, dst=sc.get("thr2", tex.shape, np.uint8))
+                if thr_half.shape[0] * 2 == shape[0] and thr_half.shape[1] * 2 == shape[1]:
+                    cv2.pyrUp(thr_half, dst=thr)           # fastest exact 2x up-sampling
+                else:
+                    cv2.resize(thr_half, (shape[1], shape[0]), dst=thr,
+                               interpolation=cv2.INTER_NEAREST)
+            else:
+                thr.fill(self._base_thr)
+            if gm is not None:
+                thr_g = cv2.addWeighted(thr, self._glossy_thr_gain, thr, 0.0, self._glossy_thr_offset,
+                                        dst=sc.get("thr_g", shape, np.uint8), dtype=cv2.CV_8U)
+                cv2.copyTo(thr_g, gm, thr)
+            drop = cv2.compare(u[1], thr, cv2.CMP_LT, dst=t8)
+        cv2.bitwise_not(drop, dst=drop)
+        cv2.bitwise_and(keep, drop, dst=keep)
+        cv2.bitwise_and(index, keep, dst=index)
         return cv2.LUT(index, self._disp_lut)
 
 

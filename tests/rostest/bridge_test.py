@@ -1,0 +1,180 @@
+#!/usr/bin/env python3
+"""rostest against a running pybullet bridge (tests/bridge.test): sim time, every topic at its
+rate, trajectory execution to 1 mrad, refusals of malformed commands, tf of the arm."""
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray
+from stereo_msgs.msg import DisparityImage
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hybrid_vs import conversions as conv
+from hybrid_vs.config import load_config
+from hybrid_vs.kinematics import load_ur_model
+
+NAMES = list(load_ur_model().joint_names)
+HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
+SIM = load_config("sim")
+WALL_TIMEOUT_S = 60.0
+
+RATES = {  # topic: (type, expected Hz in sim time)
+    "/joint_states": (JointState, SIM["joint_state_rate"]),
+    "/sim/target_truth": (PoseStamped, SIM["truth_rate"]),
+    "/stereo/left/image_rect_color": (Image, SIM["stereo"]["rate"]),
+    "/stereo/left/camera_info": (CameraInfo, SIM["stereo"]["rate"]),
+    "/stereo/disparity": (DisparityImage, SIM["stereo"]["rate"]),
+}
+for i in range(1, 5):
+    RATES[f"/kinect{i}/sd/image_color_rect"] = (Image, SIM["kinect"]["rate"])
+    RATES[f"/kinect{i}/sd/image_depth_rect"] = (Image, SIM["kinect"]["rate"])
+    RATES[f"/kinect{i}/sd/camera_info"] = (CameraInfo, SIM["kinect"]["rate"])
+
+
+def wait_for(predicate, wall_timeout_s=WALL_TIMEOUT_S, what="condition"):
+    deadline = time.monotonic() + wall_timeout_s
+    while time.monotonic() < deadline and not rospy.is_shutdown():
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"timed out after {wall_timeout_s} s waiting for {what}")
+
+
+class BridgeTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("bridge_test")
+        cls.lock = threading.Lock()
+        cls.joint_state = None
+        cls.stamps = {topic: [] for topic in RATES}
+        cls.last = {}
+        cls.diagnostics = None
+        for topic, (kind, _) in RATES.items():
+            rospy.Subscriber(topic, kind, cls._on_msg, callback_args=topic, queue_size=5)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls._on_diag, queue_size=5)
+        cls.traj_pub = rospy.Publisher("/scaled_pos_joint_traj_controller/command", JointTrajectory, queue_size=5)
+        cls.vel_pub = rospy.Publisher("/joint_group_vel_controller/command", Float64MultiArray, queue_size=5)
+        cls.tf_buffer = tf2_ros.Buffer()
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
+        wait_for(lambda: cls.joint_state is not None, what="/joint_states")
+
+    @classmethod
+    def _on_msg(cls, msg, topic):
+        with cls.lock:
+            stamp = msg.header.stamp.to_sec()
+            cls.stamps[topic].append(stamp)
+            cls.last[topic] = msg
+            if topic == "/joint_states":
+                cls.joint_state = msg
+
+    @classmethod
+    def _on_diag(cls, msg):
+        for status in msg.status:
+            if "simulation" in status.name:
+                cls.diagnostics = {kv.key: kv.value for kv in status.values}
+
+    def q_now(self):
+        with self.lock:
+            msg = self.joint_state
+        order = [msg.name.index(n) for n in NAMES]
+        return np.array(msg.position)[order]
+
+    def sim_sleep(self, seconds):
+        end = rospy.get_time() + seconds
+        wait_for(lambda: rospy.get_time() >= end, what=f"{seconds} s of sim time")
+
+    def send(self, names, points):
+        msg = JointTrajectory(joint_names=names)
+        for positions, t, velocities in points:
+            msg.points.append(JointTrajectoryPoint(positions=list(positions), velocities=list(velocities or []),
+                                                   time_from_start=conv.duration(t)))
+        self.traj_pub.publish(msg)
+
+    def test_01_sim_time_and_every_topic_at_its_rate(self):
+        self.assertTrue(rospy.get_param("/use_sim_time"))
+        clock = rospy.wait_for_message("/clock", Clock, timeout=WALL_TIMEOUT_S)
+        self.assertGreater(clock.clock.to_sec(), 0.0)
+        with self.lock:
+            for topic in self.stamps:
+                self.stamps[topic] = []
+        self.sim_sleep(4.0)
+        with self.lock:
+            stamps = {t: list(s) for t, s in self.stamps.items()}
+        for topic, (_, hz) in RATES.items():
+            s = np.array(stamps[topic])
+            self.assertGreater(len(s), 3, f"{topic}: only {len(s)} messages in 4 s of sim time")
+            rate = (len(s) - 1) / (s[-1] - s[0])
+            self.assertAlmostEqual(rate, hz, delta=0.08 * hz, msg=f"{topic}: {rate:.2f} Hz, expected {hz}")
+        depth = conv.image_from_msg(self.last["/kinect1/sd/image_depth_rect"], ["16UC1"])
+        self.assertEqual(depth.shape, (424, 512))
+        self.assertGreater(np.count_nonzero(depth), 0.2 * depth.size)
+        color = conv.image_from_msg(self.last["/stereo/left/image_rect_color"], ["bgr8"])
+        self.assertEqual(color.shape, (480, 720, 3))
+        disparity = self.last["/stereo/disparity"]
+        self.assertGreater(disparity.max_disparity, disparity.min_disparity)
+
+    def test_02_tf_gives_the_arm_and_sensor_frames(self):
+        for frame in ["tip", "tool0", "base", "stereo_optical_frame"] + [f"kinect{i}_rgb_optical_frame" for i in range(1, 5)]:
+            self.tf_buffer.lookup_transform("world", frame, rospy.Time(0), rospy.Duration(WALL_TIMEOUT_S))
+
+    def test_03_executes_a_trajectory_to_within_1_mrad(self):
+        start = self.q_now()
+        goal = start + np.array([0.10, -0.06, 0.08, 0.10, -0.10, 0.20])
+        mid = (start + goal) / 2
+        self.send(NAMES, [(mid, 1.5, [0.0] * 6), (goal, 3.0, [0.0] * 6)])
+        self.sim_sleep(4.0)
+        err = np.max(np.abs(self.q_now() - goal))
+        self.assertLess(err, 1e-3, f"joint error {err:.5f} rad after the trajectory")
+
+    def test_04_stays_put_under_malformed_commands(self):
+        self.sim_sleep(0.5)
+        before = self.q_now()
+        refused_before = int(self.diagnostics["refused_trajectory_commands"]) if self.diagnostics else 0
+        beyond = before.copy()
+        beyond[2] = 3.5
+        bad = [
+            (NAMES[:5], [(before[:5], 2.0, None)]),                           # missing joint
+            (NAMES[:5] + ["bogus"], [(before, 2.0, None)]),                  # unknown joint
+            (NAMES, [(before[:4], 2.0, None)]),                              # wrong length
+            (NAMES, [([np.nan] + before[1:].tolist(), 2.0, None)]),          # NaN
+            (NAMES, [(beyond, 20.0, None)]),                                 # beyond a joint limit
+            (NAMES, [(before + 1.5, 0.2, None)]),                            # far too fast
+            (NAMES, [(before, 2.0, None), (before, 1.0, None)]),             # time goes back
+            (NAMES, [(before, 1.0, [0.0] * 6), (before, 2.0, None)]),        # velocities for some points
+        ]
+        for names, points in bad:
+            self.send(names, points)
+            self.sim_sleep(0.1)
+        self.vel_pub.publish(Float64MultiArray(data=[0.1] * 5))
+        self.vel_pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, float("nan")]))
+        self.sim_sleep(1.5)
+        moved = np.max(np.abs(self.q_now() - before))
+        self.assertLess(moved, 1e-6, f"the arm moved {moved} rad under malformed commands")
+        wait_for(lambda: self.diagnostics is not None
+                 and int(self.diagnostics["refused_trajectory_commands"]) >= refused_before + len(bad),
+                 what="the refusals to show in /diagnostics")
+        self.assertGreaterEqual(int(self.diagnostics["refused_velocity_commands"]), 2)
+
+    def test_05_velocity_command_moves_and_times_out(self):
+        before = self.q_now()
+        for _ in range(10):
+            self.vel_pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, 0.2]))
+            self.sim_sleep(0.05)
+        self.sim_sleep(0.5)  # no more commands: the arm stops after 0.1 s
+        moved = self.q_now()[5] - before[5]
+        self.assertGreater(moved, 0.02)
+        with self.lock:
+            velocity = np.array(self.joint_state.velocity)
+        self.assertLess(np.max(np.abs(velocity)), 1e-6)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hybrid_vs", "bridge_test", BridgeTest)
