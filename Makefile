@@ -61,7 +61,7 @@ workspace: venv
 	@echo "workspace: built in $(WS) (log: $(WS)/catkin_make.log)"
 
 demo: setup
-	. ./env.sh && python -m hybrid_vs.demo
+	. ./env.sh && roslaunch hybrid_vs demo.launch
 
 unit-tests: setup
 	. ./env.sh && python -m pytest -q tests/unit

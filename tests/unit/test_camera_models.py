@@ -263,9 +263,14 @@ def test_kinect_lateral_noise_moves_edges():
             cols.append(np.argmax(far_side, axis=1))        # first far pixel per row
         return np.std(np.array(cols, float), axis=0).mean()
 
-    jitter = edge_column_std(kinect(3, systematic_enabled=False))
-    still = edge_column_std(kinect(3, systematic_enabled=False, lateral_sigma_px=0.0))
-    assert jitter > 2.0 * still and jitter > 0.8
+    # without edge dropout the edge position itself is seen: std ~ lateral_sigma_px (1.6 px)
+    jitter = edge_column_std(kinect(3, systematic_enabled=False, edge_dropout_prob=0.0))
+    assert abs(jitter - 1.6) < 0.3 * 1.6
+    still = edge_column_std(kinect(3, systematic_enabled=False, edge_dropout_prob=0.0,
+                                   lateral_sigma_px=0.0))
+    assert still < 0.2
+    with_dropout = edge_column_std(kinect(3, systematic_enabled=False))
+    assert with_dropout > 1.0
 
 
 def test_kinect_small_object_is_rounded():

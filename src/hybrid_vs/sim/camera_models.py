@@ -89,8 +89,6 @@ def _random_bytes(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarra
     return words.view(np.uint8)[:count].reshape(shape)
 
 
-
-
 def _probability_threshold(prob: float | np.ndarray) -> np.ndarray:
     """uint8 threshold t with P(byte < t) = prob (rounded to 1/256, at most 255/256)."""
     t = np.rint(np.asarray(prob, dtype=np.float64) * _BYTE_LEVELS)
@@ -345,7 +343,7 @@ class KinectNoiseParams:
     edge_dropout_prob: float = 0.9           # probability an edge pixel reads 0
     # -- dark surfaces (intensity of the colour image, 0..1 of full scale)
     dark_intensity: float = 0.15             # below this, depth may drop out
-    dark_dropout_prob: float = 0.9           # dropout probability at intensity 0 (linear to 0 at dark_intensity)
+    dark_dropout_prob: float = 0.9           # dropout probability at intensity 0, linear to 0 at dark_intensity
     # -- glossy surfaces (pixels of the given mask)
     glossy_dropout_prob: float = 0.5         # reads 0
     glossy_outlier_prob: float = 0.15        # reads a wrong, longer depth (multipath)
@@ -433,10 +431,13 @@ class KinectDepthModel:
     per thread.
     """
 
-    def __init__(self, intr: PinholeIntrinsics, params: Optional[KinectNoiseParams] = None,
-                 rng: Optional[np.random.Generator] = None) -> None:
-        if rng is None:
-            raise ValueError("KinectDepthModel: pass a numpy.random.Generator as rng")
+    def __init__(self, intr: PinholeIntrinsics, params: Optional[KinectNoiseParams],
+                 rng: np.random.Generator) -> None:
+        """``params`` None means the defaults; ``rng`` supplies the systematic distortion (drawn
+        here) and all per-frame noise."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"KinectDepthModel: rng must be a numpy.random.Generator, "
+                            f"got {type(rng).__name__}")
         self.intr = intr
         self.params = params if params is not None else KinectNoiseParams()
         self._rng = rng
@@ -510,7 +511,7 @@ class KinectDepthModel:
         r2 = rx * rx + ry * ry + 1.0
         # 3x3 Sobel = 8 x the per-cell derivative; a = fx dz/du_full = fx/step dz/dcell
         return (rx.astype(np.float32), ry.astype(np.float32), r2.astype(np.float32),
-                intr.fx / (8.0 * step_u), intr.fy / (8.0 * step_v))
+                intr.fx * _SOBEL3_GAIN_INV / step_u, intr.fy * _SOBEL3_GAIN_INV / step_v)
 
     # -- exposed systematic distortion --------------------------------------------------------
     @property
@@ -778,8 +779,9 @@ class StereoParams:
         name = type(self).__name__
         _check_pos(self, "f_px", "baseline_m", "z_min_m", "z_max_m")
         _check(self.z_min_m < self.z_max_m, name, "z_max_m", self.z_max_m, "> z_min_m")
-        _check(2 <= self.n_planes <= _BYTE_LEVELS - 3, name, "n_planes", self.n_planes,
-               f"in [2, {_BYTE_LEVELS - 3}]")
+        # plane indices are bytes; 0 and n_planes + 1 stand for "out of range"
+        _check(2 <= self.n_planes <= _BYTE_LEVELS - 2, name, "n_planes", self.n_planes,
+               f"in [2, {_BYTE_LEVELS - 2}]")
         _check_nonneg(self, "plane_noise_std", "plane_noise_clip", "glossy_bias_m",
                       "glossy_bias_std_m")
         _check_pos(self, "texture_ref")
@@ -811,10 +813,11 @@ class StereoDisparityModel:
     # byte index offset: 0 means "below the nearest plane", 1..n_planes the planes
     _INDEX_OFFSET = 1
 
-    def __init__(self, params: Optional[StereoParams] = None,
-                 rng: Optional[np.random.Generator] = None) -> None:
-        if rng is None:
-            raise ValueError("StereoDisparityModel: pass a numpy.random.Generator as rng")
+    def __init__(self, params: Optional[StereoParams], rng: np.random.Generator) -> None:
+        """``params`` None means the defaults; ``rng`` supplies all per-frame noise."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"StereoDisparityModel: rng must be a numpy.random.Generator, "
+                            f"got {type(rng).__name__}")
         self.params = params if params is not None else StereoParams()
         self._rng = rng
         self._scratch = _Scratch()

@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""hybrid_vs benchmarks: prints one JSON object of figures (and writes it with --json FILE).
+
+    python bench/run.py --json bench/results.json [--quick]
+
+Figures (medians over repeats; machines are noisy, so compare ratios within one run):
+- ik_solve_rate, ik_solve_ms_median: IK on random reachable poses (random seeds).
+- sim_rtf: simulated / wall seconds of the full simulator (four Kinects at 5 Hz, the stereo
+  sensor at 10 Hz, rendered by the configured workers), without ROS.
+- render_ms_median: per camera kind, wall time a worker spends on one frame.
+- kinect_tracker_ms_median, stereo_tracker_ms_median, planner_segment_ms_median: null until the
+  trackers and the replanner exist.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.kinematics import IKSolver, ik_benchmark
+from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.urdf_chain import UrdfModel
+
+
+def bench_ik(n: int, seed: int) -> dict:
+    solver = IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+    out = ik_benchmark(solver, n, np.random.default_rng(seed))
+    out["ik_poses"] = out.pop("n")
+    return out
+
+
+def bench_sim(scenario: str, sim_seconds: float, workers: int | None) -> dict:
+    started = time.perf_counter()
+    sim = Simulation(scenario, tcp_speed_limit=0.25, render_workers=workers)
+    startup_s = time.perf_counter() - started
+    render = {"kinect": [], "stereo": []}
+    frames = 0
+    try:
+        t0 = time.perf_counter()
+        while sim.time < sim_seconds:
+            out = sim.step()
+            for frame in out.frames:
+                frames += 1
+                render["stereo" if frame.camera == "stereo" else "kinect"].append(frame.render_s)
+        wall = time.perf_counter() - t0
+    finally:
+        sim.close()
+    return {
+        "sim_rtf": sim.time / wall,
+        "sim_seconds": sim.time,
+        "sim_wall_seconds": wall,
+        "sim_startup_seconds": startup_s,
+        "sim_frames": frames,
+        "render_ms_median": {k: 1000.0 * float(np.median(v)) if v else None for k, v in render.items()},
+        "render_workers": sim.sim_cfg["render_workers"] if workers is None else workers,
+        "sim_scenario": scenario,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", help="also write the figures to this file")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    parser.add_argument("--scenario", default="idle", help="scenario for sim_rtf (default: %(default)s)")
+    parser.add_argument("--workers", type=int, default=None, help="render workers (default: config/sim.yaml)")
+    args = parser.parse_args(argv)
+
+    figures: dict = {"machine": platform.node(), "python": platform.python_version()}
+    figures.update(bench_ik(1000 if args.quick else 10000, seed=0))
+    figures.update(bench_sim(args.scenario, 3.0 if args.quick else 20.0, args.workers))
+    figures.update({"kinect_tracker_ms_median": None, "stereo_tracker_ms_median": None,
+                    "planner_segment_ms_median": None})
+    text = json.dumps(figures, indent=2, sort_keys=True)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(text + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

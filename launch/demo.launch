@@ -1,0 +1,15 @@
+<?xml version="1.0"?>
+<!-- make demo: the simulated workcell, headless, watched by demo_monitor, which prints what ran
+     and ends the launch. -->
+<launch>
+  <arg name="scenario" default="idle" doc="scenario to run (see workcell.launch)"/>
+  <arg name="duration" default="20.0" doc="sim seconds to watch"/>
+  <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as possible)"/>
+  <include file="$(find hybrid_vs)/launch/workcell.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+  </include>
+  <node name="demo_monitor" pkg="hybrid_vs" type="demo_monitor" output="screen" required="true">
+    <param name="duration" value="$(arg duration)"/>
+  </node>
+</launch>
