@@ -7,12 +7,18 @@ catkin_python_setup()
 
 catkin_package()
 
-# Every node in scripts/ is a Python executable.
-file(GLOB HYBRID_VS_NODES RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/scripts/*)
-catkin_install_python(PROGRAMS ${HYBRID_VS_NODES}
+# Every Python executable in scripts/ (tests/unit/test_package.py checks the list is complete).
+catkin_install_python(PROGRAMS
+  scripts/calibration_publisher
+  scripts/demo_monitor
+  scripts/pybullet_bridge
+  scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-install(DIRECTORY launch config urdf rviz
+install(PROGRAMS scripts/env_loader.sh
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+install(DIRECTORY config launch rviz urdf
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)

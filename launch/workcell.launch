@@ -25,8 +25,8 @@
   <param name="/use_sim_time" value="$(arg sim)"/>
 
   <!-- The paper's two workstations. A machine declared default="true" takes the nodes after it. -->
-  <machine name="etoh" address="$(arg etoh_machine)" env-loader="$(find hybrid_vs)/launch/env_loader.sh"/>
-  <machine name="control" address="$(arg control_machine)" env-loader="$(find hybrid_vs)/launch/env_loader.sh" default="true"/>
+  <machine name="etoh" address="$(arg etoh_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh"/>
+  <machine name="control" address="$(arg control_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh" default="true"/>
 
   <include file="$(find hybrid_vs)/launch/control.launch">
     <arg name="scenario" value="$(arg scenario)"/>
