@@ -1,0 +1,100 @@
+"""Message conversions: round trips and refusals of malformed messages."""
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped, Pose
+from sensor_msgs.msg import Image
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hybrid_vs import conversions as conv
+from hybrid_vs.kinematics import load_ur_model
+from hybrid_vs.transforms import make_transform, rpy_to_matrix
+
+NAMES = list(load_ur_model().joint_names)
+
+
+@pytest.mark.parametrize("encoding, array", [
+    ("bgr8", np.random.default_rng(0).integers(0, 255, (4, 5, 3), dtype=np.uint8)),
+    ("16UC1", np.random.default_rng(1).integers(0, 65535, (4, 5), dtype=np.uint16)),
+    ("32FC1", np.random.default_rng(2).random((4, 5), dtype=np.float32)),
+])
+def test_image_round_trip(encoding, array):
+    msg = conv.image_msg(array, encoding, 1.5, "cam")
+    assert msg.header.stamp.to_sec() == pytest.approx(1.5) and msg.header.frame_id == "cam"
+    np.testing.assert_array_equal(conv.image_from_msg(msg), array)
+
+
+def test_image_with_padded_rows():
+    array = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    msg = Image(height=3, width=4, encoding="mono8", step=6, data=bytes(np.pad(array, ((0, 0), (0, 2))).tobytes()))
+    np.testing.assert_array_equal(conv.image_from_msg(msg), array)
+
+
+@pytest.mark.parametrize("msg, match", [
+    (Image(height=2, width=2, encoding="yuv422", step=4, data=b"\0" * 8), "not supported"),
+    (Image(height=2, width=2, encoding="16UC1", step=4, data=b"\0" * 6), "bytes"),
+    (Image(height=0, width=2, encoding="mono8", step=2, data=b""), "empty"),
+])
+def test_malformed_images_are_refused(msg, match):
+    with pytest.raises(conv.MessageError, match=match):
+        conv.image_from_msg(msg)
+
+
+def test_wrong_encoding_is_refused():
+    msg = conv.image_msg(np.zeros((2, 2), np.uint16), "16UC1", 0.0, "cam")
+    with pytest.raises(conv.MessageError, match="expected"):
+        conv.image_from_msg(msg, ["bgr8"])
+
+
+def test_pose_round_trip():
+    world_T_x = make_transform(rpy_to_matrix((0.3, -0.2, 1.1)), (0.1, -0.2, 0.3))
+    back = conv.matrix_from_pose(conv.pose_stamped_msg(world_T_x, 2.0, "world").pose)
+    np.testing.assert_allclose(back, world_T_x, atol=1e-12)
+
+
+def test_non_finite_pose_and_point_are_refused():
+    pose = Pose()
+    pose.orientation.w = 1.0
+    pose.position.x = math.nan
+    with pytest.raises(conv.MessageError):
+        conv.matrix_from_pose(pose)
+    pose.position.x = 0.0
+    pose.orientation.w = 0.0
+    with pytest.raises(conv.MessageError):
+        conv.matrix_from_pose(pose)
+    point = conv.point_stamped_msg([0.0, math.inf, 0.0], 0.0, "world")
+    with pytest.raises(conv.MessageError, match="non-finite"):
+        conv.point_from_msg(point)
+    with pytest.raises(conv.MessageError, match="frame"):
+        conv.point_from_msg(PointStamped(), expect_frame="world")
+
+
+def test_trajectory_from_msg_reorders_and_keeps_the_start_stamp():
+    msg = JointTrajectory(joint_names=NAMES[::-1])
+    msg.header.stamp = conv.to_time(4.0)
+    msg.points.append(JointTrajectoryPoint(positions=list(range(6)), time_from_start=conv.duration(1.0)))
+    traj = conv.trajectory_from_msg(msg, NAMES)
+    np.testing.assert_allclose(traj.positions[0], list(range(6))[::-1])
+    assert traj.start_time == pytest.approx(4.0)
+
+
+def test_trajectory_without_points_is_refused():
+    with pytest.raises(conv.MessageError, match="no points"):
+        conv.trajectory_from_msg(JointTrajectory(joint_names=NAMES), NAMES)
+
+
+def test_transform_round_trip():
+    a_T_b = make_transform(rpy_to_matrix((0.1, 0.2, 0.3)), (1.0, 2.0, 3.0))
+    msg = conv.transform_stamped_msg(a_T_b, "a", "b", 0.0)
+    assert (msg.header.frame_id, msg.child_frame_id) == ("a", "b")
+    np.testing.assert_allclose(conv.matrix_from_transform(msg), a_T_b, atol=1e-12)
+
+
+def test_camera_info_intrinsics():
+    k = np.array([[365.0, 0, 255.5], [0, 365.0, 211.5], [0, 0, 1]])
+    info = conv.camera_info_msg(512, 424, k, 0.0, "kinect1_rgb_optical_frame")
+    assert conv.intrinsics_from_camera_info(info) == (512, 424, 365.0, 365.0, 255.5, 211.5)
+    info.K = [0.0] * 9
+    with pytest.raises(conv.MessageError):
+        conv.intrinsics_from_camera_info(info)
