@@ -1,7 +1,7 @@
 # hybrid_vs: `make demo` and `make test` take a fresh Debian 12 machine (as root) to ready and
 # then run. A second run reinstalls nothing: each step checks what is already there.
 SHELL := /bin/bash
-.SHELLFLAGS := -eu -o pipefail -c
+.SHELLFLAGS := -e -o pipefail -c
 .DEFAULT_GOAL := help
 
 ROOT := $(abspath .)

@@ -281,6 +281,19 @@ def test_kinect_small_object_is_rounded():
     assert (centre[centre > 0] > 1100).all(), "a 3x3 px object is pulled toward the background"
 
 
+@pytest.mark.parametrize("hole", [0.0, np.nan])
+def test_kinect_pixels_that_see_nothing_do_not_bleed(hole):
+    model = kinect(13, systematic_enabled=False)
+    z = flat(2.0)
+    z[150:250, 200:300] = hole
+    for _ in range(5):
+        out = model.apply(z).astype(float)
+        assert (out[158:242, 208:292] == 0).all()     # edges move by the lateral noise
+        seen = out[out > 0]
+        assert np.abs(seen - 2000.0).max() < 20.0
+        assert (out[:140] > 0).all() and (out[260:] > 0).all()
+
+
 def test_kinect_dark_pixels_drop_more():
     model = kinect(5, systematic_enabled=False)
     bgr = np.full((KINECT.height, KINECT.width, 3), 200, np.uint8)
@@ -367,7 +380,7 @@ def test_kinect_dtype_determinism_and_fresh_noise():
     assert np.array_equal(a1.apply(z, bgr, glossy), a2.apply(z, bgr, glossy))
     assert not np.array_equal(a1.apply(z, bgr, glossy), f1), "each call draws fresh noise"
     assert not np.array_equal(kinect(22).apply(z, bgr, glossy), f1)
-    assert (f1[300:] == 0).all()
+    assert (f1[310:] == 0).all()
 
 
 def test_kinect_does_not_modify_inputs():

@@ -654,42 +654,55 @@ class KinectDepthModel:
         f2 *= np.float32(p.edge_jump_rel)
         edge = cv2.compare(f1, f2, cv2.CMP_GT, dst=sc.get("edge0", shape, np.uint8))
 
-        # 2. lateral noise: near edges, depth and edges move by a smooth random displacement
-        if p.lateral_sigma_px > 0.0 and p.lateral_band_px > 0:
-            near = cv2.dilate(edge, self._near_kernel, dst=sc.get("near", shape, np.uint8))
-            if cv2.countNonZero(near) > 0:
-                cell = p.lateral_correlation_px
-                nodes = cv2.LUT(_random_bytes(rng, self._lat_nodes.shape), _NORMAL_TABLE)
-                nodes *= np.float32(p.lateral_sigma_px * _BILINEAR_STD_GAIN)
-                nodes += self._lat_nodes
-                big_shape = (nodes.shape[0] * cell, nodes.shape[1] * cell, 2)
-                big = cv2.resize(nodes, (big_shape[1], big_shape[0]),
-                                 dst=sc.get("lat_map", big_shape, np.float32),
-                                 interpolation=cv2.INTER_LINEAR)
-                maps = big[cell:cell + h, cell:cell + w]
-                # move the edge mask along with the depth, as the sign of z (one remap)
-                cv2.copyTo(np.negative(z, out=f2), edge, z)
-                cv2.remap(z, maps, None, cv2.INTER_NEAREST, dst=f1, borderMode=cv2.BORDER_REPLICATE)
-                cv2.copyTo(f1, near, z)
-                edge = cv2.compare(z, 0.0, cv2.CMP_LT, dst=sc.get("edge1", shape, np.uint8))
-                np.abs(z, out=z)
+        # 2. lateral noise: near edges, depth and edges move by a smooth random displacement.
+        #    Steps 2 and 3 only change pixels near edges: they work on the bounding box of those.
+        near = cv2.dilate(edge, self._near_kernel, dst=sc.get("near", shape, np.uint8))
+        x0, y0, bw, bh = cv2.boundingRect(near)
+        x1, y1 = x0 + bw, y0 + bh
+        if p.lateral_sigma_px > 0.0 and p.lateral_band_px > 0 and bw > 0:
+            cell = p.lateral_correlation_px
+            nodes = cv2.LUT(_random_bytes(rng, self._lat_nodes.shape), _NORMAL_TABLE)
+            nodes *= np.float32(p.lateral_sigma_px * _BILINEAR_STD_GAIN)
+            nodes += self._lat_nodes
+            # up-sample only the nodes around the box (node j sits at x = (j + 0.5) cell - 0.5 - cell)
+            jx0, jy0 = x0 // cell, y0 // cell
+            jx1, jy1 = (x1 - 1) // cell + 3, (y1 - 1) // cell + 3
+            big_shape = ((jy1 - jy0) * cell, (jx1 - jx0) * cell, 2)
+            big = cv2.resize(nodes[jy0:jy1, jx0:jx1], (big_shape[1], big_shape[0]),
+                             dst=sc.get("lat_map", big_shape, np.float32),
+                             interpolation=cv2.INTER_LINEAR)
+            ox, oy = cell - jx0 * cell, cell - jy0 * cell
+            maps = big[y0 + oy:y1 + oy, x0 + ox:x1 + ox]
+            zb, eb, nb, f1b = z[y0:y1, x0:x1], edge[y0:y1, x0:x1], near[y0:y1, x0:x1], f1[y0:y1, x0:x1]
+            # move the edge mask along with the depth, as the sign of z (one remap)
+            cv2.copyTo(np.negative(zb, out=f2[y0:y1, x0:x1]), eb, zb)
+            cv2.remap(z, maps, None, cv2.INTER_NEAREST, dst=f1b, borderMode=cv2.BORDER_REPLICATE)
+            cv2.copyTo(f1b, nb, zb)
+            cv2.compare(zb, 0.0, cv2.CMP_LT, dst=eb)
+            np.abs(zb, out=zb)
+            if not all_valid:       # pixels that see nothing (z = 0) moved too
+                cv2.compare(zb, 0.0, cv2.CMP_GT, dst=valid[y0:y1, x0:x1])
         no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", shape, np.uint8))
         if p.edge_band_px > 0:
             edge = cv2.dilate(edge, self._edge_kernel, dst=sc.get("edge2", shape, np.uint8))
 
-        # 3. over-smoothing (normalised when some pixels see nothing)
-        zs = sc.get("zs", shape, np.float32)
+        # 3. over-smoothing (normalised when some pixels see nothing), in place in z: elsewhere
+        #    a Gaussian leaves smooth surfaces as they are (to ~curvature x sigma^2, << noise)
         k = p.smoothing_kernel_px
-        if p.smoothing_sigma_px > 0.0 and k > 1:
-            cv2.GaussianBlur(z, (k, k), p.smoothing_sigma_px, dst=zs, borderType=cv2.BORDER_REPLICATE)
+        if p.smoothing_sigma_px > 0.0 and k > 1 and bw > 0:
+            halo = k // 2
+            hx0, hy0, hx1, hy1 = max(0, x0 - halo), max(0, y0 - halo), min(w, x1 + halo), min(h, y1 + halo)
+            zh, f1h, f2h = z[hy0:hy1, hx0:hx1], f1[hy0:hy1, hx0:hx1], f2[hy0:hy1, hx0:hx1]
+            cv2.GaussianBlur(zh, (k, k), p.smoothing_sigma_px, dst=f1h, borderType=cv2.BORDER_REPLICATE)
             if not all_valid:
-                np.copyto(f2, valid)
-                f2 *= np.float32(1.0 / 255.0)
-                cv2.GaussianBlur(f2, (k, k), p.smoothing_sigma_px, dst=f1,
+                np.copyto(f2h, valid[hy0:hy1, hx0:hx1])
+                f2h *= np.float32(1.0 / 255.0)
+                wh = sc.get("f3", shape, np.float32)[hy0:hy1, hx0:hx1]
+                cv2.GaussianBlur(f2h, (k, k), p.smoothing_sigma_px, dst=wh,
                                  borderType=cv2.BORDER_REPLICATE)
-                np.divide(zs, f1, out=zs, where=f1 > 0.0)
-        else:
-            np.copyto(zs, z)
+                np.divide(f1h, wh, out=f1h, where=wh > 0.0)
+            np.copyto(z[y0:y1, x0:x1], f1[y0:y1, x0:x1])
+        zs = z
 
         # 4. axial noise sigma_z(z, theta) with the systematic distortion, in mm; rounding
         sig, grazing = self._sigma_mm(zs, True)
