@@ -97,6 +97,13 @@ def main() -> None:
     rng = np.random.default_rng(2)
     out["kinect_apply_512x424_ms"] = median_ms(lambda: kin.apply(z_k, bgr_k, glossy_k), args.repeats)
     out["kinect_apply_512x424_depth_only_ms"] = median_ms(lambda: kin.apply(z_k), args.repeats)
+    # the edge work (lateral noise, over-smoothing) covers the bounding box of the depth edges:
+    # the worst case has edges in all four corners
+    z_worst = z_k.copy()
+    for rows, cols in ((slice(2, 30), slice(2, 30)), (slice(-30, -2), slice(-30, -2))):
+        z_worst[rows, cols] = 1.0
+    out["kinect_apply_512x424_edges_full_frame_ms"] = median_ms(
+        lambda: kin.apply(z_worst, bgr_k, glossy_k), args.repeats)
     out["stereo_apply_720x480_ms"] = median_ms(lambda: ste.apply(z_s, bgr_s, glossy_s), args.repeats)
     out["stereo_apply_720x480_depth_only_ms"] = median_ms(lambda: ste.apply(z_s), args.repeats)
     out["color_noise_512x424_ms"] = median_ms(lambda: add_color_noise(bgr_k, 3.0, rng), args.repeats)

@@ -239,11 +239,13 @@ def test_kinect_incidence_angle_from_depth():
     assert np.abs(est - truth)[5:-5, 5:-5].max() < math.radians(1.0)
 
 
-def test_kinect_step_edge_loses_pixels_and_flies():
+@pytest.mark.parametrize("with_colour", [False, True])
+def test_kinect_step_edge_loses_pixels_and_flies(with_colour):
     model = kinect(2, systematic_enabled=False)
     z = flat(2.0)
     z[:, :256] = 1.0
-    frames = np.stack([model.apply(z) for _ in range(20)])
+    bgr = np.full(z.shape + (3,), 180, np.uint8) if with_colour else None
+    frames = np.stack([model.apply(z, bgr) for _ in range(20)])
     missing = (frames == 0).mean(axis=(0, 1))
     assert missing[254:258].min() > 0.6
     assert missing[:240].max() < 0.01 and missing[272:].max() < 0.01
@@ -466,6 +468,8 @@ def test_stereo_glossy_bias_closer():
     glossy, matte = z[:, :360], z[:, 360:]
     shift = matte[matte > 0].mean() - glossy[glossy > 0].mean()
     assert shift > 0.5 * m.params.glossy_bias_m
+    extra_dropout = (glossy == 0).mean() - (matte == 0).mean()
+    assert abs(extra_dropout - m.params.glossy_dropout_prob) < 0.05
 
 
 def test_stereo_determinism():
@@ -487,3 +491,7 @@ def test_add_color_noise():
     sat = add_color_noise(np.full((50, 50, 3), 254, np.uint8), 10.0, np.random.default_rng(1))
     assert sat.max() == 255 and (sat == 255).mean() > 0.3
     assert np.array_equal(add_color_noise(img, 0.0, np.random.default_rng(0)), img)
+    wide = add_color_noise(img, 60.0, np.random.default_rng(2)).astype(float)   # int16 noise path
+    assert abs(wide.std() - 60.0) < 4.0 and wide.min() == 0 and wide.max() == 255
+    grey = add_color_noise(img[..., 0], 4.0, np.random.default_rng(0))
+    assert grey.shape == img.shape[:2] and abs(grey.astype(float).std() - 4.0) < 0.2

@@ -62,6 +62,7 @@ _MIN_VALID_DEPTH_M = 1e-9
 _MAX_VALID_DEPTH_M = float(np.finfo(np.float32).max)
 _BYTE_LEVELS = 256  # resolution of the 8-bit uniform draws (probabilities in steps of 1/256)
 _MM_PER_M = 1000.0
+_INT8_MAX = 127
 _INT16_MAX = 32767
 _SOBEL3_GAIN_INV = 1.0 / 8.0  # a 3x3 Sobel derivative is 8x the per-pixel difference
 _HALF = 2.0                   # down-sampling factor of half-resolution grids
@@ -428,7 +429,8 @@ class KinectDepthModel:
 
     The systematic distortion is drawn from ``rng`` once, here; every :meth:`apply` draws fresh
     noise from the same ``rng``. An instance keeps work arrays between calls: use one instance
-    per thread.
+    per thread. The cost of :meth:`apply` grows with the bounding box of the depth edges (the
+    lateral jitter and the smoothing only work there).
     """
 
     def __init__(self, intr: PinholeIntrinsics, params: Optional[KinectNoiseParams],
@@ -468,6 +470,7 @@ class KinectDepthModel:
         self._distortion = (1.0 + s + k * rho2).astype(np.float32)
         self._mm_factor = (self._distortion * np.float32(_MM_PER_M)).astype(np.float32)
         self._distortion_coarse = self._to_angle_grid(self._distortion)
+        self._inv_mm_factor_coarse = (1.0 / self._to_angle_grid(self._mm_factor)).astype(np.float32)
 
         # lateral displacement field: node values of a pixel-coordinate map (exact under
         # bilinear up-sampling), cropped from a grid padded by one cell
@@ -482,6 +485,7 @@ class KinectDepthModel:
         self._dark_slope = (self._dark_offset / (p.dark_intensity * (_BYTE_LEVELS - 1))
                             if p.dark_intensity > 0.0 else 0.0)
         self._edge_thr = int(_probability_threshold(p.edge_dropout_prob))
+        self._edge_thr_offset = p.edge_dropout_prob * _BYTE_LEVELS
 
         def rect(radius: int) -> np.ndarray:
             return cv2.getStructuringElement(cv2.MORPH_RECT, (2 * radius + 1, 2 * radius + 1))
@@ -492,7 +496,6 @@ class KinectDepthModel:
         self._no_grazing_kernel = rect(p.edge_band_px + ds)
         self._min_mm = int(math.ceil(p.min_range_m * _MM_PER_M))
         self._max_mm = int(math.floor(p.max_range_m * _MM_PER_M))
-        self._zeros16 = np.zeros((h, w), dtype=np.uint16)
         self._all255 = np.full((h, w), 255, dtype=np.uint8)
 
     def _to_angle_grid(self, img: np.ndarray) -> np.ndarray:
@@ -563,9 +566,10 @@ class KinectDepthModel:
         return self._incidence(z, self._rays_full, work)
 
     def _sigma_mm(self, zs: np.ndarray, distorted: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Axial std (mm, with gain; times the systematic distortion factor if ``distorted``)
-        and grazing mask (uint8 0/255) at full resolution, computed on the coarse angle grid;
-        both are scratch arrays."""
+        """Axial std (mm, with gain) and grazing mask (uint8 0/255) at full resolution, computed
+        on the coarse angle grid; both are scratch arrays. ``distorted``: ``zs`` is the working
+        depth of :meth:`apply` (mm, times the distortion factor) and the std is scaled by the
+        distortion factor too; else ``zs`` is in m."""
         p = self.params
         sc = self._scratch
         w, h = self.intr.width, self.intr.height
@@ -575,7 +579,10 @@ class KinectDepthModel:
             z2 = cv2.resize(zs, self._angle_size, dst=sc.get("z2", shape2, np.float32),
                             interpolation=cv2.INTER_AREA)
         else:
-            z2 = zs
+            z2 = sc.get("z2", shape2, np.float32)
+            np.copyto(z2, zs)
+        if distorted:
+            z2 *= self._inv_mm_factor_coarse            # back to m
         work = [sc.get(f"w2_{i}", shape2, np.float32) for i in range(4)]
         theta = self._incidence(z2, self._rays_angle, work)
         grazing2 = cv2.compare(theta, float(p.max_incidence_rad), cv2.CMP_GT,
@@ -637,14 +644,17 @@ class KinectDepthModel:
         z = sc.get("z", shape, np.float32)
         # np.min/max propagate NaN, so this is False for any invalid pixel
         all_valid = bool(z_in.min() >= _MIN_VALID_DEPTH_M and z_in.max() <= _MAX_VALID_DEPTH_M)
+        # working depth z: mm, times the systematic distortion factor (smooth, so the edge test,
+        # the lateral jitter and the smoothing below are unaffected by it)
         if all_valid:
             valid = self._all255
-            np.copyto(z, z_in)
+            cv2.multiply(z_in, self._mm_factor, dst=z)
         else:
             valid = cv2.inRange(z_in, _MIN_VALID_DEPTH_M, _MAX_VALID_DEPTH_M,
                                 dst=sc.get("valid", shape, np.uint8))
             z.fill(0.0)
             cv2.copyTo(z_in, valid, z)
+            z *= self._mm_factor
 
         # 1. depth discontinuities: inverse depth is affine in (u, v) on any plane, so its
         #    Laplacian is ~0 on smooth surfaces (however steep) and ~ the jump at an edge
@@ -673,15 +683,16 @@ class KinectDepthModel:
                              interpolation=cv2.INTER_LINEAR)
             ox, oy = cell - jx0 * cell, cell - jy0 * cell
             maps = big[y0 + oy:y1 + oy, x0 + ox:x1 + ox]
-            zb, eb, nb, f1b = z[y0:y1, x0:x1], edge[y0:y1, x0:x1], near[y0:y1, x0:x1], f1[y0:y1, x0:x1]
+            box = (slice(y0, y1), slice(x0, x1))
+            zb, eb, nb, f1b = z[box], edge[box], near[box], f1[box]
             # move the edge mask along with the depth, as the sign of z (one remap)
-            cv2.copyTo(np.negative(zb, out=f2[y0:y1, x0:x1]), eb, zb)
+            cv2.copyTo(np.negative(zb, out=f2[box]), eb, zb)
             cv2.remap(z, maps, None, cv2.INTER_NEAREST, dst=f1b, borderMode=cv2.BORDER_REPLICATE)
             cv2.copyTo(f1b, nb, zb)
             cv2.compare(zb, 0.0, cv2.CMP_LT, dst=eb)
             np.abs(zb, out=zb)
             if not all_valid:       # pixels that see nothing (z = 0) moved too
-                cv2.compare(zb, 0.0, cv2.CMP_GT, dst=valid[y0:y1, x0:x1])
+                cv2.compare(zb, 0.0, cv2.CMP_GT, dst=valid[box])
         no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", shape, np.uint8))
         if p.edge_band_px > 0:
             edge = cv2.dilate(edge, self._edge_kernel, dst=sc.get("edge2", shape, np.uint8))
@@ -691,48 +702,47 @@ class KinectDepthModel:
         k = p.smoothing_kernel_px
         if p.smoothing_sigma_px > 0.0 and k > 1 and bw > 0:
             halo = k // 2
-            hx0, hy0, hx1, hy1 = max(0, x0 - halo), max(0, y0 - halo), min(w, x1 + halo), min(h, y1 + halo)
-            zh, f1h, f2h = z[hy0:hy1, hx0:hx1], f1[hy0:hy1, hx0:hx1], f2[hy0:hy1, hx0:hx1]
+            hbox = (slice(max(0, y0 - halo), min(h, y1 + halo)), slice(max(0, x0 - halo), min(w, x1 + halo)))
+            zh, f1h, f2h = z[hbox], f1[hbox], f2[hbox]
             cv2.GaussianBlur(zh, (k, k), p.smoothing_sigma_px, dst=f1h, borderType=cv2.BORDER_REPLICATE)
             if not all_valid:
-                np.copyto(f2h, valid[hy0:hy1, hx0:hx1])
+                np.copyto(f2h, valid[hbox])
                 f2h *= np.float32(1.0 / 255.0)
-                wh = sc.get("f3", shape, np.float32)[hy0:hy1, hx0:hx1]
+                wh = sc.get("f3", shape, np.float32)[hbox]
                 cv2.GaussianBlur(f2h, (k, k), p.smoothing_sigma_px, dst=wh,
                                  borderType=cv2.BORDER_REPLICATE)
                 np.divide(f1h, wh, out=f1h, where=wh > 0.0)
-            np.copyto(z[y0:y1, x0:x1], f1[y0:y1, x0:x1])
+            np.copyto(z[y0:y1, x0:x1], f1[y0:y1, x0:x1])    # the interior of the halo box
         zs = z
 
         # 4. axial noise sigma_z(z, theta) with the systematic distortion, in mm; rounding
         sig, grazing = self._sigma_mm(zs, True)
-        dark = bgr is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0
-        raw = _random_bytes(rng, (3 if dark else 2, h, w))   # normal, edge dropout, dark dropout
+        raw = _random_bytes(rng, (2, h, w))            # normal; dropout (edges and dark)
         sig *= cv2.LUT(raw[0], _NORMAL_TABLE, dst=f1)
-        cv2.multiply(zs, self._mm_factor, dst=f2)
-        out = cv2.add(f2, sig, dtype=cv2.CV_16U)          # rounds; saturates negatives to 0
+        mm = cv2.add(zs, sig, dst=sc.get("mm", shape, np.uint16), dtype=cv2.CV_16U)  # rounds, >= 0
 
-        # 5. dropouts
-        keep = cv2.inRange(out, self._min_mm, self._max_mm, dst=sc.get("keep", shape, np.uint8))
-        if not all_valid:
-            cv2.bitwise_and(keep, valid, dst=keep)
-        bad = cv2.compare(raw[1], self._edge_thr, cv2.CMP_LT, dst=sc.get("bad", shape, np.uint8))
-        cv2.bitwise_and(bad, edge, dst=bad)
-        cv2.bitwise_not(no_grazing, dst=t8)
-        cv2.bitwise_and(t8, grazing, dst=t8)
-        cv2.bitwise_or(bad, t8, dst=bad)
-        if dark:
+        # 5. dropouts: one byte against a threshold map of P(edge or dark), then grazing, range
+        thr = t8
+        if bgr is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0:
             gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY,
                                 dst=sc.get("gray", shape, np.uint8))
             # threshold byte = 256 p(gray), p linear from dark_dropout_prob at 0 to 0 at
             # dark_intensity (saturating arithmetic clips it to [0, 255])
-            cv2.addWeighted(gray, -self._dark_slope, gray, 0.0, self._dark_offset, dst=t8,
+            cv2.addWeighted(gray, -self._dark_slope, gray, 0.0, self._dark_offset, dst=thr,
                             dtype=cv2.CV_8U)
-            cv2.compare(raw[2], t8, cv2.CMP_LT, dst=t8)
-            cv2.bitwise_or(bad, t8, dst=bad)
-        cv2.bitwise_not(keep, dst=t8)
-        cv2.bitwise_or(bad, t8, dst=bad)
-        cv2.copyTo(self._zeros16, bad, out)
+            # on edges P = 1 - (1 - p_edge)(1 - p_dark): t -> t (1 - p_edge) + 256 p_edge
+            both = cv2.addWeighted(thr, 1.0 - p.edge_dropout_prob, thr, 0.0, self._edge_thr_offset,
+                                   dst=sc.get("both", shape, np.uint8), dtype=cv2.CV_8U)
+            cv2.copyTo(both, edge, thr)
+        else:
+            cv2.bitwise_and(edge, self._edge_thr, dst=thr)      # 255 & t = t on edges
+        keep = cv2.compare(raw[1], thr, cv2.CMP_GE, dst=sc.get("keep", shape, np.uint8))
+        graz = cv2.subtract(grazing, no_grazing, dst=sc.get("graz_drop", shape, np.uint8))
+        cv2.subtract(keep, graz, dst=keep)
+        cv2.bitwise_and(keep, cv2.inRange(mm, self._min_mm, self._max_mm, dst=thr), dst=keep)
+        if not all_valid:
+            cv2.bitwise_and(keep, valid, dst=keep)
+        out = cv2.bitwise_and(mm, mm, mask=keep)         # new array, 0 where not kept
         if glossy_mask is not None:
             self._apply_glossy(out, glossy_mask, rng)
         return out
@@ -988,6 +998,8 @@ def add_color_noise(bgr: np.ndarray, sigma: float, rng: np.random.Generator) -> 
     if sigma == 0.0:
         return img.copy()
     flat = img.reshape(img.shape[0], -1) if img.ndim >= 2 else img.reshape(1, -1)
-    table = np.clip(np.rint(sigma * _NORMAL_TABLE_F64), -_INT16_MAX, _INT16_MAX).astype(np.int16)
+    table = np.clip(np.rint(sigma * _NORMAL_TABLE_F64), -_INT16_MAX, _INT16_MAX)
+    # int8 noise (half the memory traffic of int16) whenever it fits, i.e. sigma < ~44
+    table = table.astype(np.int8 if np.abs(table).max() <= _INT8_MAX else np.int16)
     noise = cv2.LUT(_random_bytes(rng, flat.shape), table)
     return cv2.add(flat, noise, dtype=cv2.CV_8U).reshape(img.shape)

@@ -159,6 +159,7 @@ class Simulation:
         self._in_flight: list[tuple[float, int]] = []  # (due time, ticket)
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
+        self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
         self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
                                inline_world=self.world) if self.cameras else None
@@ -194,14 +195,14 @@ class Simulation:
         self.controller.refusals[kind] = self.controller.refusals.get(kind, 0) + 1
 
     # --- stepping -----------------------------------------------------------------------------
-    def _place_target(self) -> None:
+    def _place_target(self, pose_person: bool = True) -> None:
         position = self.demonstrator.position(self.time)
-        if self._target_position is not None and np.array_equal(position, self._target_position):
-            return  # the demonstrator holds still: nothing to move
-        self._target_position = position
-        self.world.place(self.target, position)
+        if self._target_position is None or not np.array_equal(position, self._target_position):
+            self._target_position = position
+            self.world.place(self.target, position)
         offset = HOLD_OFFSET.get(self.target)
-        if offset is not None:
+        if offset is not None and pose_person and not np.array_equal(position, self._person_for):
+            self._person_for = position
             self.world.pose_person(position + np.asarray(offset))
 
     def step(self) -> StepOutput:
@@ -209,7 +210,8 @@ class Simulation:
         self.time = round(self.time + self.dt, 9)
         q, qd = self.controller.step(self.time, self.dt)
         self.world.set_arm(q, qd)
-        self._place_target()
+        # The person's body only matters to the cameras: pose it at the truth rate, not every step.
+        self._place_target(pose_person=self._truth_sched.next_time <= self.time + 1e-9)
         self.world.step_physics()
         out = StepOutput()
         if self._joint_sched.due(self.time):
