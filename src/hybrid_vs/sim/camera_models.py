@@ -14,8 +14,8 @@
 Randomness comes only from the ``numpy.random.Generator`` each model is given. Per-pixel random
 numbers are drawn as raw bytes from its bit generator (``random_raw``): a byte through a 256-level
 inverse-CDF table is a normal sample (unit variance, tails cut at 2.9 sigma), a byte against a
-threshold a Bernoulli draw (probabilities resolved in steps of 1/256). This is ~10x faster than
-``standard_normal`` on a full frame and just as deterministic for a seed.
+threshold a Bernoulli draw (probabilities resolved in steps of 1/256). On a full frame this is
+about 6x faster than ``standard_normal`` and just as deterministic for a seed.
 
 Units: lengths in m unless a name says ``_mm`` or ``_px``; angles in rad.
 """
@@ -688,9 +688,9 @@ class KinectDepthModel:
             # move the edge mask along with the depth, as the sign of z (one remap)
             cv2.copyTo(np.negative(zb, out=f2[box]), eb, zb)
             cv2.remap(z, maps, None, cv2.INTER_NEAREST, dst=f1b, borderMode=cv2.BORDER_REPLICATE)
-            cv2.copyTo(f1b, nb, zb)
-            cv2.compare(zb, 0.0, cv2.CMP_LT, dst=eb)
-            np.abs(zb, out=zb)
+            cv2.compare(f1b, 0.0, cv2.CMP_LT, dst=eb)       # the moved edges (all inside near)
+            cv2.absdiff(f1b, 0.0, dst=f1b)
+            cv2.copyTo(f1b, nb, zb)                          # overwrites every negated pixel
             if not all_valid:       # pixels that see nothing (z = 0) moved too
                 cv2.compare(zb, 0.0, cv2.CMP_GT, dst=valid[box])
         no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", shape, np.uint8))
