@@ -412,7 +412,7 @@ def test_stereo_message_fields():
     assert p.f_px == pytest.approx(360.0 / math.tan(math.radians(22.5)))
     ft = p.f_px * p.baseline_m
     assert m.min_disparity == pytest.approx(ft / 0.40) and m.max_disparity == pytest.approx(ft / 0.20)
-    assert m.delta_d == pytest.approx(np.diff(m.disparity_levels).__abs__().min(), rel=1e-5)
+    assert m.delta_d == pytest.approx(np.abs(np.diff(m.disparity_levels)).min(), rel=1e-5)
     assert p.plane_step_m == pytest.approx(0.2 / 29) and len(m.plane_depths_m) == 30
     assert m.disparity_to_z(np.array([0.0, ft / 0.3], np.float32)) == pytest.approx([0.0, 0.3])
 
