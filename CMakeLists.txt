@@ -11,7 +11,10 @@ catkin_package()
 catkin_install_python(PROGRAMS
   scripts/calibration_publisher
   scripts/demo_monitor
+  scripts/etoh_fusion
+  scripts/kinect_tracker
   scripts/pybullet_bridge
+  scripts/stereo_tracker
   scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

@@ -4,6 +4,6 @@ from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
-    packages=["hybrid_vs", "hybrid_vs.perception", "hybrid_vs.ros", "hybrid_vs.sim"],
+    packages=["hybrid_vs", "hybrid_vs.experiments", "hybrid_vs.perception", "hybrid_vs.ros", "hybrid_vs.sim"],
     package_dir={"": "src"},
 ))

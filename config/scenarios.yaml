@@ -4,16 +4,20 @@ defaults:
   home_q: [-0.977, -0.422, -2.047, -0.672, -0.594, -1.571]   # tip at (-0.15, 0, 0.60), pointing +x
 scenarios:
   idle:
-    doc: The cell at rest; the ball held still in view of every sensor.
+    doc: The cell at rest; the ball held still in view of every Kinect and of the stereo sensor.
     tool: touch
     props: [ball]
     target: ball
-    demonstrator: {waypoints: [[0.15, 0.0, 0.60]], speed: 0.1, pause: 1.0}
+    etoh_profile: ball
+    einh_profile: ball
+    demonstrator: {waypoints: [[-0.05, 0.0, 0.60]], speed: 0.1, pause: 1.0}
   ball:
     doc: Ball touching (the paper's Table I); the demonstrator holds the ball at 22 waypoints.
     tool: touch
     props: [ball]
     target: ball
+    etoh_profile: ball
+    einh_profile: ball
     demonstrator:
       speed: 0.15
       pause: 8.0
@@ -42,3 +46,43 @@ scenarios:
         - [0.40, 0.50, 0.60]
         - [0.40, 0.50, 0.85]
         - [0.40, -0.50, 0.85]
+  tracking_etoh:
+    doc: EtoH tracking accuracy (the paper's "Tracking Accuracy"); the red ball fixed to the tool tip moves along a path at 10 cm/s; the error is the fused EtoH estimate against the truth.
+    tool: touch
+    props: [ball]
+    target: ball
+    target_on_tip: true
+    tip_offset: [0.0, 0.0, 0.04]      # the ball's centre, in the tip frame
+    etoh_profile: ball
+    einh_profile: ball
+    path:
+      speed: 0.10
+      waypoints:                      # tip positions (world); the tool keeps the home orientation
+        - [-0.15, -0.35, 0.45]
+        - [0.25, -0.35, 0.45]
+        - [0.25, 0.35, 0.50]
+        - [-0.15, 0.35, 0.80]
+        - [0.10, 0.00, 0.70]
+        - [-0.15, -0.35, 0.45]
+    demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
+  tracking_einh:
+    doc: EinH tracking accuracy; the bulls-eye is static and the arm places the stereo sensor in front of it, within its 45 deg view and 0.20-0.40 m range, from several poses; the error is the EinH estimate against the truth.
+    tool: pointer
+    props: [bullseye]
+    target: bullseye
+    target_pose: {xyz: [0.30, 0.0, 0.55], yaw: 3.141592653589793}   # facing -x, toward the arm
+    etoh_profile: bullseye
+    einh_profile: bullseye
+    # Stereo viewpoints: distance (m) along the sensor's axis to the target, and the direction
+    # from the target to the sensor as azimuth / elevation (rad) off the target's normal.
+    viewpoints:
+      - [0.26, 0.0, 0.0]
+      - [0.30, 0.25, 0.0]
+      - [0.30, -0.25, 0.0]
+      - [0.34, 0.0, 0.25]
+      - [0.34, 0.0, -0.2]
+      - [0.28, 0.35, 0.15]
+      - [0.32, -0.35, -0.15]
+      - [0.36, 0.15, 0.1]
+    hold: 1.5                         # s at each viewpoint
+    demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}

@@ -1,11 +1,38 @@
 # Lab colour profiles of the targets (OpenCV 8-bit Lab: L 0..255 for 0..100, a and b offset by
 # 128), for the Kinect and stereo trackers. open_px / close_px: morphology kernel sizes (px);
-# min_area_px: the smallest blob kept. Tuned on the simulator's rendering (see tests).
+# min_area_px: the smallest blob kept. Tuned on the simulator's rendering (TinyRenderer's default
+# light, the cameras' colour noise; see tests/unit/test_segmentation.py): every profile keeps all
+# of its target's pixels with a margin of >= 4 levels, and none of the skin, shirt, trousers,
+# table, robot, cardboard box or smiley face. Shared colours: ball and bullseye are the same red;
+# the mouth profile overlaps the ball's darkest pixels and the ball profile the mouth's brightest
+# (b ~158..162); these targets never appear in the same scenario.
 profiles:
-  ball:     {lab_min: [20, 160, 135], lab_max: [200, 255, 255], open_px: 3, close_px: 5, min_area_px: 15, doc: red ball}
-  bullseye: {lab_min: [20, 160, 135], lab_max: [200, 255, 255], open_px: 3, close_px: 9, min_area_px: 15, doc: red rings of the bulls-eye}
-  mouth:    {lab_min: [10, 150, 120], lab_max: [120, 220, 175], open_px: 1, close_px: 3, min_area_px: 8, doc: the smiley's dark red mouth}
-  glove:    {lab_min: [120, 150, 100], lab_max: [255, 210, 140], open_px: 3, close_px: 5, min_area_px: 20, doc: pink glove}
-  palm:     {lab_min: [20, 120, 20], lab_max: [200, 170, 100], open_px: 3, close_px: 5, min_area_px: 10, doc: blue palm circle}
-  cube:     {lab_min: [60, 20, 130], lab_max: [240, 110, 220], open_px: 3, close_px: 5, min_area_px: 10, doc: green cube}
-  marker:   {lab_min: [120, 140, 170], lab_max: [255, 200, 230], open_px: 3, close_px: 5, min_area_px: 15, doc: orange calibration sphere}
+  ball:     {lab_min: [25, 170, 158], lab_max: [125, 255, 255], open_px: 3, close_px: 5, min_area_px: 15, doc: red ball}
+  bullseye: {lab_min: [25, 170, 158], lab_max: [125, 255, 255], open_px: 3, close_px: 9, min_area_px: 15, doc: red rings of the bulls-eye}
+  mouth:    {lab_min: [10, 150, 136], lab_max: [100, 200, 162], open_px: 1, close_px: 3, min_area_px: 8, doc: the smiley's dark red mouth}
+  glove:    {lab_min: [70, 150, 100], lab_max: [215, 200, 135], open_px: 3, close_px: 5, min_area_px: 20, doc: pink glove}
+  palm:     {lab_min: [20, 150, 20], lab_max: [130, 195, 82], open_px: 3, close_px: 5, min_area_px: 10, doc: blue palm circle}
+  cube:     {lab_min: [50, 30, 145], lab_max: [230, 105, 215], open_px: 3, close_px: 5, min_area_px: 10, doc: green cube}
+  marker:   {lab_min: [85, 148, 160], lab_max: [235, 180, 215], open_px: 3, close_px: 5, min_area_px: 15, doc: orange calibration sphere}
+# Tracker parameters, one entry per profile (hybrid_vs.perception.trackers.TrackerParams):
+#   min_points       fewest 3D points averaged (after outlier rejection)
+#   robust           true: average only the points in the densest depth window; false: the
+#                    paper's plain centre of mass of all the blob's points
+#   depth_window_m   width of that window (m): the target's depth extent, with some margin
+#   center_offset_m  visible-surface centroid -> target centre along the viewing ray (m):
+#                    2r/3 for a sphere of radius r, 0 for flat targets
+#   kinect: / stereo: overrides for that sensor kind
+# Measured in the simulator with the true camera poses (robust on): ball, Kinect: the visible
+# centroid lies 26 mm (mean of the four Kinects; each Kinect's own depth scale error adds
+# +-15 mm) in front of the centre, = 2r/3; stereo: 38.5 mm = 2r/3 plus the 12 mm by which the
+# plane-sweep stereo reads glossy surfaces closer. Marker (matte, r 0.05): 35 / 32 mm ~ 2r/3.
+# Cube (0.04): 10 mm seen from the Kinects' corners (s / (2 sqrt 3) along a diagonal), 18 mm
+# face-on from the wrist (s/2, less perspective).
+trackers:
+  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {center_offset_m: 0.0385}}
+  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0}
+  mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0}
+  glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0}
+  palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0}
+  cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.012, stereo: {center_offset_m: 0.018}}
+  marker:   {min_points: 15, depth_window_m: 0.06, center_offset_m: 0.0333}

@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
-<!-- The control workstation: the driver (or the pybullet bridge), the robot model on tf and the
-     calibrated sensor frames. Included by workcell.launch; runnable on its own. -->
+<!-- The control workstation: the driver (or the pybullet bridge), the robot model on tf, the
+     calibrated sensor frames and the EinH stereo tracker. Included by workcell.launch; runnable
+     on its own. -->
 <launch>
   <arg name="scenario" default="idle" doc="scenario (config/scenarios.yaml): sets the tool and the targets"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
@@ -9,6 +10,7 @@
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
+  <arg name="perception" default="true" doc="start the stereo tracker (false: the bridge and the robot model only)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
 
@@ -27,5 +29,9 @@
 
   <node name="calibration_publisher" pkg="hybrid_vs" type="calibration_publisher">
     <param name="calibration_file" value="$(arg calibration_file)"/>
+  </node>
+
+  <node if="$(arg perception)" name="stereo_tracker" pkg="hybrid_vs" type="stereo_tracker" respawn="true" respawn_delay="1">
+    <param name="scenario" value="$(arg scenario)"/>
   </node>
 </launch>

@@ -25,9 +25,14 @@
   <param name="/use_sim_time" value="$(arg sim)"/>
 
   <!-- The paper's two workstations. A machine declared default="true" takes the nodes after it. -->
-  <machine name="etoh" address="$(arg etoh_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh"/>
-  <machine name="control" address="$(arg control_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh" default="true"/>
+  <machine name="etoh" address="$(arg etoh_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh" default="true"/>
 
+  <include file="$(find hybrid_vs)/launch/etoh.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+  </include>
+
+  <!-- Everything after this runs on the control machine. -->
+  <machine name="control" address="$(arg control_machine)" env-loader="$(find hybrid_vs)/scripts/env_loader.sh" default="true"/>
   <include file="$(find hybrid_vs)/launch/control.launch">
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
@@ -41,5 +46,5 @@
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record" machine="control"
-        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics"/>
+        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /kinect1/target /kinect2/target /kinect3/target /kinect4/target /etoh/target /einh/target /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics"/>
 </launch>

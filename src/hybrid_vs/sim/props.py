@@ -101,16 +101,17 @@ def make_ball(client: int, radius: float = 0.04, rgba=(0.85, 0.05, 0.05, 1.0)) -
     return Prop("ball", body, glossy=True)
 
 
-def make_bullseye(client: int, radius: float = 0.075) -> Prop:
-    """A bulls-eye: alternating red and white rings on a thin disk, facing the body's +x."""
-    rings = []
+def make_bullseye(client: int, radius: float = 0.075, ring_thickness: float = 0.002) -> Prop:
+    """A bulls-eye: alternating white and red rings, the red centre on top, facing the body's +x.
+    The body origin is the centre of its front face (what the pointer touches)."""
     colours = [(0.95, 0.95, 0.95, 1.0), (0.85, 0.05, 0.05, 1.0)]
     n_rings = 4
-    for k in range(n_rings):
+    rings = []
+    for k in range(n_rings):  # k = 0: the outer (white) disk at the back; k = n - 1: the red centre in front
         r = radius * (n_rings - k) / n_rings
-        rings.append({"kind": pb.GEOM_CYLINDER, "rgba": colours[k % 2] if k < n_rings - 1 else colours[1],
-                      "shape": {"radius": r, "length": 0.004}, "xyz": (0.002 * k, 0, 0), "orn": _X_AXIS_QUAT})
-    rings[0]["xyz"] = (0.0, 0.0, 0.0)
+        x = -ring_thickness * (n_rings - k - 0.5)
+        rings.append({"kind": pb.GEOM_CYLINDER, "rgba": colours[k % 2],
+                      "shape": {"radius": r, "length": ring_thickness}, "xyz": (x, 0, 0), "orn": _X_AXIS_QUAT})
     body = _compound(client, rings, mass=0.0, position=(0, 0, -5), collide=False)
     return Prop("bullseye", body)
 

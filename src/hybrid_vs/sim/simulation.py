@@ -22,7 +22,8 @@ from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, CommandRefused, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
 from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
-from hybrid_vs.sim.world import SimWorld
+from hybrid_vs.sim.world import SimWorld, quat_of
+from hybrid_vs.transforms import make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
@@ -160,6 +161,15 @@ class Simulation:
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
+        # Where the target is: on the tool tip (tracking_etoh), at a fixed pose, or held.
+        self.target_on_tip = bool(self.scenario.get("target_on_tip", False))
+        self.tip_offset = np.asarray(self.scenario.get("tip_offset", [0.0, 0.0, 0.0]), dtype=float)
+        fixed = self.scenario.get("target_pose")
+        self.fixed_target_pose = None if fixed is None else make_transform(
+            rot_z(float(fixed.get("yaw", 0.0))), np.asarray(fixed["xyz"], dtype=float))
+        person = self.sim_cfg.get("person") or {}
+        stand = person.get("standing", [1.15, 0.0])
+        self._rest_hand = np.array([stand[0] - 0.1, stand[1] - 0.3, 0.2])  # the arm hanging down
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
         self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
                                inline_world=self.world) if self.cameras else None
@@ -196,6 +206,22 @@ class Simulation:
 
     # --- stepping -----------------------------------------------------------------------------
     def _place_target(self, pose_person: bool = True) -> None:
+        """Move the target as the scenario says: on the tool tip, at a fixed pose, or in the
+        demonstrator's hand (and the demonstrator's body with it)."""
+        if self.target_on_tip:
+            world_T_tip = self.tip_solver.fk(self.controller.q)
+            self.world.place(self.target, transform_points(world_T_tip, [self.tip_offset])[0],
+                             quat_of(world_T_tip[:3, :3]))
+            if pose_person and self._person_for is None:
+                self._person_for = self._rest_hand
+                self.world.pose_person(self._rest_hand)
+            return
+        if self.fixed_target_pose is not None:
+            if self._target_position is None:
+                self._target_position = self.fixed_target_pose[:3, 3]
+                self.world.place(self.target, self._target_position, quat_of(self.fixed_target_pose[:3, :3]))
+                self.world.pose_person(self._rest_hand)
+            return
         position = self.demonstrator.position(self.time)
         if self._target_position is None or not np.array_equal(position, self._target_position):
             self._target_position = position

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<!-- The EtoH workstation: one tracker per Kinect and the EtoH fusion. Included by
+     workcell.launch (on the etoh machine); runnable on its own. -->
+<launch>
+  <arg name="scenario" default="ball" doc="scenario (config/scenarios.yaml): sets the target profile"/>
+  <arg name="fusion_max_age" default="0.5" doc="s: detections older than this are dropped by fusion"/>
+
+  <node name="kinect1_tracker" pkg="hybrid_vs" type="kinect_tracker" respawn="true" respawn_delay="1">
+    <param name="camera" value="kinect1"/>
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+  <node name="kinect2_tracker" pkg="hybrid_vs" type="kinect_tracker" respawn="true" respawn_delay="1">
+    <param name="camera" value="kinect2"/>
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+  <node name="kinect3_tracker" pkg="hybrid_vs" type="kinect_tracker" respawn="true" respawn_delay="1">
+    <param name="camera" value="kinect3"/>
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+  <node name="kinect4_tracker" pkg="hybrid_vs" type="kinect_tracker" respawn="true" respawn_delay="1">
+    <param name="camera" value="kinect4"/>
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+  <node name="etoh_fusion" pkg="hybrid_vs" type="etoh_fusion" respawn="true" respawn_delay="1">
+    <param name="max_age" value="$(arg fusion_max_age)"/>
+  </node>
+</launch>

@@ -1,0 +1,75 @@
+"""The in-process experiment runner's command line. Writes DIR/summary.json and DIR/trials.csv
+(after every trial, atomically)."""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from tqdm import tqdm
+
+from hybrid_vs.config import ConfigError, load_config, load_yaml
+from hybrid_vs.experiments.results import summarise, write_summary, write_trials
+from hybrid_vs.experiments.tracking import is_tracking, run_tracking
+from hybrid_vs.sim.simulation import Simulation
+
+MODES = ("hybrid", "kinect_only")
+
+
+def _waypoints(path: str) -> list:
+    data = load_yaml(path)  # YAML is a superset of JSON
+    arr = np.asarray(data, dtype=float) if isinstance(data, list) else None
+    if arr is None or arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)) or len(arr) == 0:
+        raise ConfigError(f"--waypoints {path}: expected a list of [x, y, z] in world (m), got {data!r}")
+    return arr.tolist()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    scenarios = sorted(load_config("scenarios")["scenarios"])
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", required=True, choices=scenarios)
+    parser.add_argument("--mode", default="hybrid", choices=MODES)
+    parser.add_argument("--trials", type=int, default=8, help="number of trials (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="simulator seed (default: %(default)s)")
+    parser.add_argument("--out", required=True, help="results folder")
+    parser.add_argument("--waypoints", help="YAML/JSON list of target positions [x, y, z] (world, m)")
+    parser.add_argument("--workers", type=int, default=None, help="render worker processes (default: config/sim.yaml; 0 inline)")
+    parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.trials < 1:
+        parser.error("--trials must be at least 1")
+    if not 0.0 < args.tcp_speed_limit <= 1.0:
+        parser.error("--tcp-speed-limit must be in (0, 1] m/s")
+    try:
+        waypoints = _waypoints(args.waypoints) if args.waypoints else None
+    except ConfigError as err:
+        parser.error(str(err))
+    if not is_tracking(args.scenario):
+        parser.error(f"--scenario {args.scenario}: only the tracking scenarios (tracking_etoh, tracking_einh) "
+                     "run in-process so far")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, waypoints=waypoints,
+                     render_workers=args.workers)
+    try:
+        with tqdm(total=args.trials, desc=f"{args.scenario} trials", unit="trial") as bar:
+            def progress(so_far):
+                write_trials(out / "trials.csv", so_far)  # every finished trial is kept
+                bar.update(1)
+            results = run_tracking(sim, args.trials, progress=progress)
+        summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
+                            time.perf_counter() - wall0)
+        write_summary(out / "summary.json", summary)
+    finally:
+        sim.close()
+    print(json.dumps(summary, indent=2))
+    return 0

@@ -1,0 +1,174 @@
+"""The paper's "Tracking Accuracy" experiments, in-process.
+
+- tracking_etoh: the red ball fixed to the tool tip moves along the scenario's path at about
+  10 cm/s; every fused EtoH estimate is scored against the ball's true position at the
+  estimate's stamp. A trial is one leg of the path.
+- tracking_einh: the bulls-eye is static; the arm places the stereo sensor in front of it from
+  the scenario's viewpoints (within 45 deg and 0.20-0.40 m); every EinH estimate during the hold
+  is scored against the bulls-eye's true centre. A trial is one viewpoint.
+
+A trial succeeds when its median error is within the paper's figure for that sensor (38 mm
+EtoH, 18 mm EinH); summary.json's median_error_mm is over every estimate of every trial.
+"""
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+
+from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.experiments.pipeline import PerceptionPipeline
+from hybrid_vs.experiments.results import TrialResult
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.sim.arm_controller import Trajectory
+from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
+from hybrid_vs.urdf_chain import UrdfModel
+
+PAPER_MEDIAN_MM = {"tracking_etoh": 38.0, "tracking_einh": 18.0}
+SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
+MOVE_MARGIN = 1.3       # a move's duration over its TCP-speed-limited minimum
+
+
+class TruthHistory:
+    """The target's true position over sim time (from the simulator's truth samples)."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.positions: list[np.ndarray] = []
+
+    def add(self, stamp: float, position: np.ndarray) -> None:
+        self.times.append(stamp)
+        self.positions.append(np.asarray(position, dtype=float).copy())
+
+    def at(self, stamp: float) -> Optional[np.ndarray]:
+        if not self.times or stamp < self.times[0] or stamp > self.times[-1]:
+            return None
+        i = int(np.searchsorted(self.times, stamp))
+        if i == 0:
+            return self.positions[0]
+        t0, t1 = self.times[i - 1], self.times[i]
+        w = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return (1.0 - w) * self.positions[i - 1] + w * self.positions[i]
+
+
+def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TruthHistory, seconds: float,
+         on_estimate: Callable, until: Optional[Callable[[], bool]] = None) -> None:
+    end = sim.time + seconds
+    while sim.time < end - 1e-9:
+        out = sim.step()
+        if out.truth is not None:
+            truth.add(out.truth.stamp, out.truth.world_T_target[:3, 3])
+        for est in pipe.feed(out):
+            on_estimate(est)
+        if until is not None and until():
+            return
+
+
+def _move(sim: Simulation, q_goal: np.ndarray, speed_mps: float, tip_of) -> float:
+    """Command a joint move whose tip path is about ``speed_mps``; returns its duration (s)."""
+    q0 = sim.controller.q.copy()
+    n = 20
+    path = np.array([tip_of(q0 + (q_goal - q0) * k / n) for k in range(n + 1)])
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    joint_time = float(np.max(np.abs(q_goal - q0) / (0.5 * sim.limits.velocity)))
+    duration = max(length / speed_mps, joint_time, 0.5)
+    times = np.array([0.0, duration])
+    traj = Trajectory(times, np.vstack([q0, q_goal]), velocities=np.zeros((2, 6)))
+    sim.command_trajectory(traj)
+    return duration
+
+
+def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResult]:
+    """Run ``trials`` tracking trials of sim's scenario; returns their results. ``progress``
+    (if given) is called with the results so far after each trial."""
+    name = sim.scenario_name
+    pipe = PerceptionPipeline(sim, load_calibration())
+    truth = TruthHistory()
+    tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")
+    tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
+    source = "etoh" if name == "tracking_etoh" else "einh"
+    threshold = PAPER_MEDIAN_MM[name]
+    results: list[TrialResult] = []
+    current: dict = {"samples": [], "active": False}
+
+    def on_estimate(est) -> None:
+        if est.source != source or not current["active"]:
+            return
+        true = truth.at(est.stamp)
+        if true is not None:
+            current["samples"].append(1000.0 * float(np.linalg.norm(est.position_world - true)))
+
+    _run(sim, pipe, truth, SETTLE_S, on_estimate)
+    if name == "tracking_etoh":
+        waypoints = np.asarray(sim.scenario["path"]["waypoints"], dtype=float)
+        speed = float(sim.scenario["path"]["speed"])
+        orientation = tip.fk(sim.controller.q)[:3, :3]
+        legs = [(waypoints[i], waypoints[i + 1]) for i in range(len(waypoints) - 1)]
+        goal = make_transform(orientation, waypoints[0])
+        q = tip.solve(goal, sim.controller.q)
+        _run(sim, pipe, truth, _move(sim, q, 0.2, lambda qq: tip.fk(qq)[:3, 3]) + 0.5, on_estimate)
+        for k in range(trials):
+            a, b = legs[k % len(legs)]
+            q_goal = tip.solve(make_transform(orientation, b), sim.controller.q)
+            current.update(samples=[], active=True)
+            if q_goal is None:
+                results.append(TrialResult(k, False, note=f"no IK for {b.tolist()}"))
+                if progress:
+                    progress(results)
+                continue
+            duration = _move(sim, q_goal, speed, lambda qq: tip.fk(qq)[:3, 3])
+            _run(sim, pipe, truth, duration, on_estimate)
+            results.append(_trial(k, current["samples"], threshold))
+            current["active"] = False
+            if progress:
+                progress(results)
+    else:
+        world_T_target = sim.fixed_target_pose
+        nominal = load_calibration().frame("stereo_optical_frame").parent_T_child
+        viewpoints = sim.scenario["viewpoints"]
+        hold = float(sim.scenario["hold"])
+        for k in range(trials):
+            dist, az, el = viewpoints[k % len(viewpoints)]
+            world_T_optical = viewpoint_pose(world_T_target, dist, az, el)
+            q_goal = tool0.solve(world_T_optical @ invert(nominal), sim.controller.q)
+            if q_goal is None:
+                results.append(TrialResult(k, False, note=f"no IK for viewpoint {k}"))
+                if progress:
+                    progress(results)
+                continue
+            _run(sim, pipe, truth, _move(sim, q_goal, 0.2, lambda qq: tip.fk(qq)[:3, 3]) + 0.3, on_estimate)
+            current.update(samples=[], active=True)
+            _run(sim, pipe, truth, hold, on_estimate)
+            current["active"] = False
+            results.append(_trial(k, current["samples"], threshold))
+            if progress:
+                progress(results)
+    return results
+
+
+def viewpoint_pose(world_T_target: np.ndarray, distance_m: float, azimuth_rad: float,
+                   elevation_rad: float) -> np.ndarray:
+    """world_T_optical of a camera ``distance_m`` from the target along its optical axis, seen
+    from ``azimuth``/``elevation`` off the target's normal (the target body's +x)."""
+    direction_target = rot_z(azimuth_rad) @ rot_y(-elevation_rad) @ np.array([1.0, 0.0, 0.0])
+    direction = world_T_target[:3, :3] @ direction_target
+    position = world_T_target[:3, 3] + distance_m * direction
+    z_axis = -direction
+    rot = look_at_rotation(z_axis, up=np.array([0.0, 0.0, 1.0]))  # x = optical z
+    # optical frame: z forward, x right, y down
+    optical = np.column_stack([-rot[:, 1], -rot[:, 2], rot[:, 0]])
+    return make_transform(optical, position)
+
+
+def _trial(k: int, samples: list, threshold_mm: float) -> TrialResult:
+    if not samples:
+        return TrialResult(k, False, detections=0, note="no estimate")
+    median = float(np.median(samples))
+    return TrialResult(k, median <= threshold_mm, error_mm=median, detections=len(samples),
+                       error_samples_mm=list(samples))
+
+
+def is_tracking(scenario: str) -> bool:
+    return scenario in PAPER_MEDIAN_MM

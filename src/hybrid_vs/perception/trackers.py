@@ -1,0 +1,496 @@
+"""ROS-free cores of the tracker nodes: colour segmentation -> 3D points -> one target position.
+
+As in the paper (Sec. "Hybrid Object Tracking"): the target's pixels are found by Lab colour
+thresholding, morphology and the largest blob (:mod:`hybrid_vs.perception.segmentation`); their
+3D points (Kinect depth or wrist-stereo disparity) are averaged into a centre of mass, which is
+moved along the viewing ray by ``center_offset_m`` (the visible surface of a solid lies in front of
+its centre) and expressed in the world frame with the camera pose ``world_T_optical``.
+
+A tracker never raises on what a frame contains: bad inputs and failures come back as a
+:class:`NoDetection` with a reason from :data:`NO_DETECTION_REASONS`.
+
+Also here: :class:`Frustum`, the view frustum of a camera, whose signed distance the Master uses
+to switch between the eye-to-hand and eye-in-hand sensors.
+
+Units: m, rad, px; stamps are not handled here.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
+
+import cv2
+import numpy as np
+
+from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
+from hybrid_vs.perception.points import (
+    CentroidParams,
+    mask_roi,
+    points_from_depth,
+    points_from_disparity,
+    target_centroid,
+)
+from hybrid_vs.perception.segmentation import LabProfile, Segmentation, _kernel, threshold_lab
+
+if TYPE_CHECKING:  # only its attributes are read: no pybullet import at run time
+    from hybrid_vs.sim.camera_models import PinholeIntrinsics
+
+__all__ = [
+    "NO_DETECTION_REASONS",
+    "SENSOR_KINDS",
+    "TrackerParams",
+    "load_tracker_params",
+    "Detection",
+    "NoDetection",
+    "TrackResult",
+    "KinectTracker",
+    "StereoTracker",
+    "Frustum",
+    "segment_cropped",
+]
+
+NO_DETECTION_REASONS = ("empty_mask", "no_valid_depth", "too_few_points", "bad_input")
+"""Why a tracker found nothing: no blob of the colour; a blob but no valid depth in it; fewer
+valid points than ``min_points`` (before or after outlier rejection); inputs that do not fit."""
+
+SENSOR_KINDS = ("kinect", "stereo")
+"""Sensor kinds that may override a target's tracker parameters in config/targets.yaml."""
+
+_POSE_SHAPE = (4, 4)
+_BGR_CHANNELS = 3
+
+
+# ----------------------------------------------------------------------------------------------
+# Parameters
+# ----------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """Per-target parameters of a tracker (config/targets.yaml ``trackers:``).
+
+    ``center_offset_m``: distance (m) from the centroid of the visible surface to the target's
+    centre along the viewing ray, added away from the camera. For a sphere of radius r seen from
+    one side the pixels' centroid lies about 2r/3 in front of its centre (0.0267 m for the
+    0.04 m ball); 0 for flat targets.
+
+    ``kinect`` / ``stereo``: the parameters to use instead with that sensor kind (None: these),
+    e.g. a centre offset that also takes out a sensor's depth bias on the target's material.
+    In YAML they are mappings of overrides; :meth:`for_sensor` resolves them, and the trackers
+    call it, so ``KinectTracker(profile, TrackerParams.from_dict(entry))`` uses the ``kinect``
+    override of ``entry``.
+    """
+
+    min_points: int = 15            # fewest 3D points (after outlier rejection) for a detection
+    robust: bool = True             # densest depth window (False: the paper's plain centre of mass)
+    depth_window_m: float = 0.05    # width of that window (m): the target's depth extent
+    center_offset_m: float = 0.0    # visible-surface centroid -> target centre along the ray (m)
+    kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
+    stereo: Optional["TrackerParams"] = None   # resolved parameters for the wrist stereo
+
+    def __post_init__(self) -> None:
+        where = type(self).__name__
+        if isinstance(self.min_points, bool) or not isinstance(self.min_points, int) or self.min_points < 1:
+            raise ConfigError(f"{where}.min_points: {self.min_points!r} must be an integer >= 1")
+        if not isinstance(self.robust, bool):
+            raise ConfigError(f"{where}.robust: expected true/false, got {self.robust!r}")
+        if as_float(self.depth_window_m, f"{where}.depth_window_m", 0.0) == 0.0:
+            raise ConfigError(f"{where}.depth_window_m: {self.depth_window_m!r} must be > 0")
+        as_float(self.center_offset_m, f"{where}.center_offset_m")
+        for kind in SENSOR_KINDS:
+            sub = getattr(self, kind)
+            if sub is not None and (not isinstance(sub, TrackerParams) or any(getattr(sub, k) is not None
+                                                                                for k in SENSOR_KINDS)):
+                raise ConfigError(f"{where}.{kind}: expected TrackerParams without overrides of its own")
+
+    @classmethod
+    def from_dict(cls, spec: Optional[Mapping[str, Any]], where: str = "TrackerParams") -> "TrackerParams":
+        """Defaults overridden by ``spec`` (one ``trackers:`` entry); ``kinect`` / ``stereo``
+        sub-mappings override keys for that sensor kind. An unknown key or a bad value raises
+        ConfigError naming ``where`` and the key."""
+        if spec is None:
+            return cls()
+        if not isinstance(spec, Mapping):
+            raise ConfigError(f"{where}: expected a mapping, got {type(spec).__name__}")
+        reject_unknown(spec, _SCALAR_FIELDS.keys() | set(SENSOR_KINDS), where)
+        base = {k: v for k, v in spec.items() if k not in SENSOR_KINDS}
+        kwargs = _scalar_kwargs(base, where)
+        for kind in SENSOR_KINDS:
+            override = spec.get(kind)
+            if override is None:
+                continue
+            if not isinstance(override, Mapping):
+                raise ConfigError(f"{where}.{kind}: expected a mapping, got {type(override).__name__}")
+            reject_unknown(override, _SCALAR_FIELDS, f"{where}.{kind}")
+            kwargs[kind] = cls(**_scalar_kwargs({**base, **override}, f"{where}.{kind}"))
+        return cls(**kwargs)
+
+    def for_sensor(self, sensor: str) -> "TrackerParams":
+        """The parameters for sensor kind ``sensor`` ('kinect' or 'stereo'), without overrides."""
+        if sensor not in SENSOR_KINDS:
+            raise ValueError(f"TrackerParams.for_sensor: {sensor!r} is not one of {', '.join(SENSOR_KINDS)}")
+        chosen = getattr(self, sensor)
+        if chosen is not None:
+            return chosen
+        return dataclasses.replace(self, kinect=None, stereo=None)
+
+    def centroid_params(self) -> CentroidParams:
+        """The centroid part of these parameters."""
+        return CentroidParams(self.min_points, self.robust, self.depth_window_m)
+
+
+_SCALAR_FIELDS = {f.name: f.default for f in dataclasses.fields(TrackerParams) if f.name not in SENSOR_KINDS}
+
+
+def _scalar_kwargs(spec: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """Checked keyword arguments of TrackerParams' scalar fields from ``spec`` (ConfigError)."""
+    kwargs: dict[str, Any] = {}
+    for key, value in spec.items():
+        default = _SCALAR_FIELDS[key]
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}.{key}: expected true/false, got {value!r}")
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ConfigError(f"{where}.{key}: expected an integer >= 1, got {value!r}")
+            value = int(value)
+        else:
+            value = as_float(value, f"{where}.{key}")
+        kwargs[key] = value
+    return kwargs
+
+
+def load_tracker_params(sensor: str, cfg: Optional[Mapping] = None) -> dict[str, TrackerParams]:
+    """Tracker parameters of every profile, resolved for one sensor kind ('kinect' or 'stereo').
+
+    ``cfg`` is config/targets.yaml (loaded when None). Its ``trackers:`` section must have one
+    entry per profile (see :meth:`TrackerParams.from_dict`); a missing entry, an entry without a
+    profile or an unknown key raise ConfigError.
+    """
+    if sensor not in SENSOR_KINDS:
+        raise ConfigError(f"load_tracker_params: sensor {sensor!r} is not one of {', '.join(SENSOR_KINDS)}")
+    cfg = load_config("targets") if cfg is None else cfg
+    trackers = cfg.get("trackers")
+    profiles = cfg.get("profiles") or {}
+    if not isinstance(trackers, Mapping):
+        raise ConfigError("targets.trackers: missing or not a mapping")
+    for name in trackers:
+        if name not in profiles:
+            raise ConfigError(f"targets.trackers.{name}: no profile of that name")
+    out: dict[str, TrackerParams] = {}
+    for name in profiles:
+        if name not in trackers:
+            raise ConfigError(f"targets.trackers: missing '{name}' (one entry per profile)")
+        out[name] = TrackerParams.from_dict(trackers[name], f"targets.trackers.{name}").for_sensor(sensor)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Results
+# ----------------------------------------------------------------------------------------------
+
+@dataclass
+class Detection:
+    """A target found in one frame.
+
+    position_world (3,) and position_optical (3,): the target's centre (m) in the world and the
+    camera's optical frame; n_points: 3D points averaged; area_px: the blob's area (px);
+    centroid_px: the blob's image centroid (u, v) (px).
+    """
+
+    position_world: np.ndarray
+    position_optical: np.ndarray
+    n_points: int
+    area_px: int
+    centroid_px: tuple[float, float]
+
+
+@dataclass
+class NoDetection:
+    """Nothing found: ``reason`` is one of :data:`NO_DETECTION_REASONS`, ``detail`` says more."""
+
+    reason: str
+    detail: str = ""
+
+    def __post_init__(self) -> None:
+        if self.reason not in NO_DETECTION_REASONS:
+            raise ValueError(f"NoDetection.reason: {self.reason!r} is not one of {', '.join(NO_DETECTION_REASONS)}")
+
+
+TrackResult = Union[Detection, NoDetection]
+
+
+# ----------------------------------------------------------------------------------------------
+# Input checks (each returns None or what is wrong)
+# ----------------------------------------------------------------------------------------------
+
+def _bgr_problem(bgr: Any) -> Optional[str]:
+    if not isinstance(bgr, np.ndarray):
+        return f"bgr: expected a numpy array, got {type(bgr).__name__}"
+    if bgr.ndim != 3 or bgr.shape[2] != _BGR_CHANNELS or bgr.dtype != np.uint8:
+        return f"bgr: expected a bgr8 image (H, W, 3) uint8, got {bgr.shape} {bgr.dtype}"
+    if bgr.shape[0] == 0 or bgr.shape[1] == 0:
+        return f"bgr: empty image {bgr.shape}"
+    return None
+
+
+def _image_problem(name: str, image: Any, shape: tuple[int, ...], dtypes: str) -> Optional[str]:
+    if not isinstance(image, np.ndarray):
+        return f"{name}: expected a numpy array, got {type(image).__name__}"
+    if image.shape != shape:
+        return f"{name}: shape {image.shape} != colour image {shape}"
+    ok = (image.dtype == np.uint16 or np.issubdtype(image.dtype, np.floating)) if dtypes == "depth" \
+        else np.issubdtype(image.dtype, np.floating)
+    if not ok:
+        return f"{name}: unsupported dtype {image.dtype}"
+    return None
+
+
+def _pose_problem(world_T_optical: Any) -> Optional[str]:
+    try:
+        pose = np.asarray(world_T_optical, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        return f"world_T_optical: not a numeric array ({err})"
+    if pose.shape != _POSE_SHAPE:
+        return f"world_T_optical: expected a 4x4 pose, got shape {pose.shape}"
+    if not np.all(np.isfinite(pose)):
+        return "world_T_optical: non-finite entries"
+    return None
+
+
+def _intrinsics_problem(intr: Any, shape: tuple[int, ...]) -> Optional[str]:
+    try:
+        size = (int(intr.width), int(intr.height))
+        focal = (float(intr.fx), float(intr.fy), float(intr.cx), float(intr.cy))
+    except (AttributeError, TypeError, ValueError) as err:
+        return f"intr: not pinhole intrinsics ({err})"
+    if size != (shape[1], shape[0]):
+        return f"intr: size {size[0]}x{size[1]} != image {shape[1]}x{shape[0]}"
+    if not (all(math.isfinite(v) for v in focal) and focal[0] > 0.0 and focal[1] > 0.0):
+        return f"intr: bad focal lengths / principal point {focal}"
+    return None
+
+
+def _numbers_problem(**values: Any) -> Optional[str]:
+    for name, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+            return f"{name}: expected a number, got {value!r}"
+        if not math.isfinite(float(value)):
+            return f"{name}: {value!r} is not finite"
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# Segmentation on the target's region
+# ----------------------------------------------------------------------------------------------
+
+def segment_cropped(bgr: np.ndarray, profile: LabProfile) -> Optional[Segmentation]:
+    """:func:`hybrid_vs.perception.segmentation.segment`, with the closing and the connected
+    components computed only on the bounding box of the opened mask (padded by the closing
+    kernel): the same mask, area and blob count (the centroid to float rounding), in about half
+    the time for a target that covers a small part of the image.
+
+    Exact because the closing cannot reach farther than its kernel from the opened mask, and
+    connected components inside the box are those of the whole image, in the same scan order.
+    Raises ValueError for an image that is not bgr8.
+    """
+    mask = threshold_lab(bgr, profile)
+    if profile.open_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _kernel(profile.open_px))
+    roi = mask_roi(mask)
+    if roi is None:
+        return None
+    height, width = mask.shape
+    pad = profile.close_px + 1      # the closing's dilation then erosion stay within this
+    r0, r1 = max(0, roi[0].start - pad), min(height, roi[0].stop + pad)
+    c0, c1 = max(0, roi[1].start - pad), min(width, roi[1].stop + pad)
+    sub = mask[r0:r1, c0:c1]
+    if profile.close_px > 1:
+        sub = cv2.morphologyEx(sub, cv2.MORPH_CLOSE, _kernel(profile.close_px))
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(sub, connectivity=8)
+    if count <= 1:
+        return None
+    best = int(np.argmax(stats[1:, cv2.CC_STAT_AREA])) + 1
+    area = int(stats[best, cv2.CC_STAT_AREA])
+    if area < profile.min_area_px:
+        return None
+    blob = np.zeros((height, width), dtype=np.uint8)
+    blob[r0:r1, c0:c1][labels == best] = 255
+    return Segmentation(blob, area, (float(centroids[best, 0]) + c0, float(centroids[best, 1]) + r0), count - 1)
+
+
+# ----------------------------------------------------------------------------------------------
+# Trackers
+# ----------------------------------------------------------------------------------------------
+
+class _Tracker:
+    """What the Kinect and stereo trackers share: segmentation and points -> a result."""
+
+    sensor = ""   # the sensor kind whose overrides apply (set by the subclasses)
+
+    def __init__(self, profile: LabProfile, params: Optional[TrackerParams] = None) -> None:
+        """``profile``: the target's colour; ``params``: its tracker parameters (None: the
+        defaults), resolved for this tracker's sensor kind (:meth:`TrackerParams.for_sensor`)."""
+        self.profile = profile
+        self.params = (params if params is not None else TrackerParams()).for_sensor(self.sensor)
+        self._centroid_params = self.params.centroid_params()
+
+    def _segment(self, bgr: np.ndarray) -> Union[Segmentation, NoDetection]:
+        seg = segment_cropped(bgr, self.profile)
+        if seg is None:
+            return NoDetection("empty_mask", f"no '{self.profile.name}' blob of at least "
+                                             f"{self.profile.min_area_px} px")
+        return seg
+
+    def _finish(self, seg: Segmentation, points_optical: np.ndarray, world_T_optical: np.ndarray,
+                what: str) -> TrackResult:
+        if points_optical.shape[0] == 0:
+            return NoDetection("no_valid_depth", f"none of the blob's {seg.area_px} px has a valid {what}")
+        centre, n_used = target_centroid(points_optical, self._centroid_params)
+        if centre is None:
+            return NoDetection("too_few_points", f"{n_used} usable points of {points_optical.shape[0]} "
+                                                 f"(blob {seg.area_px} px) < min_points {self.params.min_points}")
+        offset = self.params.center_offset_m
+        if offset != 0.0:
+            centre = centre + offset * centre / float(np.linalg.norm(centre))
+        pose = np.asarray(world_T_optical, dtype=np.float64)
+        position_world = pose[:3, :3] @ centre + pose[:3, 3]
+        return Detection(position_world, centre, n_used, seg.area_px, seg.centroid_px)
+
+
+class KinectTracker(_Tracker):
+    """A Kinect v2 (EtoH) tracker for one target: colour image + registered depth (mm)."""
+
+    sensor = "kinect"
+
+    def process(self, bgr: np.ndarray, depth_mm: np.ndarray, intr: "PinholeIntrinsics",
+                world_T_optical: np.ndarray) -> TrackResult:
+        """The target in one frame.
+
+        Args:
+            bgr: (H, W, 3) uint8 colour image registered to the depth image.
+            depth_mm: (H, W) depth along the optical axis (mm): uint16 (0 = none) or float
+                (0 / NaN = none).
+            intr: intrinsics of the depth image (px), of size (W, H).
+            world_T_optical: 4x4 pose of the depth camera's optical frame in the world (m).
+
+        Returns:
+            A :class:`Detection`, or a :class:`NoDetection` (never raises on the inputs' content).
+        """
+        problem = (_bgr_problem(bgr)
+                   or _image_problem("depth_mm", depth_mm, bgr.shape[:2], "depth")
+                   or _intrinsics_problem(intr, bgr.shape)
+                   or _pose_problem(world_T_optical))
+        if problem is not None:
+            return NoDetection("bad_input", problem)
+        seg = self._segment(bgr)
+        if isinstance(seg, NoDetection):
+            return seg
+        try:
+            points = points_from_depth(depth_mm, seg.mask, intr)
+        except ValueError as err:
+            return NoDetection("bad_input", str(err))
+        return self._finish(seg, points, world_T_optical, "depth")
+
+
+class StereoTracker(_Tracker):
+    """The wrist stereo (EinH) tracker for one target: left colour image + disparity (px)."""
+
+    sensor = "stereo"
+
+    def process(self, bgr: np.ndarray, disparity: np.ndarray, f_px: float, baseline_m: float,
+                cx: float, cy: float, min_disparity: float, max_disparity: float,
+                world_T_optical: np.ndarray) -> TrackResult:
+        """The target in one frame.
+
+        Args:
+            bgr: (H, W, 3) uint8 left (rectified) colour image.
+            disparity: (H, W) float disparity (px) aligned with ``bgr``; 0 / NaN = invalid.
+            f_px, baseline_m: focal length (px) and baseline (m) of the DisparityImage.
+            cx, cy: principal point of the left camera (px).
+            min_disparity, max_disparity: the valid disparity range (px).
+            world_T_optical: 4x4 pose of the left camera's optical frame in the world (m).
+
+        Returns:
+            A :class:`Detection`, or a :class:`NoDetection` (never raises on the inputs' content).
+        """
+        problem = (_bgr_problem(bgr)
+                   or _image_problem("disparity", disparity, bgr.shape[:2], "disparity")
+                   or _pose_problem(world_T_optical)
+                   or _numbers_problem(f_px=f_px, baseline_m=baseline_m, cx=cx, cy=cy,
+                                       min_disparity=min_disparity, max_disparity=max_disparity))
+        if problem is None and not (f_px > 0.0 and baseline_m > 0.0 and 0.0 < min_disparity <= max_disparity):
+            problem = (f"need f_px > 0, baseline_m > 0, 0 < min_disparity <= max_disparity; got "
+                       f"f_px={f_px}, baseline_m={baseline_m}, range [{min_disparity}, {max_disparity}]")
+        if problem is not None:
+            return NoDetection("bad_input", problem)
+        seg = self._segment(bgr)
+        if isinstance(seg, NoDetection):
+            return seg
+        try:
+            points = points_from_disparity(disparity, seg.mask, float(f_px), float(baseline_m), float(cx),
+                                           float(cy), float(min_disparity), float(max_disparity))
+        except ValueError as err:
+            return NoDetection("bad_input", str(err))
+        return self._finish(seg, points, world_T_optical, "disparity")
+
+
+# ----------------------------------------------------------------------------------------------
+# View frustum
+# ----------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Frustum:
+    """A camera's view frustum, symmetric about its optical axis: full horizontal and vertical
+    fields of view (rad) and the working depth range [z_min_m, z_max_m] (m) along the axis."""
+
+    hfov_rad: float
+    vfov_rad: float
+    z_min_m: float
+    z_max_m: float
+
+    def __post_init__(self) -> None:
+        for name in ("hfov_rad", "vfov_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 < value < math.pi):
+                raise ValueError(f"Frustum.{name}: {value!r} must be in (0, pi)")
+        if not (math.isfinite(self.z_min_m) and math.isfinite(self.z_max_m) and 0.0 <= self.z_min_m < self.z_max_m):
+            raise ValueError(f"Frustum: need 0 <= z_min_m < z_max_m, got {self.z_min_m}, {self.z_max_m}")
+
+    @classmethod
+    def from_intrinsics(cls, intr: "PinholeIntrinsics", z_min_m: float, z_max_m: float) -> "Frustum":
+        """The frustum of a pinhole camera between depths ``z_min_m`` and ``z_max_m`` (m).
+
+        Each field of view is twice the smaller of its two half-angles to the outer pixel edges,
+        so an off-centre principal point gives the largest symmetric frustum inside the image.
+        """
+        half_h = min(math.atan((intr.cx + 0.5) / intr.fx), math.atan((intr.width - 0.5 - intr.cx) / intr.fx))
+        half_v = min(math.atan((intr.cy + 0.5) / intr.fy), math.atan((intr.height - 0.5 - intr.cy) / intr.fy))
+        return cls(2.0 * half_h, 2.0 * half_v, float(z_min_m), float(z_max_m))
+
+    def _side_planes(self) -> np.ndarray:
+        """(4, 3) inward unit normals of the side planes (through the optical centre)."""
+        ch, sh = math.cos(0.5 * self.hfov_rad), math.sin(0.5 * self.hfov_rad)
+        cv, sv = math.cos(0.5 * self.vfov_rad), math.sin(0.5 * self.vfov_rad)
+        # a point p is inside the left/right planes when z sin(a) -/+ x cos(a) >= 0
+        return np.array([[-ch, 0.0, sh], [ch, 0.0, sh], [0.0, -cv, sv], [0.0, cv, sv]])
+
+    def signed_distance(self, point_optical: np.ndarray) -> float:
+        """Signed distance (m) of a point (3,) in the optical frame to the frustum's boundary.
+
+        Inside: the distance to the nearest of its six planes (near, far, the four sides), > 0.
+        Outside: the most negative signed plane distance, < 0 (its magnitude is at most the true
+        Euclidean distance). Non-finite points give -inf (outside).
+        """
+        p = np.asarray(point_optical, dtype=np.float64).reshape(-1)
+        if p.shape != (3,):
+            raise ValueError(f"Frustum.signed_distance: expected a point (3,), got shape {np.shape(point_optical)}")
+        if not np.all(np.isfinite(p)):
+            return -math.inf
+        sides = self._side_planes() @ p
+        return float(min(p[2] - self.z_min_m, self.z_max_m - p[2], float(sides.min())))
+
+    def contains(self, point_optical: np.ndarray, margin_m: float = 0.0) -> bool:
+        """True when the point (3,) (m, optical frame) is inside by more than ``margin_m`` (m)."""
+        return self.signed_distance(point_optical) > margin_m

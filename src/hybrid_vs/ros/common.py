@@ -1,0 +1,82 @@
+"""Small pieces the nodes share: the scenario's target profiles, tf look-ups with a timeout and
+a node status for diagnostics."""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import rospy
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from hybrid_vs import conversions as conv
+from hybrid_vs.config import ConfigError, load_config
+
+
+def scenario_profile(scenario: str, key: str, override: str = "") -> str:
+    """The tracker profile of a scenario (``etoh_profile`` or ``einh_profile``), or ``override``."""
+    if override:
+        return override
+    scenarios = load_config("scenarios")["scenarios"]
+    if scenario not in scenarios:
+        raise ConfigError(f"~scenario: {scenario!r} is not one of {', '.join(scenarios)}")
+    if key not in scenarios[scenario]:
+        raise ConfigError(f"scenario {scenario!r} has no {key}")
+    return scenarios[scenario][key]
+
+
+class TfLookup:
+    """world_T_frame at a stamp from tf2, with a bounded wait; None (and a reason) if missing."""
+
+    def __init__(self, fixed_frame: str = "world") -> None:
+        self.fixed_frame = fixed_frame
+        self.buffer = tf2_ros.Buffer(cache_time=rospy.Duration(10.0))
+        self.listener = tf2_ros.TransformListener(self.buffer)
+        self.last_error = ""
+
+    def world_T(self, frame: str, stamp: rospy.Time, timeout_s: float) -> Optional[np.ndarray]:
+        try:
+            msg = self.buffer.lookup_transform(self.fixed_frame, frame, stamp, rospy.Duration(timeout_s))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+            self.last_error = f"{self.fixed_frame} -> {frame} at {stamp.to_sec():.3f}: {err}"
+            return None
+        return conv.matrix_from_transform(msg)
+
+
+@dataclass
+class NodeStatus:
+    """Counters and the latest problem of a node, for its diagnostics task (thread-safe)."""
+
+    counts: dict = field(default_factory=dict)
+    problem: str = ""
+    latencies_s: list = field(default_factory=list)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def count(self, key: str, n: int = 1) -> None:
+        with self._lock:
+            self.counts[key] = self.counts.get(key, 0) + n
+
+    def set_problem(self, text: str) -> None:
+        with self._lock:
+            self.problem = text
+
+    def latency(self, seconds: float, keep: int = 100) -> None:
+        with self._lock:
+            self.latencies_s.append(seconds)
+            del self.latencies_s[:-keep]
+
+    def fill(self, stat, ok_summary: str, warn_if: Optional[str] = None) -> None:
+        """Fill a diagnostic_updater status: WARN with the latest problem if any."""
+        with self._lock:
+            counts, problem, lat = dict(self.counts), self.problem, list(self.latencies_s)
+        if problem and (warn_if is None or counts.get(warn_if, 0)):
+            stat.summary(DiagnosticStatus.WARN, problem)
+        else:
+            stat.summary(DiagnosticStatus.OK, ok_summary)
+        for key in sorted(counts):
+            stat.add(key, str(counts[key]))
+        if lat:
+            stat.add("latency_median_ms", "%.1f" % (1000.0 * float(np.median(lat))))
+        return stat
