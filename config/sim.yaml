@@ -27,6 +27,7 @@ stereo:
   near: 0.05
   far: 5.0
   color_noise_sigma: 2.0
+  baseline_error: 0.015        # sigma of the hidden error of the factory baseline (relative)
   noise: {}                    # StereoParams overrides
 # Mounts as built differ from the design (config/workcell.yaml) by these, drawn once from `seed`;
 # only calibration may find them. Translation sigma in m, rotation sigma in rad, per axis.

@@ -28,7 +28,7 @@ from hybrid_vs.urdf_chain import UrdfModel
 
 PAPER_MEDIAN_MM = {"tracking_etoh": 38.0, "tracking_einh": 18.0}
 SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
-MOVE_MARGIN = 1.3       # a move's duration over its TCP-speed-limited minimum
+MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the TCP speed limit
 
 
 class TruthHistory:
@@ -67,17 +67,42 @@ def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TruthHistory, seconds
 
 
 def _move(sim: Simulation, q_goal: np.ndarray, speed_mps: float, tip_of) -> float:
-    """Command a joint move whose tip path is about ``speed_mps``; returns its duration (s)."""
+    """Command a smooth joint move (cubic, at rest at both ends) whose tip speed peaks at about
+    ``speed_mps`` (and under the TCP limit); returns its duration (s)."""
     q0 = sim.controller.q.copy()
-    n = 20
-    path = np.array([tip_of(q0 + (q_goal - q0) * k / n) for k in range(n + 1)])
-    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    joint_time = float(np.max(np.abs(q_goal - q0) / (0.5 * sim.limits.velocity)))
-    duration = max(length / speed_mps, joint_time, 0.5)
-    times = np.array([0.0, duration])
-    traj = Trajectory(times, np.vstack([q0, q_goal]), velocities=np.zeros((2, 6)))
+    limit = min(speed_mps, MOVE_SPEED_FRACTION * sim.limits.tcp_speed_limit)
+    dq = np.abs(q_goal - q0)
+    # A cubic at rest at both ends peaks at 1.5 dq/T in velocity and 6 dq/T^2 in acceleration.
+    duration = max(float(np.max(1.5 * dq / (0.8 * sim.limits.velocity))),
+                   float(np.sqrt(np.max(6.0 * dq / (0.8 * sim.limits.acceleration)))), 0.5)
+    for _ in range(8):
+        traj = Trajectory(np.array([0.0, duration]), np.vstack([q0, q_goal]), velocities=np.zeros((2, 6)))
+        ts = np.linspace(0.0, duration, 60)
+        tips = np.array([tip_of(traj.sample(t)[0]) for t in ts])
+        peak = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / (ts[1] - ts[0]))
+        if peak <= limit:
+            break
+        duration *= peak / limit * 1.05
     sim.command_trajectory(traj)
     return duration
+
+
+def _move_line(sim: Simulation, tip: IKSolver, orientation: np.ndarray, start: np.ndarray, end: np.ndarray,
+               speed_mps: float, step_m: float = 0.02) -> Optional[float]:
+    """Command the tip along the straight line start -> end at ``speed_mps`` (IK every ``step_m``,
+    linear in joint space between); returns the duration (s), None when a point has no IK."""
+    n = max(1, int(np.ceil(np.linalg.norm(end - start) / step_m)))
+    q = sim.controller.q.copy()
+    qs, times = [], []
+    for k in range(1, n + 1):
+        point = start + (end - start) * k / n
+        q = tip.solve(make_transform(orientation, point), q)
+        if q is None:
+            return None
+        qs.append(q)
+        times.append(np.linalg.norm(point - start) / speed_mps)
+    sim.command_trajectory(Trajectory(np.asarray(times), np.asarray(qs)))
+    return float(times[-1])
 
 
 def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResult]:
@@ -111,15 +136,14 @@ def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResul
         _run(sim, pipe, truth, _move(sim, q, 0.2, lambda qq: tip.fk(qq)[:3, 3]) + 0.5, on_estimate)
         for k in range(trials):
             a, b = legs[k % len(legs)]
-            q_goal = tip.solve(make_transform(orientation, b), sim.controller.q)
             current.update(samples=[], active=True)
-            if q_goal is None:
-                results.append(TrialResult(k, False, note=f"no IK for {b.tolist()}"))
+            duration = _move_line(sim, tip, orientation, tip.fk(sim.controller.q)[:3, 3], b, speed)
+            if duration is None:
+                results.append(TrialResult(k, False, note=f"no IK on the line to {b.tolist()}"))
                 if progress:
                     progress(results)
                 continue
-            duration = _move(sim, q_goal, speed, lambda qq: tip.fk(qq)[:3, 3])
-            _run(sim, pipe, truth, duration, on_estimate)
+            _run(sim, pipe, truth, duration + 0.2, on_estimate)
             results.append(_trial(k, current["samples"], threshold))
             current["active"] = False
             if progress:

@@ -9,6 +9,7 @@ processes, so the simulated timing does not depend on the CPU.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
@@ -28,7 +29,9 @@ from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
             "render_workers", "seed", "kinect", "stereo", "mount_error", "person"}
-CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise"}
+CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
+               "baseline_error"}
+STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
 # How the demonstrator's hand holds each target: hand position relative to the target (m, world).
 HOLD_OFFSET = {"ball": (0.07, 0.0, -0.01), "hand": (0.10, 0.0, -0.02)}
 
@@ -176,10 +179,17 @@ class Simulation:
         self._place_target()
 
     def stereo_model(self) -> "cm.StereoDisparityModel":
-        """The stereo sensor's disparity model (for the DisparityImage fields: f, T, ranges)."""
+        """The stereo sensor as its driver describes it (the DisparityImage fields f, T and the
+        disparity range). Its baseline is the factory value, which differs from the simulated
+        sensor's true baseline by a hidden error (sim.yaml stereo.baseline_error): a depth scale
+        error of the same size, which no extrinsic calibration removes."""
         if self._stereo_meta is None:
             spec = next(c for c in self.cameras if c.kind == "stereo")
-            self._stereo_meta = cm.StereoDisparityModel(stereo_params(spec), np.random.default_rng(0))
+            true = stereo_params(spec)
+            sigma = float(self.sim_cfg["stereo"].get("baseline_error", 0.0))
+            error = float(np.random.default_rng([self.seed, STEREO_BASELINE_STREAM]).normal(0.0, sigma))
+            believed = dataclasses.replace(true, baseline_m=true.baseline_m * (1.0 + error))
+            self._stereo_meta = cm.StereoDisparityModel(believed, np.random.default_rng(0))
         return self._stereo_meta
 
     # --- kinematics ---------------------------------------------------------------------------
