@@ -21,7 +21,10 @@ MODES = ("hybrid", "kinect_only")
 
 def _waypoints(path: str) -> list:
     data = load_yaml(path)  # YAML is a superset of JSON
-    arr = np.asarray(data, dtype=float) if isinstance(data, list) else None
+    try:
+        arr = np.asarray(data, dtype=float) if isinstance(data, list) else None
+    except (TypeError, ValueError):
+        arr = None
     if arr is None or arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)) or len(arr) == 0:
         raise ConfigError(f"--waypoints {path}: expected a list of [x, y, z] in world (m), got {data!r}")
     return arr.tolist()
