@@ -8,8 +8,9 @@ Figures (medians over repeats; machines are noisy, so compare ratios within one 
 - sim_rtf: simulated / wall seconds of the full simulator (four Kinects at 5 Hz, the stereo
   sensor at 10 Hz, rendered by the configured workers), without ROS.
 - render_ms_median: per camera kind, wall time a worker spends on one frame.
-- kinect_tracker_ms_median, stereo_tracker_ms_median, planner_segment_ms_median: null until the
-  trackers and the replanner exist.
+- kinect_tracker_ms_median (one sd frame), stereo_tracker_ms_median (one 720x480 frame): the
+  trackers' cores on a rendered frame (bench/bench_perception.py).
+- planner_segment_ms_median: null until the replanner exists.
 """
 from __future__ import annotations
 
@@ -26,6 +27,9 @@ from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver, ik_benchmark
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.urdf_chain import UrdfModel
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_perception  # noqa: E402  (bench/ is not a package)
 
 
 def bench_ik(n: int, seed: int) -> dict:
@@ -74,8 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     figures: dict = {"machine": platform.node(), "python": platform.python_version()}
     figures.update(bench_ik(1000 if args.quick else 10000, seed=0))
     figures.update(bench_sim(args.scenario, 3.0 if args.quick else 20.0, args.workers))
-    figures.update({"kinect_tracker_ms_median": None, "stereo_tracker_ms_median": None,
-                    "planner_segment_ms_median": None})
+    reps = 20 if args.quick else 100
+    figures["kinect_tracker_ms_median"] = bench_perception.kinect_tracker_ms_median(reps)
+    figures["stereo_tracker_ms_median"] = bench_perception.stereo_tracker_ms_median(reps)
+    figures["planner_segment_ms_median"] = None
     text = json.dumps(figures, indent=2, sort_keys=True)
     print(text)
     if args.json:

@@ -22,6 +22,7 @@ import numpy as np
 import PyKDL
 import yaml
 
+from .transforms import invert
 from .urdf_chain import UrdfModel, frame_to_matrix, kdl_chain, matrix_to_frame
 
 __all__ = [
@@ -165,14 +166,6 @@ def forward_kinematics(q: Sequence[float], model: Optional[URModel] = None) -> n
     return T
 
 
-def _inverse(T: np.ndarray) -> np.ndarray:
-    inv = np.eye(4)
-    R = T[:3, :3]
-    inv[:3, :3] = R.T
-    inv[:3, 3] = -R.T @ T[:3, 3]
-    return inv
-
-
 def _wrap_angle(x: float) -> float:
     return math.remainder(x, TWO_PI)
 
@@ -215,7 +208,7 @@ def analytic_ik(base_T_tool0: np.ndarray, model: Optional[URModel] = None,
                 q6 = math.atan2(-yz * sign5, xz * sign5)
             T01 = dh_transform(q1, d[0], a[0], alpha[0])
             T46 = dh_transform(q5, d[4], a[4], alpha[4]) @ dh_transform(q6, d[5], a[5], alpha[5])
-            T14 = _inverse(T01) @ T @ _inverse(T46)
+            T14 = invert(T01) @ T @ invert(T46)
             px, py = T14[0, 3], T14[1, 3]
             c3 = (px * px + py * py - a[1] * a[1] - a[2] * a[2]) / (2.0 * a[1] * a[2])
             if abs(c3) > 1.0 + DOMAIN_TOLERANCE:
@@ -325,8 +318,8 @@ class IKSolver:
         if dp > consistency_tolerance or dr > consistency_tolerance:
             raise ValueError(f"{base_link!r} does not coincide with {arm_base!r} "
                              f"(error {dp:.3g} m, {dr:.3g} rad)")
-        self._base_T_root = _inverse(self.root_T_base)
-        self._tip_T_tool0 = _inverse(self.tool0_T_tip)
+        self._base_T_root = invert(self.root_T_base)
+        self._tip_T_tool0 = invert(self.tool0_T_tip)
 
         self._fk_solver = PyKDL.ChainFkSolverPos_recursive(self.chain)
         self._jac_solver = PyKDL.ChainJntToJacSolver(self.chain)

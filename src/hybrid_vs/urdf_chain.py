@@ -19,11 +19,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import PyKDL
 
+from hybrid_vs.transforms import transform_from_xyz_rpy
+
 __all__ = [
     "UrdfJoint",
     "UrdfModel",
-    "rpy_to_matrix",
-    "origin_to_matrix",
     "frame_to_matrix",
     "matrix_to_frame",
     "kdl_chain",
@@ -35,26 +35,6 @@ PRISMATIC_TYPES = frozenset({"prismatic"})
 FIXED_TYPES = frozenset({"fixed"})
 SUPPORTED_TYPES = REVOLUTE_TYPES | PRISMATIC_TYPES | FIXED_TYPES
 DEFAULT_AXIS = (1.0, 0.0, 0.0)  # URDF default when <axis> is absent
-
-
-def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """3x3 rotation of URDF roll/pitch/yaw (rad): ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
-
-
-def origin_to_matrix(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
-    """4x4 homogeneous transform from a URDF origin: translation xyz (m), rotation rpy (rad)."""
-    T = np.eye(4)
-    T[:3, :3] = rpy_to_matrix(*rpy)
-    T[:3, 3] = xyz
-    return T
 
 
 def frame_to_matrix(frame: PyKDL.Frame) -> np.ndarray:
@@ -194,7 +174,7 @@ class UrdfModel:
         what = f"joint {name!r} limit"
         return UrdfJoint(
             name=name, type=jtype, parent=parent.get("link"), child=child.get("link"),
-            origin=origin_to_matrix(xyz, rpy), axis=axis,
+            origin=transform_from_xyz_rpy(xyz, rpy), axis=axis,
             lower=_optional_float(limit, "lower", what),
             upper=_optional_float(limit, "upper", what),
             velocity=_optional_float(limit, "velocity", what),

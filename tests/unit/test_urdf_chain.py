@@ -6,14 +6,13 @@ import PyKDL
 import pytest
 from scipy.spatial.transform import Rotation
 
+from hybrid_vs.transforms import rpy_to_matrix, transform_from_xyz_rpy
 from hybrid_vs.urdf_chain import (
     UrdfModel,
     chain_fixed_transform,
     frame_to_matrix,
     kdl_chain,
     matrix_to_frame,
-    origin_to_matrix,
-    rpy_to_matrix,
 )
 
 # A small tree: a -> b (fixed) -> c (revolute, tilted axis) -> d (prismatic) -> e (fixed),
@@ -73,25 +72,25 @@ def test_rpy_matches_scipy_fixed_axis_xyz():
     rng = np.random.default_rng(3)
     for rpy in rng.uniform(-math.pi, math.pi, size=(200, 3)):
         expected = Rotation.from_euler("xyz", rpy).as_matrix()  # extrinsic x, y, z = Rz Ry Rx
-        np.testing.assert_allclose(rpy_to_matrix(*rpy), expected, atol=1e-14)
+        np.testing.assert_allclose(rpy_to_matrix(rpy), expected, atol=1e-14)
 
 
 def test_rpy_single_axes():
     angle = 0.3
     c, s = math.cos(angle), math.sin(angle)
-    np.testing.assert_allclose(rpy_to_matrix(angle, 0, 0), [[1, 0, 0], [0, c, -s], [0, s, c]], atol=1e-15)
-    np.testing.assert_allclose(rpy_to_matrix(0, angle, 0), [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-15)
-    np.testing.assert_allclose(rpy_to_matrix(0, 0, angle), [[c, -s, 0], [s, c, 0], [0, 0, 1]], atol=1e-15)
+    np.testing.assert_allclose(rpy_to_matrix((angle, 0, 0)), [[1, 0, 0], [0, c, -s], [0, s, c]], atol=1e-15)
+    np.testing.assert_allclose(rpy_to_matrix((0, angle, 0)), [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-15)
+    np.testing.assert_allclose(rpy_to_matrix((0, 0, angle)), [[c, -s, 0], [s, c, 0], [0, 0, 1]], atol=1e-15)
 
 
 def test_frame_matrix_round_trip():
-    T = origin_to_matrix([0.1, 0.2, -0.3], [0.7, -0.2, 1.9])
+    T = transform_from_xyz_rpy([0.1, 0.2, -0.3], [0.7, -0.2, 1.9])
     frame = matrix_to_frame(T)
     assert frame.p[0] == pytest.approx(0.1) and frame.p[2] == pytest.approx(-0.3)
     np.testing.assert_allclose(frame_to_matrix(frame), T, atol=1e-15)
     # KDL's own rpy constructor agrees with the URDF convention.
     np.testing.assert_allclose(frame_to_matrix(PyKDL.Frame(PyKDL.Rotation.RPY(0.7, -0.2, 1.9))),
-                               origin_to_matrix([0, 0, 0], [0.7, -0.2, 1.9]), atol=1e-15)
+                               transform_from_xyz_rpy([0, 0, 0], [0.7, -0.2, 1.9]), atol=1e-15)
     with pytest.raises(ValueError):
         matrix_to_frame(np.eye(3))
 
@@ -102,7 +101,7 @@ def test_parse_joints(small):
     b_c = small.joint_by_child("c")
     assert (b_c.name, b_c.type, b_c.parent, b_c.child) == ("b_c", "revolute", "b", "c")
     np.testing.assert_allclose(b_c.axis, np.array([0, 1, 1]) / math.sqrt(2))
-    np.testing.assert_allclose(b_c.origin, origin_to_matrix([0.5, 0, -0.1], [-1.2, 0.3, 2.0]))
+    np.testing.assert_allclose(b_c.origin, transform_from_xyz_rpy([0.5, 0, -0.1], [-1.2, 0.3, 2.0]))
     assert (b_c.lower, b_c.upper, b_c.velocity) == (-1.5, 2.5, 3.0)
     b_s = small.joint("b_s")
     assert b_s.type == "continuous" and b_s.lower is None and b_s.upper is None
@@ -128,10 +127,10 @@ def test_chain_joints_order_and_errors(small):
 def test_fixed_joints_compose(small):
     only_fixed = UrdfModel.from_string(SMALL_URDF.replace('type="revolute"', 'type="fixed"')
                                        .replace('type="prismatic"', 'type="fixed"'))
-    expected = (origin_to_matrix([0.1, -0.2, 0.3], [0.4, -0.5, 0.6])
-                @ origin_to_matrix([0.5, 0.0, -0.1], [-1.2, 0.3, 2.0])
-                @ origin_to_matrix([0, 0.2, 0], [0, 0, 0.7])
-                @ origin_to_matrix([0, 0, 0.05], [math.pi, 0, 0]))
+    expected = (transform_from_xyz_rpy([0.1, -0.2, 0.3], [0.4, -0.5, 0.6])
+                @ transform_from_xyz_rpy([0.5, 0.0, -0.1], [-1.2, 0.3, 2.0])
+                @ transform_from_xyz_rpy([0, 0.2, 0], [0, 0, 0.7])
+                @ transform_from_xyz_rpy([0, 0, 0.05], [math.pi, 0, 0]))
     chain = kdl_chain(only_fixed, "a", "e")
     assert chain.getNrOfSegments() == 4 and chain.getNrOfJoints() == 0
     np.testing.assert_allclose(_kdl_fk(chain, []), expected, atol=1e-14)
