@@ -9,6 +9,7 @@ catkin_package()
 
 # Every Python executable in scripts/ (tests/unit/test_package.py checks the list is complete).
 catkin_install_python(PROGRAMS
+  scripts/calibrate
   scripts/calibration_publisher
   scripts/demo_monitor
   scripts/etoh_fusion

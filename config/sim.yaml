@@ -6,7 +6,7 @@ truth_rate: 50.0               # /sim/target_truth
 velocity_timeout: 0.1          # a velocity command older than this stops the arm (as the UR driver)
 real_time_factor: 1.0          # sim s per wall s; 0 runs as fast as it can
 render_workers: 2              # processes that render the cameras in parallel
-seed: 7                        # the hidden mount errors and every noise draw
+seed: 7                        # every noise draw of a run (the cell as built has its own seed)
 kinect:
   rate: 5.0                    # Hz: the paper's EtoH detection rate
   latency: 0.10                # s from capture to publication (rendering happens meanwhile)
@@ -17,7 +17,14 @@ kinect:
   near: 0.3
   far: 6.0
   color_noise_sigma: 3.0       # grey levels
-  noise: {}                    # KinectNoiseParams overrides (hybrid_vs.sim.camera_models)
+  # KinectNoiseParams overrides (hybrid_vs.sim.camera_models). The per-camera systematic depth
+  # distortion is set so that the registration residual of calibration comes out near the
+  # paper's ~3 cm (more toward the image corners), not smaller.
+  noise:
+    depth_scale_error_min: 0.005
+    depth_scale_error_max: 0.015
+    radial_error_min: 0.025
+    radial_error_max: 0.045
 stereo:
   rate: 10.0
   latency: 0.10
@@ -29,9 +36,12 @@ stereo:
   color_noise_sigma: 2.0
   baseline_error: 0.015        # sigma of the hidden error of the factory baseline (relative)
   noise: {}                    # StereoParams overrides
-# Mounts as built differ from the design (config/workcell.yaml) by these, drawn once from `seed`;
-# only calibration may find them. Translation sigma in m, rotation sigma in rad, per axis.
+# The cell as built: mounts differ from the design (config/workcell.yaml) by these, and each
+# sensor has its systematic errors, all drawn from `seed` below, whatever a run's seed; only
+# calibration may find them (config/calibration.yaml is for this build). Translation sigma in m,
+# rotation sigma in rad, per axis.
 mount_error:
+  seed: 7
   kinect_translation: 0.015
   kinect_rotation: 0.012
   stereo_translation: 0.004

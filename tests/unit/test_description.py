@@ -14,7 +14,7 @@ from hybrid_vs.transforms import invert
 from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform
 
 UR = load_ur_model()
-MOUNT_ERROR = {"kinect_translation": 0.0, "kinect_rotation": 0.0, "stereo_translation": 0.0, "stereo_rotation": 0.0}
+MOUNT_ERROR = {"seed": 0, "kinect_translation": 0.0, "kinect_rotation": 0.0, "stereo_translation": 0.0, "stereo_rotation": 0.0}
 
 
 def test_committed_urdf_is_what_the_generator_makes():

@@ -516,6 +516,13 @@ class KinectDepthModel:
         return (rx.astype(np.float32), ry.astype(np.float32), r2.astype(np.float32),
                 intr.fx * _SOBEL3_GAIN_INV / step_u, intr.fy * _SOBEL3_GAIN_INV / step_v)
 
+    def reseed_noise(self, rng: np.random.Generator) -> None:
+        """Draw the per-frame noise from ``rng`` from now on; the systematic distortion (a
+        property of the sensor, drawn at construction) stays."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("reseed_noise: rng must be a numpy.random.Generator")
+        self._rng = rng
+
     # -- exposed systematic distortion --------------------------------------------------------
     @property
     def depth_scale_error(self) -> float:
@@ -874,6 +881,12 @@ class StereoDisparityModel:
         self._offset = self._INDEX_OFFSET - p.z_min_m / step
 
     # -- message fields ----------------------------------------------------------------------
+    def reseed_noise(self, rng: np.random.Generator) -> None:
+        """Draw the per-frame noise from ``rng`` from now on."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("reseed_noise: rng must be a numpy.random.Generator")
+        self._rng = rng
+
     @property
     def min_disparity(self) -> float:
         """Smallest valid disparity f T / z_max (px)."""

@@ -76,6 +76,7 @@ class CameraRenderer:
     def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
                  world: SimWorld | None = None) -> None:
         self.world_spec = world_spec
+        build_seed = world.build_seed if world is not None else int(world_spec.kwargs["mount_error"]["seed"])
         self.cameras = {c.name: c for c in cameras}
         self._inline = world is not None
         self.worlds: dict[str, SimWorld] = {}
@@ -88,14 +89,18 @@ class CameraRenderer:
             if "kinect" in kinds:
                 self.worlds["dynamic"] = world_spec.build(layer="dynamic")
         self._backgrounds: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # A sensor's systematic errors are part of the cell as built (build_seed); the per-frame
+        # noise follows the run's seed.
         self.rngs = {c.name: np.random.default_rng([seed, c.index]) for c in cameras}
         self.models: dict[str, Any] = {}
         for c in cameras:
-            rng = self.rngs[c.name]
+            built = np.random.default_rng([build_seed, c.index])
             if c.kind == "kinect":
-                self.models[c.name] = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(c.noise), rng)
+                model = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(c.noise), built)
             else:
-                self.models[c.name] = cm.StereoDisparityModel(stereo_params(c), rng)
+                model = cm.StereoDisparityModel(stereo_params(c), built)
+            model.reseed_noise(self.rngs[c.name])
+            self.models[c.name] = model
         any_world = next(iter(self.worlds.values()))
         self.glossy_ids = np.array(any_world.glossy_body_ids(), dtype=np.int64)
 

@@ -187,7 +187,8 @@ class Simulation:
             spec = next(c for c in self.cameras if c.kind == "stereo")
             true = stereo_params(spec)
             sigma = float(self.sim_cfg["stereo"].get("baseline_error", 0.0))
-            error = float(np.random.default_rng([self.seed, STEREO_BASELINE_STREAM]).normal(0.0, sigma))
+            build_seed = int(self.sim_cfg["mount_error"]["seed"])
+            error = float(np.random.default_rng([build_seed, STEREO_BASELINE_STREAM]).normal(0.0, sigma))
             believed = dataclasses.replace(true, baseline_m=true.baseline_m * (1.0 + error))
             self._stereo_meta = cm.StereoDisparityModel(believed, np.random.default_rng(0))
         return self._stereo_meta
@@ -249,6 +250,7 @@ class Simulation:
         # The person's body only matters to the cameras: pose it at the truth rate, not every step.
         self._place_target(pose_person=self._truth_sched.next_time <= self.time + 1e-9)
         self.world.step_physics()
+        self.world.set_arm(q, qd)  # the arm is position-controlled: no sag under gravity in the step
         out = StepOutput()
         if self._joint_sched.due(self.time):
             out.joint_state = JointStateSample(self.time, list(self.ur.joint_names), q.copy(), qd.copy())

@@ -1,6 +1,7 @@
 """The pybullet scene: the workcell URDF with one tool, the props, and the sensors' true mounts.
 
-The true sensor poses (design pose composed with a hidden mount error drawn from the seed) live
+The true sensor poses (design pose composed with a hidden mount error drawn from the cell's
+build seed, config/sim.yaml mount_error.seed) live
 here and nowhere else: nothing outside the simulator reads them; calibration estimates them.
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 import pybullet as pb
 
 from hybrid_vs.description import KINECT_NAMES, render_urdf, workcell_urdf
+from hybrid_vs.sim import calibration_props
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix, rot_x, rot_y, rot_z
 
@@ -24,6 +26,8 @@ PROP_BUILDERS = {
     "smiley": props_mod.make_smiley_box,
     "hand": props_mod.make_hand,
     "cube": props_mod.make_cube,
+    "marker": calibration_props.make_marker,
+    "aprilgrid": calibration_props.make_aprilgrid,
 }
 PARKED_POSITION = (0.0, 0.0, -5.0)  # under the floor, out of every view
 
@@ -86,7 +90,8 @@ class SimWorld:
             self.person = props_mod.make_person(self.client, floor_z, person["height"])
             self.person_standing = tuple(person["standing"])
             self.person_min_x = float(person["min_x"])
-        rng = np.random.default_rng(seed)
+        self.build_seed = int(mount_error["seed"])  # the cell as built, whatever the run's seed
+        rng = np.random.default_rng(self.build_seed)
         self._kinect_mount_error = {
             name: small_rigid_error(rng, mount_error["kinect_translation"], mount_error["kinect_rotation"])
             for name in KINECT_NAMES}
