@@ -10,7 +10,6 @@ origin (xyz in m, rpy in rad), axis and limits. Conventions follow the URDF spec
 """
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path

@@ -9,8 +9,7 @@ import pybullet
 import pytest
 
 from hybrid_vs.config import ConfigError, load_config
-from hybrid_vs.perception.segmentation import LabProfile, load_profiles, segment, threshold_lab
-from hybrid_vs.perception.trackers import segment_cropped
+from hybrid_vs.perception.segmentation import LabProfile, Segmentation, load_profiles, segment, threshold_lab
 
 PROFILES = load_profiles()
 RED_PROFILE = LabProfile("red", (25, 170, 158), (125, 255, 255), open_px=3, close_px=5, min_area_px=15)
@@ -142,8 +141,27 @@ def test_profile_matches_nothing_else(name):
 
 
 # ----------------------------------------------------------------------------------------------
-# the trackers' cropped segmentation is segment()
+# segment() works on a crop: it must equal the whole-image procedure
 # ----------------------------------------------------------------------------------------------
+
+def segment_whole_image(bgr, profile):
+    """The paper's procedure on the whole image, as the reference."""
+    mask = threshold_lab(bgr, profile)
+    kernel = lambda n: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (n, n))
+    if profile.open_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel(profile.open_px))
+    if profile.close_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel(profile.close_px))
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if count <= 1:
+        return None
+    best = int(np.argmax(stats[1:, cv2.CC_STAT_AREA])) + 1
+    if stats[best, cv2.CC_STAT_AREA] < profile.min_area_px:
+        return None
+    blob = np.where(labels == best, np.uint8(255), np.uint8(0))
+    return Segmentation(blob, int(stats[best, cv2.CC_STAT_AREA]),
+                        (float(centroids[best, 0]), float(centroids[best, 1])), count - 1)
+
 
 def _same(a, b):
     if a is None or b is None:
@@ -153,7 +171,7 @@ def _same(a, b):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_segment_cropped_equals_segment(seed):
+def test_segment_equals_the_whole_image_procedure(seed):
     rng = np.random.default_rng(seed)
     img = np.full((120, 160, 3), 90, np.uint8)
     for _ in range(int(rng.integers(0, 5))):
@@ -162,14 +180,14 @@ def test_segment_cropped_equals_segment(seed):
     noise = rng.normal(0.0, 12.0, img.shape)
     img = np.clip(img + noise, 0, 255).astype(np.uint8)
     for profile in (RED_PROFILE, PROFILES["bullseye"], PROFILES["mouth"]):
-        assert _same(segment(img, profile), segment_cropped(img, profile))
+        assert _same(segment(img, profile), segment_whole_image(img, profile))
 
 
-def test_segment_cropped_equal_areas_tie():
+def test_segment_equal_areas_tie():
     img = np.full((60, 100, 3), 90, np.uint8)
     img[10:20, 10:20] = (10, 10, 173)
     img[30:40, 60:70] = (10, 10, 173)
-    assert _same(segment(img, RED_PROFILE), segment_cropped(img, RED_PROFILE))
+    assert _same(segment(img, RED_PROFILE), segment_whole_image(img, RED_PROFILE))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -21,18 +21,16 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
 
-import cv2
 import numpy as np
 
 from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.perception.points import (
     CentroidParams,
-    mask_roi,
     points_from_depth,
     points_from_disparity,
     target_centroid,
 )
-from hybrid_vs.perception.segmentation import LabProfile, Segmentation, _kernel, threshold_lab
+from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
 
 if TYPE_CHECKING:  # only its attributes are read: no pybullet import at run time
     from hybrid_vs.sim.camera_models import PinholeIntrinsics
@@ -48,7 +46,6 @@ __all__ = [
     "KinectTracker",
     "StereoTracker",
     "Frustum",
-    "segment_cropped",
 ]
 
 NO_DETECTION_REASONS = ("empty_mask", "no_valid_depth", "too_few_points", "bad_input")
@@ -285,41 +282,6 @@ def _numbers_problem(**values: Any) -> Optional[str]:
 # Segmentation on the target's region
 # ----------------------------------------------------------------------------------------------
 
-def segment_cropped(bgr: np.ndarray, profile: LabProfile) -> Optional[Segmentation]:
-    """:func:`hybrid_vs.perception.segmentation.segment`, with the closing and the connected
-    components computed only on the bounding box of the opened mask (padded by the closing
-    kernel): the same mask, area and blob count (the centroid to float rounding), in about half
-    the time for a target that covers a small part of the image.
-
-    Exact because the closing cannot reach farther than its kernel from the opened mask, and
-    connected components inside the box are those of the whole image, in the same scan order.
-    Raises ValueError for an image that is not bgr8.
-    """
-    mask = threshold_lab(bgr, profile)
-    if profile.open_px > 1:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _kernel(profile.open_px))
-    roi = mask_roi(mask)
-    if roi is None:
-        return None
-    height, width = mask.shape
-    pad = profile.close_px + 1      # the closing's dilation then erosion stay within this
-    r0, r1 = max(0, roi[0].start - pad), min(height, roi[0].stop + pad)
-    c0, c1 = max(0, roi[1].start - pad), min(width, roi[1].stop + pad)
-    sub = mask[r0:r1, c0:c1]
-    if profile.close_px > 1:
-        sub = cv2.morphologyEx(sub, cv2.MORPH_CLOSE, _kernel(profile.close_px))
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(sub, connectivity=8)
-    if count <= 1:
-        return None
-    best = int(np.argmax(stats[1:, cv2.CC_STAT_AREA])) + 1
-    area = int(stats[best, cv2.CC_STAT_AREA])
-    if area < profile.min_area_px:
-        return None
-    blob = np.zeros((height, width), dtype=np.uint8)
-    blob[r0:r1, c0:c1][labels == best] = 255
-    return Segmentation(blob, area, (float(centroids[best, 0]) + c0, float(centroids[best, 1]) + r0), count - 1)
-
-
 # ----------------------------------------------------------------------------------------------
 # Trackers
 # ----------------------------------------------------------------------------------------------
@@ -337,7 +299,7 @@ class _Tracker:
         self._centroid_params = self.params.centroid_params()
 
     def _segment(self, bgr: np.ndarray) -> Union[Segmentation, NoDetection]:
-        seg = segment_cropped(bgr, self.profile)
+        seg = segment(bgr, self.profile)
         if seg is None:
             return NoDetection("empty_mask", f"no '{self.profile.name}' blob of at least "
                                              f"{self.profile.min_area_px} px")

@@ -10,7 +10,6 @@ processes, so the simulated timing does not depend on the CPU.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
@@ -20,7 +19,7 @@ from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
-from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, CommandRefused, Trajectory
+from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
 from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
 from hybrid_vs.sim.world import SimWorld, quat_of
