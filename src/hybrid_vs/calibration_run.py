@@ -44,7 +44,7 @@ from hybrid_vs.perception.calibration import (AprilGrid, AprilGridDetection, Han
                                               fit_sphere_on_ray, hand_eye, procrustes, similarity_scale)
 from hybrid_vs.perception.points import points_from_depth, points_from_disparity
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, load_profiles, segment
-from hybrid_vs.sim.arm_controller import CommandRefused, trajectory_from_points
+from hybrid_vs.sim.arm_controller import CommandRefused, rest_to_rest
 from hybrid_vs.sim.calibration_props import MARKER_RADIUS_M, make_aprilgrid, make_marker
 from hybrid_vs.sim.camera_models import PinholeIntrinsics, StereoDisparityModel
 from hybrid_vs.sim.rendering import Frame
@@ -636,27 +636,17 @@ def move_arm(cell: SimCell, q_goal: Sequence[float], params: CalibrationParams) 
         sim.controller.qd = np.zeros_like(q_goal)
         sim.world.set_arm(q_goal)
         return
-    q0 = sim.controller.q.copy()
-    dq = np.abs(q_goal - q0)
-    limits = sim.limits
-    frac = params.speed_fraction
-    # Cubic from rest to rest: peak joint speed 1.5 dq / T, peak acceleration 6 dq / T^2; the tip's
-    # path (sampled) at 1.5 times its mean speed.
-    path = np.array([sim.tip_position(q0 + s * (q_goal - q0)) for s in np.linspace(0.0, 1.0, 41)])
-    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    duration = max(0.2, float(np.max(1.5 * dq / (frac * limits.velocity))),
-                   float(np.max(np.sqrt(6.0 * dq / (frac * limits.acceleration)))),
-                   1.5 * length / (frac * limits.tcp_speed_limit))
-    names = list(limits.joint_names)
+    traj = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, params.speed_fraction)
     for _ in range(4):
         try:
-            sim.command_trajectory(trajectory_from_points(names, names, [q_goal.tolist()], [duration], [[0.0] * 6]))
+            sim.command_trajectory(traj)
             break
         except CommandRefused as err:
             refusal = err
-            duration *= 1.5
+            traj.times = traj.times * 1.5
     else:
         raise refusal
+    duration = traj.duration
     cell.wait_until_still(duration + params.move_timeout_s)
 
 

@@ -214,3 +214,14 @@ def test_trajectory_sample_interpolation_modes():
     s = 0.25
     assert quintic.sample(s)[0][0] == pytest.approx(10 * s**3 - 15 * s**4 + 6 * s**5)
     assert quintic.sample(2.0)[0][0] == pytest.approx(1.0)
+
+
+def test_rest_to_rest_respects_every_limit(tip_of):
+    from hybrid_vs.sim.arm_controller import check_trajectory, rest_to_rest
+    limits = make_limits()
+    goal = HOME + np.array([0.6, -0.3, 0.4, 0.5, -0.5, 1.2])
+    traj = rest_to_rest(HOME, goal, limits, tip_of, fraction=0.8)
+    check_trajectory(traj, limits, tip_of)  # raises CommandRefused if a limit is broken
+    slow = rest_to_rest(HOME, goal, limits, tip_of, fraction=0.8, max_tip_speed=0.05)
+    assert slow.duration > traj.duration
+    np.testing.assert_allclose(slow.sample(slow.duration)[0], goal)

@@ -36,33 +36,36 @@ class Estimate:
     cameras: list = field(default_factory=list)
 
 
-class JointHistory:
-    """Joint positions over sim time, to pose the arm-mounted sensor at a capture time."""
+JOINT_HISTORY_S = 5.0  # s of joint states kept to pose the stereo sensor at a capture time
 
-    def __init__(self, keep_s: float = 5.0) -> None:
+
+class TimeSeries:
+    """Vectors over sim time (joint positions, the target's truth), linearly interpolated at a
+    stamp; None outside the span kept (the last ``keep_s`` seconds, all when None)."""
+
+    def __init__(self, keep_s: Optional[float] = None) -> None:
         self.times: list[float] = []
-        self.qs: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []
         self.keep_s = keep_s
 
-    def add(self, stamp: float, q: np.ndarray) -> None:
+    def add(self, stamp: float, value: np.ndarray) -> None:
         self.times.append(stamp)
-        self.qs.append(np.asarray(q, dtype=float).copy())
-        while self.times and self.times[0] < stamp - self.keep_s:
-            self.times.pop(0)
-            self.qs.pop(0)
+        self.values.append(np.asarray(value, dtype=float).copy())
+        if self.keep_s is not None and self.times[0] < stamp - 2.0 * self.keep_s:
+            first = bisect.bisect_left(self.times, stamp - self.keep_s)
+            del self.times[:first], self.values[:first]
 
     def at(self, stamp: float) -> Optional[np.ndarray]:
-        """Joint positions at ``stamp``, linearly interpolated; None outside the history."""
         if not self.times or stamp < self.times[0] - 1e-9 or stamp > self.times[-1] + 1e-9:
             return None
         i = bisect.bisect_left(self.times, stamp)
-        if i < len(self.times) and abs(self.times[i] - stamp) < 1e-9:
-            return self.qs[i]
-        if i == 0 or i >= len(self.times):
-            return self.qs[min(i, len(self.times) - 1)]
+        if i >= len(self.times):
+            return self.values[-1]
+        if i == 0 or abs(self.times[i] - stamp) < 1e-9:
+            return self.values[i]
         t0, t1 = self.times[i - 1], self.times[i]
         w = (stamp - t0) / (t1 - t0)
-        return (1.0 - w) * self.qs[i - 1] + w * self.qs[i]
+        return (1.0 - w) * self.values[i - 1] + w * self.values[i]
 
 
 class PerceptionPipeline:
@@ -82,7 +85,7 @@ class PerceptionPipeline:
         self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
         self.fusion = EtohFusion({k: T[:3, 3] for k, T in self.world_T_kinect.items()}, fusion_max_age_s)
-        self.joints = JointHistory()
+        self.joints = TimeSeries(keep_s=JOINT_HISTORY_S)
         self.specs = {c.name: c for c in sim.cameras}
         self.allowed_kinects: Optional[set] = None
         self.no_detection: dict[str, int] = {}

@@ -18,42 +18,20 @@ import numpy as np
 
 from hybrid_vs.calibration_io import load_calibration
 from hybrid_vs.description import workcell_urdf
-from hybrid_vs.experiments.pipeline import PerceptionPipeline
+from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.sim.arm_controller import Trajectory
+from hybrid_vs.sim.arm_controller import Trajectory, rest_to_rest
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
 from hybrid_vs.urdf_chain import UrdfModel
 
 PAPER_MEDIAN_MM = {"tracking_etoh": 38.0, "tracking_einh": 18.0}
 SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
-MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the TCP speed limit
+MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the limits
 
 
-class TruthHistory:
-    """The target's true position over sim time (from the simulator's truth samples)."""
-
-    def __init__(self) -> None:
-        self.times: list[float] = []
-        self.positions: list[np.ndarray] = []
-
-    def add(self, stamp: float, position: np.ndarray) -> None:
-        self.times.append(stamp)
-        self.positions.append(np.asarray(position, dtype=float).copy())
-
-    def at(self, stamp: float) -> Optional[np.ndarray]:
-        if not self.times or stamp < self.times[0] or stamp > self.times[-1]:
-            return None
-        i = int(np.searchsorted(self.times, stamp))
-        if i == 0:
-            return self.positions[0]
-        t0, t1 = self.times[i - 1], self.times[i]
-        w = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
-        return (1.0 - w) * self.positions[i - 1] + w * self.positions[i]
-
-
-def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TruthHistory, seconds: float,
+def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TimeSeries, seconds: float,
          on_estimate: Callable, until: Optional[Callable[[], bool]] = None) -> None:
     end = sim.time + seconds
     while sim.time < end - 1e-9:
@@ -67,24 +45,11 @@ def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TruthHistory, seconds
 
 
 def _move(sim: Simulation, q_goal: np.ndarray, speed_mps: float, tip_of) -> float:
-    """Command a smooth joint move (cubic, at rest at both ends) whose tip speed peaks at about
-    ``speed_mps`` (and under the TCP limit); returns its duration (s)."""
-    q0 = sim.controller.q.copy()
-    limit = min(speed_mps, MOVE_SPEED_FRACTION * sim.limits.tcp_speed_limit)
-    dq = np.abs(q_goal - q0)
-    # A cubic at rest at both ends peaks at 1.5 dq/T in velocity and 6 dq/T^2 in acceleration.
-    duration = max(float(np.max(1.5 * dq / (0.8 * sim.limits.velocity))),
-                   float(np.sqrt(np.max(6.0 * dq / (0.8 * sim.limits.acceleration)))), 0.5)
-    for _ in range(8):
-        traj = Trajectory(np.array([0.0, duration]), np.vstack([q0, q_goal]), velocities=np.zeros((2, 6)))
-        ts = np.linspace(0.0, duration, 60)
-        tips = np.array([tip_of(traj.sample(t)[0]) for t in ts])
-        peak = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / (ts[1] - ts[0]))
-        if peak <= limit:
-            break
-        duration *= peak / limit * 1.05
+    """Command a smooth rest-to-rest joint move whose tip speed stays under ``speed_mps`` and
+    within MOVE_SPEED_FRACTION of every limit; returns its duration (s)."""
+    traj = rest_to_rest(sim.controller.q, q_goal, sim.limits, tip_of, MOVE_SPEED_FRACTION, speed_mps)
     sim.command_trajectory(traj)
-    return duration
+    return traj.duration
 
 
 def _move_line(sim: Simulation, tip: IKSolver, orientation: np.ndarray, start: np.ndarray, end: np.ndarray,
@@ -110,7 +75,7 @@ def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResul
     (if given) is called with the results so far after each trial."""
     name = sim.scenario_name
     pipe = PerceptionPipeline(sim, load_calibration())
-    truth = TruthHistory()
+    truth = TimeSeries()
     tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")
     tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
     source = "etoh" if name == "tracking_etoh" else "einh"

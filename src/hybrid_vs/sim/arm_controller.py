@@ -108,6 +108,31 @@ def _quintic_coefficients(p0, v0, a0, p1, v1, a1) -> np.ndarray:
     return np.vstack([c0, c1, c2, c3, c4, c5])
 
 
+def rest_to_rest(q_start: np.ndarray, q_goal: np.ndarray, limits: ArmLimits, tip_of: TipFunction,
+                 fraction: float, max_tip_speed: Optional[float] = None, samples: int = 41) -> Trajectory:
+    """A cubic joint trajectory from rest at ``q_start`` to rest at ``q_goal`` (rad), as short as
+    keeps its peaks within ``fraction`` of the joint velocity and acceleration limits and of the
+    TCP speed limit (and under ``max_tip_speed``, m/s, if given).
+
+    A rest-to-rest cubic peaks at 1.5 dq/T in velocity and 6 dq/T^2 in acceleration; the tip's
+    peak speed is sampled along the path and scales as 1/T."""
+    q_start = np.asarray(q_start, dtype=float)
+    q_goal = np.asarray(q_goal, dtype=float)
+    dq = np.abs(q_goal - q_start)
+    duration = max(0.2, float(np.max(1.5 * dq / (fraction * limits.velocity))),
+                   float(np.sqrt(np.max(6.0 * dq / (fraction * limits.acceleration)))))
+    traj = Trajectory(np.array([0.0, duration]), np.vstack([q_start, q_goal]), velocities=np.zeros((2, len(dq))))
+    ts = np.linspace(0.0, duration, samples)
+    tips = np.array([tip_of(traj.sample(t)[0]) for t in ts])
+    peak = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1))) / (ts[1] - ts[0])
+    tip_limit = fraction * limits.tcp_speed_limit
+    if max_tip_speed is not None:
+        tip_limit = min(tip_limit, max_tip_speed)
+    if peak > tip_limit:
+        traj.times = np.array([0.0, duration * peak / tip_limit])
+    return traj
+
+
 class CommandRefused(ValueError):
     """A command was refused whole; the message says why."""
 
