@@ -20,7 +20,8 @@ from hybrid_vs.kinematics import IKSolver
 @dataclass(frozen=True)
 class Eq2Weights:
     """Diagonal weights of eq. 2: W1 (1/m^2), W2 (unitless, on the axis vector), C (1/rad^2),
-    and the solver's iteration limit, damping and stopping step (rad)."""
+    and the solver's iteration limit, damping and stopping rules: a step under ``step_tol_rad``
+    (rad) or a relative cost decrease under ``cost_rtol``."""
 
     w1: tuple = (1.0e4, 1.0e4, 1.0e4)
     w2: tuple = (1.0e2, 1.0e2, 1.0e2)
@@ -28,6 +29,7 @@ class Eq2Weights:
     max_iterations: int = 40
     damping: float = 1.0e-6
     step_tol_rad: float = 1.0e-9
+    cost_rtol: float = 1.0e-7
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "eq2") -> "Eq2Weights":
@@ -41,7 +43,7 @@ class Eq2Weights:
                 values[key] = tuple(vec)
         if "max_iterations" in spec:
             values["max_iterations"] = int(as_float(spec["max_iterations"], f"{where}.max_iterations", 1, 1000))
-        for key in ("damping", "step_tol_rad"):
+        for key in ("damping", "step_tol_rad", "cost_rtol"):
             if key in spec:
                 values[key] = as_float(spec[key], f"{where}.{key}", 0.0, 1.0)
         return cls(**values)
@@ -60,9 +62,8 @@ class Eq2Result:
 
 def _residual(solver: IKSolver, q: np.ndarray, y_goal: np.ndarray, a_goal: np.ndarray, q_seed: np.ndarray,
               sw1: np.ndarray, sw2: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    world_T_tip = solver.fk(q)
+    world_T_tip, jac = solver.pose_and_jacobian(q)
     y, a = world_T_tip[:3, 3], world_T_tip[:3, 2]
-    jac = solver.jacobian(q)
     j_pos, j_rot = jac[:3], jac[3:]
     j_axis = -np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]) @ j_rot  # d(a)/dq = w x a
     r = np.concatenate([sw1 * (y - y_goal), sw2 * (a - a_goal), sc * (q - q_seed)])
@@ -94,15 +95,16 @@ def solve_eq2(solver: IKSolver, y_goal: Sequence[float], a_goal: Sequence[float]
         cost_new = float(r_new @ r_new)
         if cost_new <= cost:
             moved = float(np.max(np.abs(q_new - q)))
+            decrease = cost - cost_new
             q, r, J, cost = q_new, r_new, J_new, cost_new
             lam = max(lam * 0.3, 1e-12)
-            if moved < weights.step_tol_rad:
+            if moved < weights.step_tol_rad or decrease <= weights.cost_rtol * cost:
                 break
         else:
             lam *= 10.0
             if lam > 1e6:
                 break
-    world_T_tip = solver.fk(q)
+    world_T_tip = solver.fk_batch(q)[0]
     axis_cos = float(np.clip(world_T_tip[:3, 2] @ a_goal, -1.0, 1.0))
     return Eq2Result(q, cost, float(np.linalg.norm(world_T_tip[:3, 3] - y_goal)), float(np.arccos(axis_cos)),
                      iterations)

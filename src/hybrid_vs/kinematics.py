@@ -358,6 +358,49 @@ class IKSolver:
             raise RuntimeError(f"KDL forward kinematics failed (status {status})")
         return frame_to_matrix(frame)
 
+    def _links(self, qs: np.ndarray) -> np.ndarray:
+        """(N, 6, 4, 4) DH link transforms for joint configurations ``qs`` (N, 6)."""
+        model = self.ur_model
+        ct, st = np.cos(qs), np.sin(qs)
+        ca, sa = np.cos(model.alpha), np.sin(model.alpha)
+        links = np.zeros(qs.shape + (4, 4))
+        links[..., 0, 0], links[..., 0, 1], links[..., 0, 2], links[..., 0, 3] = ct, -st * ca, st * sa, model.a * ct
+        links[..., 1, 0], links[..., 1, 1], links[..., 1, 2], links[..., 1, 3] = st, ct * ca, -ct * sa, model.a * st
+        links[..., 2, 1], links[..., 2, 2], links[..., 2, 3] = sa, ca, model.d
+        links[..., 3, 3] = 1.0
+        return links
+
+    def fk_batch(self, qs: np.ndarray) -> np.ndarray:
+        """(N, 4, 4) tip poses in the root frame (m) for joint configurations ``qs`` (N, 6, rad),
+        from the DH table in numpy (agrees with :meth:`fk`, tested)."""
+        qs = np.asarray(qs, dtype=float).reshape(-1, N_JOINTS)
+        links = self._links(qs)
+        T = np.broadcast_to(self.root_T_base, (len(qs), 4, 4))
+        for i in range(N_JOINTS):
+            T = T @ links[:, i]
+        return T @ self.tool0_T_tip
+
+    def pose_and_jacobian(self, q: Sequence[float]) -> Tuple[np.ndarray, np.ndarray]:
+        """The tip pose (4x4, root frame, m) and its 6x6 geometric Jacobian (as :meth:`jacobian`)
+        from the DH table in one numpy pass: several times faster than KDL through Python, for
+        the planner's inner loop. Agrees with :meth:`fk` / :meth:`jacobian` (tested)."""
+        links = self._links(_joint_vector(q)[None, :])[0]
+        frames = [self.root_T_base]
+        for i in range(N_JOINTS):
+            frames.append(frames[-1] @ links[i])
+        T = frames[-1] @ self.tool0_T_tip
+        before = np.stack(frames[:N_JOINTS])
+        # Joint i turns about the z axis of the frame before its DH transform.
+        axes, origins = before[:, :3, 2], before[:, :3, 3]
+        lever = T[:3, 3] - origins
+        jac = np.empty((6, N_JOINTS))
+        # z_i x (p_tip - p_i), written out (np.cross costs more than the rest of the pass).
+        jac[0] = axes[:, 1] * lever[:, 2] - axes[:, 2] * lever[:, 1]
+        jac[1] = axes[:, 2] * lever[:, 0] - axes[:, 0] * lever[:, 2]
+        jac[2] = axes[:, 0] * lever[:, 1] - axes[:, 1] * lever[:, 0]
+        jac[3:] = axes.T
+        return T, jac
+
     def jacobian(self, q: Sequence[float]) -> np.ndarray:
         """6x6 geometric Jacobian of the tip (reference point: tip origin) in the root frame;
         rows: linear velocity (m/s) then angular velocity (rad/s), per joint rate (rad/s)."""

@@ -8,14 +8,15 @@ paper's "Proposed Approach"):
   stereo tracker loses it (occlusion, or a detection older than ``einh_max_age_s``);
 - in kinect_only mode it stays in EtoH;
 - with no fresh estimate from either sensor for longer than ``no_target_timeout_s`` it reports
-  that there is no target, and the replanner holds the arm.
+  that there is no target, and the replanner holds the arm;
+- it picks the Kinects that perceive the target well (:func:`select_etoh_cameras`) for fusion.
 
 No ROS here: the Master node feeds it estimates and publishes what it decides.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Optional
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -35,6 +36,7 @@ class MasterParams:
     einh_max_age_s: float = 0.3
     etoh_max_age_s: float = 0.6
     no_target_timeout_s: float = 2.0
+    camera_agree_m: float = 0.08
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "master") -> "MasterParams":
@@ -42,7 +44,7 @@ class MasterParams:
         values = dict(spec)
         if "mode" in values:
             values["mode"] = as_choice(values["mode"], f"{where}.mode", MODES)
-        for key in ("hysteresis_m", "einh_max_age_s", "etoh_max_age_s", "no_target_timeout_s"):
+        for key in ("hysteresis_m", "einh_max_age_s", "etoh_max_age_s", "no_target_timeout_s", "camera_agree_m"):
             if key in values:
                 values[key] = as_float(values[key], f"{where}.{key}", 0.0, 60.0)
         return cls(**values)
@@ -123,3 +125,18 @@ class MasterStateMachine:
         newest = max((s.stamp_s for s in (self._etoh, self._einh) if s is not None), default=None)
         lost = newest is None or now_s - newest > p.no_target_timeout_s
         return Decision(self.mode, target, lost, reason, switched)
+
+
+def select_etoh_cameras(latest: Mapping[str, Sighting], now_s: float, params: MasterParams,
+                        cameras: Sequence[str]) -> tuple[str, ...]:
+    """The Kinects that perceive the target well, for fusion: those with an estimate no older
+    than ``etoh_max_age_s`` that lies within ``camera_agree_m`` (m) of the median of those
+    estimates. All ``cameras`` when fewer than two qualify (fusion then uses what it has)."""
+    fresh = {cam: s.position_world for cam, s in latest.items()
+             if cam in cameras and now_s - s.stamp_s <= params.etoh_max_age_s}
+    if len(fresh) < 2:
+        return tuple(cameras)
+    median = np.median(np.array(list(fresh.values())), axis=0)
+    good = tuple(cam for cam in cameras if cam in fresh
+                 and float(np.linalg.norm(fresh[cam] - median)) <= params.camera_agree_m)
+    return good if len(good) >= 2 else tuple(cameras)

@@ -416,3 +416,16 @@ def test_workcell_urdf(model):
     np.testing.assert_allclose(solver.tool0_T_tip[:3, 3], [0.0, 0.0, tool_length], atol=1e-12)
     result = ik_benchmark(solver, 500, rng)
     assert result["ik_solve_rate"] >= 0.995
+
+
+def test_numpy_pose_jacobian_and_batch_agree_with_kdl():
+    from hybrid_vs.description import workcell_urdf
+    from hybrid_vs.urdf_chain import UrdfModel
+    solver = IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+    rng = np.random.default_rng(4)
+    qs = rng.uniform(-3.0, 3.0, size=(20, 6))
+    batch = solver.fk_batch(qs)
+    for q, pose in zip(qs, batch):
+        T, J = solver.pose_and_jacobian(q)
+        assert np.allclose(T, solver.fk(q), atol=1e-12) and np.allclose(pose, T, atol=1e-12)
+        assert np.allclose(J, solver.jacobian(q), atol=1e-12)

@@ -75,3 +75,16 @@ def test_params_are_checked():
     with pytest.raises(ConfigError, match="mode"):
         MasterParams.from_dict({"mode": "einh_only"})
     assert MasterParams.from_dict({"hysteresis_m": 0.04}).hysteresis_m == 0.04
+
+
+def test_camera_selection_leaves_out_stale_and_disagreeing_kinects():
+    from hybrid_vs.master import select_etoh_cameras
+    cams = ("kinect1", "kinect2", "kinect3", "kinect4")
+    p = MasterParams(camera_agree_m=0.05)
+    here = np.array([0.1, 0.0, 0.5])
+    latest = {"kinect1": Sighting(9.9, here), "kinect2": Sighting(9.9, here + 0.01),
+              "kinect3": Sighting(9.9, here + np.array([0.3, 0.0, 0.0])),  # disagrees
+              "kinect4": Sighting(5.0, here)}                               # stale
+    assert select_etoh_cameras(latest, 10.0, p, cams) == ("kinect1", "kinect2")
+    # Fewer than two good ones: all, and fusion falls back on what it has.
+    assert select_etoh_cameras({"kinect1": Sighting(9.9, here)}, 10.0, p, cams) == cams

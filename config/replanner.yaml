@@ -1,0 +1,32 @@
+# The segmented replanner (hybrid_vs.replanner): eq. 1, eq. 2, the time parametrisation and the
+# segment rules, and each target's goal. The workcell bounds and the yaw limit are in
+# workcell.yaml; the joint limits in ur10.yaml; the TCP speed limit is the tcp_speed_limit arg.
+rate_hz: 50.0          # the scheduler checks and plans at this rate (sim time)
+eq1:
+  alpha: 0.8            # the paper's discount
+  alpha_near: 1.0       # ... once the goal is closer than near_m
+  near_m: 0.02
+eq2:
+  # Diagonal weights of |y* - y|^2_W1 + |a* - a|^2_W2 + |q* - q|^2_C: W1 on metres (1/m^2), W2
+  # on the unit axis vector, C on radians (1/rad^2). Position dominates, then the axis; C only
+  # picks, among the poses that reach X*, the one nearest the previous goal.
+  w1: [10000.0, 10000.0, 10000.0]
+  w2: [100.0, 100.0, 100.0]
+  c: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+  max_iterations: 40
+timing:
+  limit_fraction: 0.9   # every joint and TCP limit is used at 90 %
+  jerk: [30.0, 30.0, 30.0, 30.0, 30.0, 30.0]   # rad/s^3 (the UR has none; ruckig needs one)
+  waypoint_dt_s: 0.05   # waypoints at most this far apart in time
+  tcp_samples: 9        # points along the line where the tip speed is sampled
+segments:
+  hold_m: 0.002         # no segment for a goal closer than this to the tip
+  max_goal_error_m: 0.01
+  arrive_tol_rad: 0.005
+  overrun_s: 1.0
+# The tip's goal for each target (scenarios.yaml `target`), and the scored tolerance.
+goals:
+  ball: {kind: sphere_surface, radius_m: 0.04, tolerance_m: 0.005}
+  bullseye: {kind: point, tolerance_m: 0.005}
+  smiley: {kind: point, tolerance_m: 0.01}
+  hand: {kind: point, offset_m: [0.0, 0.0, 0.10], axis: down, tolerance_m: 0.02}

@@ -1,0 +1,103 @@
+"""The servo loop in-process: the simulator's frames through the perception pipeline, the
+Master's switching and the segment scheduler, back to the simulated arm. These are the cores
+that the ROS nodes run, at the rates of config/master.yaml and config/replanner.yaml, on sim
+time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from hybrid_vs.config import load_config
+from hybrid_vs.description import KINECT_NAMES
+from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
+from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
+from hybrid_vs.perception.trackers import Frustum
+from hybrid_vs.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
+from hybrid_vs.sim.simulation import Simulation, StepOutput
+
+
+def master_params(mode: str, spec: Optional[dict] = None) -> tuple[MasterParams, float]:
+    """The Master's switching parameters for ``mode`` and its rate (Hz), from config/master.yaml."""
+    spec = load_config("master") if spec is None else spec
+    params = MasterParams.from_dict({**spec.get("switching", {}), "mode": mode}, "master.switching")
+    return params, float(spec.get("rate_hz", 30.0))
+
+
+def replanner_config(target: str, spec: Optional[dict] = None) -> ReplannerConfig:
+    """The replanner's configuration for a scenario's target, from config/replanner.yaml."""
+    return ReplannerConfig.from_dict(load_config("replanner") if spec is None else spec, target)
+
+
+@dataclass
+class ServoStep:
+    """One simulator step of the loop: its output, the Master's latest decision, the segment
+    sent at this step (if any) and the new estimates."""
+
+    out: StepOutput
+    decision: Optional[Decision]
+    sent: Optional[Segment]
+    estimates: list
+
+
+class ServoLoop:
+    """Perception -> Master -> replanner -> arm, in-process. Call :meth:`step` repeatedly."""
+
+    def __init__(self, sim: Simulation, mode: str = "hybrid", pipeline: Optional[PerceptionPipeline] = None) -> None:
+        self.sim = sim
+        self.pipeline = pipeline or PerceptionPipeline(sim)
+        params, master_rate = master_params(mode)
+        self.master = MasterStateMachine(params)
+        self.config = replanner_config(sim.target)
+        self.scheduler = SegmentScheduler(SegmentPlanner(sim.tip_solver, sim.limits, self.config))
+        stereo_cfg = load_config("workcell")["stereo"]
+        spec = next(c for c in sim.cameras if c.kind == "stereo")
+        self.frustum = Frustum.from_intrinsics(spec.intrinsics, *stereo_cfg["range"])
+        self.master_period = 1.0 / master_rate
+        self.replanner_period = 1.0 / self.config.rate_hz
+        self._next_master = 0.0
+        self._next_replan = 0.0
+        self.kinect_latest: dict[str, Sighting] = {}
+        self.decision: Optional[Decision] = None
+        self.last_q = sim.controller.q.copy()
+
+    def _on_estimate(self, est: Estimate) -> None:
+        if est.source == "etoh":
+            self.master.etoh(Sighting(est.stamp, est.position_world))
+        elif est.source == "einh":
+            self.master.einh(Sighting(est.stamp, est.position_world,
+                                      self.frustum.signed_distance(est.position_optical)))
+        else:
+            self.kinect_latest[est.source] = Sighting(est.stamp, est.position_world)
+
+    def step(self) -> ServoStep:
+        out = self.sim.step()
+        if out.joint_state is not None:
+            self.last_q = out.joint_state.positions
+        estimates = self.pipeline.feed(out)
+        for est in estimates:
+            self._on_estimate(est)
+        now = self.sim.time
+        if now >= self._next_master - 1e-9:
+            self._next_master = now + self.master_period
+            self.decision = self.master.decide(now)
+            self.pipeline.allowed_kinects = set(select_etoh_cameras(self.kinect_latest, now, self.master.params,
+                                                                    KINECT_NAMES))
+        sent = None
+        if now >= self._next_replan - 1e-9 and self.decision is not None:
+            self._next_replan = now + self.replanner_period
+            d = self.decision
+            target = None if d.target_lost or d.target is None else (d.target.stamp_s, d.target.position_world)
+            sent = self.scheduler.tick(now, self.last_q, target)
+            if sent is not None:
+                self.sim.command_trajectory(sent.trajectory)
+        return ServoStep(out, self.decision, sent, estimates)
+
+    @property
+    def mode(self) -> str:
+        return self.master.mode
+
+    def in_einh(self) -> bool:
+        return self.master.mode == EINH

@@ -1,0 +1,312 @@
+"""The segmented replanner (the paper's "Position Based Motion Control" and "Planning Strategy",
+Fig. 4), ROS-free: the replanner node and the in-process runner both drive it.
+
+A segment k goes from q*_{k-1} to q*_k:
+
+1. the goal position y*_k follows eq. 1 from where the segment starts toward the scenario's goal
+   point s_{k-1} (the ball's surface point facing the tip, the bulls-eye's centre, ...), clamped to
+   the workcell bounds; the tool axis a*_k follows the yaw limit (:mod:`hybrid_vs.replanner_goal`);
+2. q*_k minimises eq. 2 from q*_{k-1} within the joint limits (:mod:`hybrid_vs.goal_ik`);
+3. the joint-space line q*_{k-1} -> q*_k is time-parametrised under the joint and TCP limits
+   (:mod:`hybrid_vs.timing`).
+
+:class:`SegmentScheduler` runs planning and execution in parallel: while segment k executes,
+segment k+1 is planned from k's expected end state q*_k with the newest target estimate
+(re-planned whenever a newer estimate arrives), and it is sent when k has been executed. A
+segment ends when both are done.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping, Optional
+
+import numpy as np
+
+from hybrid_vs.config import ConfigError, as_choice, as_float, as_vector, reject_unknown
+from hybrid_vs.goal_ik import Eq2Result, Eq2Weights, solve_eq2
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.replanner_goal import GoalParams, goal_position, goal_yaw, tool_axis
+from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
+from hybrid_vs.timing import TimingParams, time_line
+
+GOAL_KINDS = ("point", "sphere_surface")
+AXIS_MODES = ("horizontal", "down")
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+@dataclass(frozen=True)
+class ScenarioGoal:
+    """Where the tip goes relative to the tracked target (m, world) and when it is there.
+
+    ``point``: the estimate plus ``offset_m`` (the bulls-eye's centre, the mouth, above the palm).
+    ``sphere_surface``: the point of a sphere of ``radius_m`` about the estimate that faces the
+    approaching tool, i.e. the centre less ``radius_m`` along the tool axis a*.
+    ``axis``: ``horizontal`` (eq. 1's yaw toward the operator) or ``down`` (the hand delivery).
+    ``tolerance_m``: the scored distance at which the servo has converged."""
+
+    kind: str = "point"
+    radius_m: float = 0.0
+    offset_m: tuple = (0.0, 0.0, 0.0)
+    axis: str = "horizontal"
+    tolerance_m: float = 0.005
+
+    @classmethod
+    def from_dict(cls, spec: Mapping, where: str = "goal") -> "ScenarioGoal":
+        reject_unknown(spec, cls.__dataclass_fields__, where)
+        values: dict = {}
+        if "kind" in spec:
+            values["kind"] = as_choice(spec["kind"], f"{where}.kind", GOAL_KINDS)
+        if "axis" in spec:
+            values["axis"] = as_choice(spec["axis"], f"{where}.axis", AXIS_MODES)
+        if "radius_m" in spec:
+            values["radius_m"] = as_float(spec["radius_m"], f"{where}.radius_m", 0.0, 1.0)
+        if "offset_m" in spec:
+            values["offset_m"] = tuple(as_vector(spec["offset_m"], f"{where}.offset_m", 3))
+        if "tolerance_m" in spec:
+            values["tolerance_m"] = as_float(spec["tolerance_m"], f"{where}.tolerance_m", 1e-4, 0.5)
+        goal = cls(**values)
+        if goal.kind == "sphere_surface" and goal.radius_m <= 0.0:
+            raise ConfigError(f"{where}.radius_m: a sphere_surface goal needs a radius > 0")
+        return goal
+
+    def touch_point(self, target_world: np.ndarray, axis_world: np.ndarray) -> np.ndarray:
+        """The tip's goal point s (m, world) for a target estimate and the tool axis a*."""
+        target_world = np.asarray(target_world, dtype=float)
+        if self.kind == "sphere_surface":
+            return target_world - self.radius_m * np.asarray(axis_world, dtype=float)
+        return target_world + np.asarray(self.offset_m)
+
+    def error_m(self, tip_world: np.ndarray, target_world: np.ndarray) -> float:
+        """The scored distance (m): tip to the sphere's surface, or tip to the goal point."""
+        d = np.asarray(tip_world, dtype=float) - np.asarray(target_world, dtype=float)
+        if self.kind == "sphere_surface":
+            return abs(float(np.linalg.norm(d)) - self.radius_m)
+        return float(np.linalg.norm(d - np.asarray(self.offset_m)))
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Segment rules: no segment for a goal closer than ``hold_m`` (m) to where it would start;
+    an eq. 2 solution farther than ``max_goal_error_m`` (m) from y* means the goal is out of
+    reach; a segment counts as executed once the arm is within ``arrive_tol_rad`` of q*_k, and
+    as lost (the driver refused it) ``overrun_s`` after its planned end."""
+
+    hold_m: float = 0.002
+    max_goal_error_m: float = 0.01
+    arrive_tol_rad: float = 0.005
+    overrun_s: float = 1.0
+
+    @classmethod
+    def from_dict(cls, spec: Mapping, where: str = "segments") -> "SegmentParams":
+        reject_unknown(spec, cls.__dataclass_fields__, where)
+        ranges = {"hold_m": (0.0, 0.1), "max_goal_error_m": (1e-4, 1.0), "arrive_tol_rad": (1e-5, 0.1),
+                  "overrun_s": (0.0, 30.0)}
+        return cls(**{k: as_float(v, f"{where}.{k}", *ranges[k]) for k, v in spec.items()})
+
+
+@dataclass(frozen=True)
+class ReplannerConfig:
+    """Everything the replanner reads from config/replanner.yaml for one scenario goal, and the
+    rate (Hz) at which the scheduler ticks."""
+
+    eq1: GoalParams
+    eq2: Eq2Weights
+    timing: TimingParams
+    segments: SegmentParams
+    goal: ScenarioGoal
+    rate_hz: float = 50.0
+
+    @classmethod
+    def from_dict(cls, spec: Mapping, goal_name: str, where: str = "replanner",
+                  cell: Mapping | None = None) -> "ReplannerConfig":
+        """Parse the replanner config; ``goal_name`` picks the entry of ``goals`` (a target)."""
+        reject_unknown(spec, ("eq1", "eq2", "timing", "segments", "goals", "rate_hz"), where)
+        goals = spec.get("goals", {})
+        if goal_name not in goals:
+            raise ConfigError(f"{where}.goals: no goal for target {goal_name!r} (have {', '.join(goals)})")
+        return cls(eq1=GoalParams.from_dict(spec.get("eq1", {}), f"{where}.eq1", cell),
+                   eq2=Eq2Weights.from_dict(spec.get("eq2", {}), f"{where}.eq2"),
+                   timing=TimingParams.from_dict(spec.get("timing", {}), f"{where}.timing"),
+                   segments=SegmentParams.from_dict(spec.get("segments", {}), f"{where}.segments"),
+                   goal=ScenarioGoal.from_dict(goals[goal_name], f"{where}.goals.{goal_name}"),
+                   rate_hz=as_float(spec.get("rate_hz", 50.0), f"{where}.rate_hz", 1.0, 500.0))
+
+
+@dataclass
+class Segment:
+    """A planned segment: joint start and goal (rad), X*_k = (y*_k (m), a*_k), the goal point
+    s_{k-1} (m) it was planned for and that estimate's stamp (s), its trajectory, its eq. 2
+    solution and the planning time (ms). ``index`` is set when it is sent."""
+
+    q_start: np.ndarray
+    q_goal: np.ndarray
+    y_goal: np.ndarray
+    axis_goal: np.ndarray
+    goal_point: np.ndarray
+    target_stamp_s: float
+    trajectory: Trajectory
+    eq2: Eq2Result
+    plan_ms: float
+    index: int = -1
+
+    @property
+    def duration_s(self) -> float:
+        return self.trajectory.duration
+
+
+@dataclass
+class PlanOutcome:
+    """What planning gave: ``planned`` (with a segment), ``hold`` (the goal is already within
+    hold_m of the start), or ``unreachable`` (with the reason); and the time it took (ms)."""
+
+    status: str
+    segment: Optional[Segment]
+    detail: str
+    plan_ms: float
+    q_start: np.ndarray
+    target_stamp_s: float
+
+
+class SegmentPlanner:
+    """Plans one segment from a joint state toward a target estimate (see the module docstring)."""
+
+    def __init__(self, solver: IKSolver, limits: ArmLimits, config: ReplannerConfig) -> None:
+        self.solver = solver
+        self.limits = limits
+        self.config = config
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        """Tip position (m, world) at q (rad)."""
+        return self.solver.fk_batch(q)[0, :3, 3]
+
+    def tips(self, qs: np.ndarray) -> np.ndarray:
+        """Tip positions (N, 3) (m, world) at qs (N, 6) (rad)."""
+        return self.solver.fk_batch(qs)[:, :3, 3]
+
+    def axis_for(self, y_start: np.ndarray, target_world: np.ndarray) -> np.ndarray:
+        """a*: horizontal at eq. 1's clamped yaw toward the target, or straight down."""
+        if self.config.goal.axis == "down":
+            return DOWN.copy()
+        return tool_axis(goal_yaw(y_start, target_world, self.config.eq1))
+
+    def plan(self, q_start: np.ndarray, target_world: np.ndarray, target_stamp_s: float) -> PlanOutcome:
+        """Segment from ``q_start`` (rad) toward the estimate ``target_world`` (m, world)."""
+        started = time.perf_counter()
+        cfg = self.config
+        q_start = np.asarray(q_start, dtype=float).copy()
+        y_start = self.tip(q_start)
+        axis = self.axis_for(y_start, target_world)
+        point = cfg.goal.touch_point(target_world, axis)
+
+        def outcome(status: str, segment: Optional[Segment], detail: str) -> PlanOutcome:
+            ms = 1e3 * (time.perf_counter() - started)
+            if segment is not None:
+                segment.plan_ms = ms
+            return PlanOutcome(status, segment, detail, ms, q_start, target_stamp_s)
+
+        if float(np.linalg.norm(point - y_start)) < cfg.segments.hold_m:
+            return outcome("hold", None, f"goal point within {cfg.segments.hold_m * 1e3:.1f} mm of the tip")
+        y_goal = goal_position(y_start, point, cfg.eq1)
+        eq2 = solve_eq2(self.solver, y_goal, axis, q_start, self.limits.lower, self.limits.upper, cfg.eq2)
+        if eq2.position_error_m > cfg.segments.max_goal_error_m:
+            return outcome("unreachable", None,
+                           f"y* = {np.round(y_goal, 3).tolist()} m is out of reach: eq. 2 ends "
+                           f"{eq2.position_error_m * 1e3:.0f} mm from it (axis {math.degrees(eq2.axis_error_rad):.0f} deg off)")
+        trajectory = time_line(q_start, eq2.q, self.limits, self.tips, cfg.timing)
+        if trajectory is None:
+            return outcome("hold", None, "q* equals the start")
+        tips = self.tips(trajectory.positions[:: max(1, len(trajectory.positions) // 8)])
+        if np.any(tips < self.limits.bounds_lower) or np.any(tips > self.limits.bounds_upper):
+            return outcome("unreachable", None, "the joint-space line leaves the workcell bounds")
+        segment = Segment(q_start, eq2.q, y_goal, axis, point, target_stamp_s, trajectory, eq2, 0.0)
+        return outcome("planned", segment, "")
+
+
+@dataclass
+class SchedulerStatus:
+    """What the scheduler did last and its counters, for diagnostics."""
+
+    state: str = "waiting for a target"
+    detail: str = ""
+    segments_sent: int = 0
+    segments_lost: int = 0
+    unreachable: int = 0
+    plan_ms: list = field(default_factory=list)
+
+
+class SegmentScheduler:
+    """Fig. 4: plan segment k+1 from q*_k while k executes; send k+1 when k is done.
+
+    Call :meth:`tick` periodically with the time (s), the measured joint positions (rad) and the
+    latest target estimate (or None to hold the arm: no new segment is sent, the one executing
+    finishes). It returns the segment to send now, if any."""
+
+    def __init__(self, planner: SegmentPlanner) -> None:
+        self.planner = planner
+        self.params = planner.config.segments
+        self.executing: Optional[Segment] = None
+        self.started_s = 0.0
+        self.next: Optional[PlanOutcome] = None
+        self.status = SchedulerStatus()
+
+    def _plan(self, q_start: np.ndarray, target_world: np.ndarray, stamp_s: float) -> PlanOutcome:
+        outcome = self.planner.plan(q_start, target_world, stamp_s)
+        self.status.unreachable += int(outcome.status == "unreachable")
+        self.status.plan_ms.append(outcome.plan_ms)
+        del self.status.plan_ms[:-200]
+        return outcome
+
+    def _execution_done(self, now_s: float, q_measured: np.ndarray) -> bool:
+        seg = self.executing
+        if seg is None:
+            return True
+        if now_s < self.started_s + seg.duration_s:
+            return False
+        if float(np.max(np.abs(q_measured - seg.q_goal))) <= self.params.arrive_tol_rad:
+            self.executing = None
+            return True
+        if now_s > self.started_s + seg.duration_s + self.params.overrun_s:
+            self.status.segments_lost += 1
+            self.status.detail = (f"segment {seg.index} did not reach q* within {self.params.overrun_s:.1f} s "
+                                  "of its end (refused by the driver?); re-planning from the measured state")
+            self.executing = None
+            self.next = None
+            return True
+        return False
+
+    def tick(self, now_s: float, q_measured: np.ndarray, target: Optional[tuple[float, np.ndarray]]) -> Optional[Segment]:
+        """``target``: (stamp s, position m world) of the newest estimate, or None to hold."""
+        q_measured = np.asarray(q_measured, dtype=float)
+        done = self._execution_done(now_s, q_measured)
+        if target is None:
+            self.next = None
+            self.status.state = "holding: no target"
+            return None
+        stamp_s, target_world = target
+        q_from = q_measured if self.executing is None else self.executing.q_goal
+        nxt = self.next
+        if nxt is None or nxt.target_stamp_s < stamp_s or \
+                float(np.max(np.abs(nxt.q_start - q_from))) > 1e-9:
+            nxt = self.next = self._plan(q_from, target_world, stamp_s)
+        if not done:
+            self.status.state = f"executing segment {self.executing.index}"
+            return None
+        if nxt.status != "planned":
+            self.status.state = nxt.status
+            self.status.detail = nxt.detail
+            return None
+        if float(np.max(np.abs(nxt.q_start - q_measured))) > self.params.arrive_tol_rad:
+            nxt = self._plan(q_measured, target_world, stamp_s)
+            if nxt.status != "planned":
+                self.next = nxt
+                return None
+        segment = nxt.segment
+        segment.index = self.status.segments_sent
+        self.status.segments_sent += 1
+        self.executing, self.started_s = segment, now_s
+        self.status.state = f"executing segment {segment.index}"
+        # Planning of the next segment starts at once, from this one's expected end state.
+        self.next = self._plan(segment.q_goal, target_world, stamp_s)
+        return segment

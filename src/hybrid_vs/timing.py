@@ -1,0 +1,123 @@
+"""Time parametrisation of a replanning segment: the straight joint-space line from q*_{k-1} to
+q*_k, from rest to rest, under the joint velocity, acceleration and jerk limits and the TCP speed
+limit, with ruckig (jerk-limited, time-optimal) on the path parameter s in [0, 1].
+
+On the line q(s) = q_start + s (q_goal - q_start), joint j moves at |dq_j| ds/dt, so the joint
+limits bound ds/dt, d2s/dt2 and d3s/dt3 by the tightest joint; the tip moves at |dy/ds| ds/dt, so
+the TCP limit bounds ds/dt by the largest |dy/ds| sampled along the line. Each limit is applied
+at ``limit_fraction`` of its value, a margin for the controller's tracking and for the spline
+that the driver fits between the waypoints.
+
+The waypoints are points of the line at uniform times at most ``waypoint_dt_s`` apart, with
+their positions, velocities and accelerations: the longer the move, the more waypoints. No ROS
+here.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Mapping, Optional, Sequence
+
+import numpy as np
+import ruckig
+
+from hybrid_vs.config import ConfigError, as_float, as_vector, reject_unknown
+from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
+
+TipsFunction = Callable[[np.ndarray], np.ndarray]  # qs (N, 6) rad -> tip positions in world (N, 3), m
+MIN_JOINT_MOVE_RAD = 1e-9
+
+
+@dataclass(frozen=True)
+class TimingParams:
+    """Share of every limit used (0-1], jerk limits (rad/s^3), the largest time between
+    waypoints (s), and how many points along the line sample the TCP speed."""
+
+    limit_fraction: float = 0.9
+    jerk: tuple = (30.0, 30.0, 30.0, 30.0, 30.0, 30.0)
+    waypoint_dt_s: float = 0.05
+    tcp_samples: int = 9
+
+    @classmethod
+    def from_dict(cls, spec: Mapping, where: str = "timing") -> "TimingParams":
+        reject_unknown(spec, cls.__dataclass_fields__, where)
+        values: dict = {}
+        if "limit_fraction" in spec:
+            values["limit_fraction"] = as_float(spec["limit_fraction"], f"{where}.limit_fraction", 0.05, 1.0)
+        if "jerk" in spec:
+            jerk = as_vector(spec["jerk"], f"{where}.jerk", 6)
+            if min(jerk) <= 0.0:
+                raise ConfigError(f"{where}.jerk: limits must be > 0, got {jerk}")
+            values["jerk"] = tuple(jerk)
+        if "waypoint_dt_s" in spec:
+            values["waypoint_dt_s"] = as_float(spec["waypoint_dt_s"], f"{where}.waypoint_dt_s", 0.005, 1.0)
+        if "tcp_samples" in spec:
+            values["tcp_samples"] = int(as_float(spec["tcp_samples"], f"{where}.tcp_samples", 2, 200))
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class PathLimits:
+    """Limits on the path parameter s (1/s, 1/s^2, 1/s^3) and which limit binds the speed."""
+
+    velocity: float
+    acceleration: float
+    jerk: float
+    binding: str  # "joint velocity" or "tcp speed"
+
+
+def path_limits(q_start: np.ndarray, q_goal: np.ndarray, limits: ArmLimits, tips_of: TipsFunction,
+                params: TimingParams) -> PathLimits:
+    """The bounds on s's derivatives that keep every joint limit and the TCP speed limit."""
+    dq = np.abs(np.asarray(q_goal, dtype=float) - np.asarray(q_start, dtype=float))
+    moving = dq > MIN_JOINT_MOVE_RAD
+    f = params.limit_fraction
+    v = float(np.min(f * limits.velocity[moving] / dq[moving]))
+    a = float(np.min(f * limits.acceleration[moving] / dq[moving]))
+    j = float(np.min(f * np.asarray(params.jerk)[moving] / dq[moving]))
+    s = np.linspace(0.0, 1.0, params.tcp_samples)
+    q_start = np.asarray(q_start, dtype=float)
+    step = np.asarray(q_goal, dtype=float) - q_start
+    tips = tips_of(q_start + s[:, None] * step)
+    # Chords under-estimate |dy/ds| on a curved tip path; the fraction's margin covers that.
+    dy_ds = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1))) / (s[1] - s[0])
+    binding = "joint velocity"
+    if dy_ds > 0.0 and f * limits.tcp_speed_limit / dy_ds < v:
+        v, binding = f * limits.tcp_speed_limit / dy_ds, "tcp speed"
+    return PathLimits(v, a, j, binding)
+
+
+def time_line(q_start: Sequence[float], q_goal: Sequence[float], limits: ArmLimits, tips_of: TipsFunction,
+              params: TimingParams = TimingParams()) -> Optional[Trajectory]:
+    """The rest-to-rest trajectory along the joint-space line from ``q_start`` to ``q_goal`` (rad),
+    time-optimal under the limits (see the module docstring); None when the two coincide.
+
+    Its times are from the segment's start (s), with positions (rad), velocities (rad/s) and
+    accelerations (rad/s^2) at each waypoint."""
+    q_start = np.asarray(q_start, dtype=float)
+    q_goal = np.asarray(q_goal, dtype=float)
+    step = q_goal - q_start
+    if float(np.max(np.abs(step))) <= MIN_JOINT_MOVE_RAD:
+        return None
+    bounds = path_limits(q_start, q_goal, limits, tips_of, params)
+    inp = ruckig.InputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [bounds.velocity], [bounds.acceleration], [bounds.jerk]
+    profile = ruckig.Trajectory(1)
+    result = ruckig.Ruckig(1).calculate(inp, profile)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise ValueError(f"ruckig could not time the segment: {result} (limits {bounds})")
+    duration = float(profile.duration)
+    n = max(2, int(math.ceil(duration / params.waypoint_dt_s)) + 1)
+    times = np.linspace(0.0, duration, n)
+    s = np.empty(n)
+    sd = np.empty(n)
+    sdd = np.empty(n)
+    for i, t in enumerate(times):
+        p, v, a = profile.at_time(float(t))
+        s[i], sd[i], sdd[i] = p[0], v[0], a[0]
+    s[0], sd[0], sdd[0] = 0.0, 0.0, 0.0
+    s[-1], sd[-1], sdd[-1] = 1.0, 0.0, 0.0
+    return Trajectory(times=times, positions=q_start + s[:, None] * step, velocities=sd[:, None] * step,
+                      accelerations=sdd[:, None] * step)

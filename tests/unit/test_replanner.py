@@ -1,0 +1,163 @@
+"""The segmented replanner: scenario goals, one segment's plan (eq. 1 -> eq. 2 -> timing), and
+the parallel planning/execution of Fig. 4 against a kinematic arm."""
+import numpy as np
+import pytest
+
+from hybrid_vs.config import ConfigError, load_config
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.replanner import ReplannerConfig, ScenarioGoal, SegmentPlanner, SegmentScheduler
+from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
+from hybrid_vs.urdf_chain import UrdfModel
+
+UR = load_ur_model()
+HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
+BOUNDS = load_config("workcell")["bounds"]
+BALL = np.array([0.15, 0.25, 0.55])
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+
+
+@pytest.fixture(scope="module")
+def limits():
+    return ArmLimits(tuple(UR.joint_names), UR.lower, UR.upper, UR.velocity_limit, UR.acceleration_limit,
+                     np.array(BOUNDS["lower"]), np.array(BOUNDS["upper"]), 0.25)
+
+
+def planner(solver, limits, goal="ball"):
+    return SegmentPlanner(solver, limits, ReplannerConfig.from_dict(load_config("replanner"), goal))
+
+
+def test_the_ball_goal_is_the_surface_point_facing_the_tool():
+    goal = ScenarioGoal(kind="sphere_surface", radius_m=0.04)
+    axis = np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    point = goal.touch_point(BALL, axis)
+    assert np.linalg.norm(point - BALL) == pytest.approx(0.04)
+    assert np.allclose((BALL - point) / 0.04, axis)  # the tool pushes along its axis into the ball
+    assert goal.error_m(point, BALL) == pytest.approx(0.0, abs=1e-12)
+    assert goal.error_m(BALL - np.array([0.05, 0.0, 0.0]), BALL) == pytest.approx(0.01)
+
+
+def test_point_goals_add_their_offset():
+    goal = ScenarioGoal.from_dict({"kind": "point", "offset_m": [0.0, 0.0, 0.1], "axis": "down"})
+    assert np.allclose(goal.touch_point(BALL, [0, 0, -1]), BALL + [0, 0, 0.1])
+    assert goal.error_m(BALL + [0, 0, 0.1], BALL) == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("bad", [{"kind": "cone"}, {"kind": "sphere_surface"}, {"axis": "up"},
+                                 {"tolerance_m": -1}, {"radius": 0.04}])
+def test_goal_config_is_checked(bad):
+    with pytest.raises(ConfigError):
+        ScenarioGoal.from_dict(bad)
+
+
+def test_every_target_of_the_scenarios_has_a_goal():
+    spec = load_config("replanner")
+    for name, scen in load_config("scenarios")["scenarios"].items():
+        ReplannerConfig.from_dict(spec, scen["target"])  # raises for a missing goal
+    with pytest.raises(ConfigError, match="no goal for target"):
+        ReplannerConfig.from_dict(spec, "teapot")
+
+
+def test_one_segment_follows_eq1_and_is_safe(solver, limits):
+    p = planner(solver, limits)
+    out = p.plan(HOME, BALL, 1.0)
+    assert out.status == "planned"
+    seg = out.segment
+    y0 = solver.fk(HOME)[:3, 3]
+    # y* = y0 + 0.8 (s - y0), with s on the ball's surface facing the tool
+    assert np.allclose(seg.y_goal, y0 + 0.8 * (seg.goal_point - y0), atol=1e-9)
+    assert np.linalg.norm(seg.goal_point - BALL) == pytest.approx(0.04)
+    assert abs(seg.axis_goal[2]) < 1e-12 and abs(np.arctan2(seg.axis_goal[1], seg.axis_goal[0])) <= np.pi / 4 + 1e-9
+    tip_goal = solver.fk(seg.q_goal)
+    assert np.linalg.norm(tip_goal[:3, 3] - seg.y_goal) < 1e-3
+    assert tip_goal[:3, 2] @ seg.axis_goal > np.cos(0.02)
+    assert np.allclose(seg.trajectory.positions[0], HOME) and np.allclose(seg.trajectory.positions[-1], seg.q_goal)
+    check_trajectory(seg.trajectory, limits, lambda q: solver.fk(q)[:3, 3])
+
+
+def test_iterating_segments_converges_on_a_static_target(solver, limits):
+    p = planner(solver, limits)
+    q = HOME.copy()
+    goal = p.config.goal
+    errors = []
+    for _ in range(12):
+        out = p.plan(q, BALL, 0.0)
+        if out.status == "hold":
+            break
+        assert out.status == "planned"
+        q = out.segment.q_goal
+        errors.append(goal.error_m(solver.fk(q)[:3, 3], BALL))
+    assert 2 <= len(errors) <= 6
+    assert errors[-1] < 1e-3
+    assert all(b < a for a, b in zip(errors, errors[1:]))
+
+
+def test_an_unreachable_target_is_reported_not_planned(solver, limits):
+    out = planner(solver, limits).plan(HOME, np.array([0.9, 0.9, 0.25]), 0.0)
+    assert out.status == "unreachable" and "out of reach" in out.detail
+
+
+class KinematicArm:
+    """Executes a segment exactly: at its end the arm is at q*."""
+
+    def __init__(self, q):
+        self.q = q.copy()
+        self.segment, self.start = None, 0.0
+
+    def command(self, seg, now):
+        self.segment, self.start = seg, now
+
+    def at(self, now):
+        if self.segment is not None:
+            self.q = self.segment.trajectory.sample(now - self.start)[0]
+        return self.q
+
+
+def test_the_next_segment_is_planned_while_the_current_one_executes(solver, limits):
+    sched = SegmentScheduler(planner(solver, limits))
+    arm = KinematicArm(HOME)
+    assert sched.tick(0.0, arm.at(0.0), None) is None and "holding" in sched.status.state
+    seg0 = sched.tick(0.0, arm.at(0.0), (0.0, BALL))
+    assert seg0 is not None and seg0.index == 0
+    arm.command(seg0, 0.0)
+    # Planned already, from segment 0's expected end state, before segment 0 has run.
+    assert sched.next.status == "planned" and np.allclose(sched.next.q_start, seg0.q_goal)
+    t = 0.5 * seg0.duration_s
+    assert sched.tick(t, arm.at(t), (0.0, BALL)) is None
+    # A newer estimate during execution re-plans the next segment.
+    moved = BALL + np.array([0.0, 0.02, 0.0])
+    assert sched.tick(t, arm.at(t), (t, moved)) is None
+    assert sched.next.target_stamp_s == t and np.allclose(sched.next.q_start, seg0.q_goal)
+    end = seg0.duration_s
+    seg1 = sched.tick(end, arm.at(end), (t, moved))
+    assert seg1 is not None and seg1.index == 1 and np.allclose(seg1.q_start, seg0.q_goal)
+
+
+def test_the_scheduler_converges_and_then_holds(solver, limits):
+    p = planner(solver, limits)
+    sched = SegmentScheduler(p)
+    arm = KinematicArm(HOME)
+    now, sent = 0.0, 0
+    while now < 20.0:
+        seg = sched.tick(now, arm.at(now), (0.0, BALL))
+        if seg is not None:
+            arm.command(seg, now)
+            sent += 1
+        now += 0.02
+    assert p.config.goal.error_m(solver.fk(arm.q)[:3, 3], BALL) < 1e-3
+    assert sched.status.state == "hold" and sched.status.segments_sent == sent <= 6
+
+
+def test_a_segment_that_never_executes_is_replanned_from_the_measured_state(solver, limits):
+    sched = SegmentScheduler(planner(solver, limits))
+    seg0 = sched.tick(0.0, HOME, (0.0, BALL))
+    assert seg0 is not None
+    # The driver refused it: the arm stays at HOME.
+    overrun = seg0.duration_s + sched.params.overrun_s + 0.1
+    seg1 = sched.tick(overrun, HOME, (0.0, BALL))
+    assert sched.status.segments_lost == 1
+    assert seg1 is not None and np.allclose(seg1.q_start, HOME)
