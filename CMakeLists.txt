@@ -14,7 +14,9 @@ catkin_install_python(PROGRAMS
   scripts/demo_monitor
   scripts/etoh_fusion
   scripts/kinect_tracker
+  scripts/master
   scripts/pybullet_bridge
+  scripts/replanner
   scripts/stereo_tracker
   scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -10,7 +10,8 @@ Figures (medians over repeats; machines are noisy, so compare ratios within one 
 - render_ms_median: per camera kind, wall time a worker spends on one frame.
 - kinect_tracker_ms_median (one sd frame), stereo_tracker_ms_median (one 720x480 frame): the
   trackers' cores on a rendered frame (bench/bench_perception.py).
-- planner_segment_ms_median: null until the replanner exists.
+- planner_segment_ms_median (and p90): one replanning segment, eq. 1 + eq. 2 + time
+  parametrisation, through the ball scenario's 22 waypoints (bench/bench_planner.py).
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ from hybrid_vs.urdf_chain import UrdfModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_perception  # noqa: E402  (bench/ is not a package)
+import bench_planner  # noqa: E402
 
 
 def bench_ik(n: int, seed: int) -> dict:
@@ -81,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     reps = 20 if args.quick else 100
     figures["kinect_tracker_ms_median"] = bench_perception.kinect_tracker_ms_median(reps)
     figures["stereo_tracker_ms_median"] = bench_perception.stereo_tracker_ms_median(reps)
-    figures["planner_segment_ms_median"] = None
+    figures.update(bench_planner.planner_figures(1 if args.quick else 3))
     text = json.dumps(figures, indent=2, sort_keys=True)
     print(text)
     if args.json:

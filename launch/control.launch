@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- The control workstation: the driver (or the pybullet bridge), the robot model on tf, the
-     calibrated sensor frames and the EinH stereo tracker. Included by workcell.launch; runnable
-     on its own. -->
+     calibrated sensor frames, the EinH stereo tracker, the Master and the segmented replanner.
+     Included by workcell.launch; runnable on its own. -->
 <launch>
   <arg name="scenario" default="idle" doc="scenario (config/scenarios.yaml): sets the tool and the targets"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
@@ -11,6 +11,9 @@
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
   <arg name="perception" default="true" doc="start the stereo tracker (false: the bridge and the robot model only)"/>
+  <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
+  <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
+  <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
 
@@ -21,6 +24,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="seed" value="$(arg seed)"/>
+    <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>
 
   <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher">
@@ -33,5 +37,16 @@
 
   <node if="$(arg perception)" name="stereo_tracker" pkg="hybrid_vs" type="stereo_tracker" respawn="true" respawn_delay="1">
     <param name="scenario" value="$(arg scenario)"/>
+  </node>
+
+  <node if="$(arg servo)" name="master" pkg="hybrid_vs" type="master" respawn="true" respawn_delay="1">
+    <rosparam file="$(find hybrid_vs)/config/master.yaml" command="load"/>
+    <param name="mode" value="$(arg mode)"/>
+  </node>
+
+  <node if="$(arg servo)" name="replanner" pkg="hybrid_vs" type="replanner" respawn="true" respawn_delay="1">
+    <rosparam file="$(find hybrid_vs)/config/replanner.yaml" command="load"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
   </node>
 </launch>

@@ -15,6 +15,7 @@
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s; 0 runs the simulator as fast as it can"/>
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
+  <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
 
   <!-- Invalid values end the launch with an error naming the arg and the value. -->
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
@@ -41,6 +42,8 @@
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="waypoints" value="$(arg waypoints)"/>
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>

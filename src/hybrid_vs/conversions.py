@@ -14,7 +14,7 @@ from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
 from stereo_msgs.msg import DisparityImage
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hybrid_vs.sim.arm_controller import CommandRefused, Trajectory, trajectory_from_points
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
@@ -137,6 +137,36 @@ def trajectory_from_msg(msg: JointTrajectory, joint_names: Sequence[str]) -> Tra
         raise MessageError(str(err)) from None
     traj.start_time = msg.header.stamp.to_sec()
     return traj
+
+
+def joint_trajectory_msg(traj: Trajectory, joint_names: Sequence[str], stamp_s: float = 0.0) -> JointTrajectory:
+    """A JointTrajectory of ``traj`` (positions, and velocities/accelerations where given); a
+    stamp of 0 means "start on receipt"."""
+    msg = JointTrajectory(header=header(stamp_s, ""), joint_names=list(joint_names))
+    for k, t in enumerate(traj.times):
+        point = JointTrajectoryPoint(positions=[float(v) for v in traj.positions[k]],
+                                     time_from_start=duration(float(t)))
+        if traj.velocities is not None:
+            point.velocities = [float(v) for v in traj.velocities[k]]
+        if traj.accelerations is not None:
+            point.accelerations = [float(v) for v in traj.accelerations[k]]
+        msg.points.append(point)
+    return msg
+
+
+def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str]) -> np.ndarray:
+    """The positions (rad) of ``joint_names`` from a JointState, in that order (MessageError if
+    one is missing, the sizes differ or a value is not finite)."""
+    if len(msg.position) != len(msg.name):
+        raise MessageError(f"joint state has {len(msg.name)} names and {len(msg.position)} positions")
+    index = {n: i for i, n in enumerate(msg.name)}
+    missing = [n for n in joint_names if n not in index]
+    if missing:
+        raise MessageError(f"joint state lacks {missing}")
+    q = np.array([msg.position[index[n]] for n in joint_names], dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise MessageError(f"joint state has a non-finite position {q.tolist()}")
+    return q
 
 
 def duration(seconds: float) -> Duration:

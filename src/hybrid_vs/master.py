@@ -81,6 +81,7 @@ class MasterStateMachine:
         self.switches = 0
         self._etoh: Optional[Sighting] = None
         self._einh: Optional[Sighting] = None
+        self._started_s: Optional[float] = None
 
     def etoh(self, sighting: Sighting) -> None:
         """A fused EtoH estimate."""
@@ -122,8 +123,11 @@ class MasterStateMachine:
             target = self._einh
         else:
             target = self._etoh if self._fresh(self._etoh, now_s, p.etoh_max_age_s) else None
-        newest = max((s.stamp_s for s in (self._etoh, self._einh) if s is not None), default=None)
-        lost = newest is None or now_s - newest > p.no_target_timeout_s
+        if self._started_s is None:
+            self._started_s = now_s
+        # Without any estimate yet, the timeout runs from the first decision.
+        newest = max((s.stamp_s for s in (self._etoh, self._einh) if s is not None), default=self._started_s)
+        lost = now_s - newest > p.no_target_timeout_s
         return Decision(self.mode, target, lost, reason, switched)
 
 

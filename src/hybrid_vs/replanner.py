@@ -123,15 +123,24 @@ class ReplannerConfig:
                   cell: Mapping | None = None) -> "ReplannerConfig":
         """Parse the replanner config; ``goal_name`` picks the entry of ``goals`` (a target)."""
         reject_unknown(spec, ("eq1", "eq2", "timing", "segments", "goals", "rate_hz"), where)
+
+        def name(key: str) -> str:  # "replanner.eq1", or "~eq1" for a node's private params
+            return where + key if where.endswith("~") else f"{where}.{key}"
+
         goals = spec.get("goals", {})
-        if goal_name not in goals:
-            raise ConfigError(f"{where}.goals: no goal for target {goal_name!r} (have {', '.join(goals)})")
-        return cls(eq1=GoalParams.from_dict(spec.get("eq1", {}), f"{where}.eq1", cell),
-                   eq2=Eq2Weights.from_dict(spec.get("eq2", {}), f"{where}.eq2"),
-                   timing=TimingParams.from_dict(spec.get("timing", {}), f"{where}.timing"),
-                   segments=SegmentParams.from_dict(spec.get("segments", {}), f"{where}.segments"),
-                   goal=ScenarioGoal.from_dict(goals[goal_name], f"{where}.goals.{goal_name}"),
-                   rate_hz=as_float(spec.get("rate_hz", 50.0), f"{where}.rate_hz", 1.0, 500.0))
+        if not isinstance(goals, Mapping) or goal_name not in goals:
+            raise ConfigError(f"{name('goals')}: no goal for target {goal_name!r}")
+        sections = {}
+        for key in ("eq1", "eq2", "timing", "segments"):
+            sections[key] = spec.get(key, {})
+            if not isinstance(sections[key], Mapping):
+                raise ConfigError(f"{name(key)}: expected a mapping, got {sections[key]!r}")
+        return cls(eq1=GoalParams.from_dict(sections["eq1"], name("eq1"), cell),
+                   eq2=Eq2Weights.from_dict(sections["eq2"], name("eq2")),
+                   timing=TimingParams.from_dict(sections["timing"], name("timing")),
+                   segments=SegmentParams.from_dict(sections["segments"], name("segments")),
+                   goal=ScenarioGoal.from_dict(goals[goal_name], f"{name('goals')}.{goal_name}"),
+                   rate_hz=as_float(spec.get("rate_hz", 50.0), name("rate_hz"), 1.0, 500.0))
 
 
 @dataclass
@@ -167,6 +176,18 @@ class PlanOutcome:
     plan_ms: float
     q_start: np.ndarray
     target_stamp_s: float
+
+
+def goal_pose(y_goal: np.ndarray, axis_goal: np.ndarray) -> np.ndarray:
+    """X*_k as a 4x4 pose in world: origin y* (m), z axis a*, x axis as close to down as a* allows
+    (along +x when a* points down)."""
+    z = np.asarray(axis_goal, dtype=float) / np.linalg.norm(axis_goal)
+    ref = np.array([0.0, 0.0, -1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross(z, x), z, y_goal
+    return pose
 
 
 class SegmentPlanner:

@@ -98,3 +98,26 @@ def test_camera_info_intrinsics():
     info.K = [0.0] * 9
     with pytest.raises(conv.MessageError):
         conv.intrinsics_from_camera_info(info)
+
+
+def test_joint_trajectory_round_trip_keeps_every_field():
+    from hybrid_vs.sim.arm_controller import Trajectory
+    names = ["a", "b", "c", "d", "e", "f"]
+    rng = np.random.default_rng(2)
+    traj = Trajectory(np.array([0.0, 0.1, 0.25]), rng.normal(size=(3, 6)), rng.normal(size=(3, 6)),
+                      rng.normal(size=(3, 6)))
+    msg = conv.joint_trajectory_msg(traj, names)
+    back = conv.trajectory_from_msg(msg, names)
+    assert np.allclose(back.times, traj.times) and np.allclose(back.positions, traj.positions)
+    assert np.allclose(back.velocities, traj.velocities) and np.allclose(back.accelerations, traj.accelerations)
+    assert back.start_time == 0.0
+
+
+def test_joint_positions_are_reordered_and_checked():
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=["b", "a"], position=[2.0, 1.0])
+    assert conv.joint_positions_from_msg(msg, ["a", "b"]).tolist() == [1.0, 2.0]
+    for bad in (JointState(name=["a"], position=[1.0]), JointState(name=["a", "b"], position=[1.0]),
+                JointState(name=["a", "b"], position=[1.0, float("nan")])):
+        with pytest.raises(conv.MessageError):
+            conv.joint_positions_from_msg(bad, ["a", "b"])

@@ -62,7 +62,8 @@ def test_kinect_only_never_switches():
 
 def test_no_target_for_longer_than_the_timeout_is_reported():
     m = MasterStateMachine(MasterParams(no_target_timeout_s=2.0))
-    assert m.decide(0.0).target_lost
+    assert not m.decide(0.0).target_lost      # the timeout runs from the start
+    assert m.decide(2.1).target_lost           # and nothing came
     m.etoh(Sighting(1.0, P))
     assert not m.decide(2.5).target_lost
     d = m.decide(3.1)

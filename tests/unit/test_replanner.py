@@ -161,3 +161,12 @@ def test_a_segment_that_never_executes_is_replanned_from_the_measured_state(solv
     seg1 = sched.tick(overrun, HOME, (0.0, BALL))
     assert sched.status.segments_lost == 1
     assert seg1 is not None and np.allclose(seg1.q_start, HOME)
+
+
+@pytest.mark.parametrize("axis", [[1.0, 0.0, 0.0], [np.cos(0.7), np.sin(0.7), 0.0], [0.0, 0.0, -1.0]])
+def test_goal_pose_points_its_z_along_the_axis(axis):
+    from hybrid_vs.replanner import goal_pose
+    pose = goal_pose(BALL, np.array(axis))
+    R = pose[:3, :3]
+    assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
+    assert np.allclose(R[:, 2], axis) and np.allclose(pose[:3, 3], BALL)

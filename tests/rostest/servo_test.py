@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""rostest (tests/servo.test): the tip converges on a static ball, switching EtoH -> EinH."""
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+
+class ServoTest(unittest.TestCase):
+    def test_tip_converges_on_the_ball_surface_and_switches_to_einh(self):
+        rospy.init_node("servo_test")
+        radius = rospy.get_param("~radius")
+        tolerance = rospy.get_param("~tolerance")
+        hold_s = rospy.get_param("~hold")
+        wall_timeout = rospy.get_param("~wall_timeout")
+        lock = threading.Lock()
+        modes, truth, goals, replanner = [], [], [], {}
+
+        def on_mode(msg):
+            with lock:
+                modes.append((rospy.get_time(), msg.data))
+
+        def on_truth(msg):
+            with lock:
+                truth.append(np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z]))
+
+        def on_diag(msg):
+            for status in msg.status:
+                if status.name.startswith("replanner"):
+                    with lock:
+                        replanner.update({kv.key: kv.value for kv in status.values})
+
+        rospy.Subscriber("/master/mode", String, on_mode, queue_size=20)
+        rospy.Subscriber("/sim/target_truth", PoseStamped, on_truth, queue_size=20)
+        rospy.Subscriber("/replanner/goal", PoseStamped, lambda m: goals.append(m), queue_size=20)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag, queue_size=50)
+        buffer = tf2_ros.Buffer()
+        tf2_ros.TransformListener(buffer)
+
+        deadline = time.monotonic() + wall_timeout
+        within_since, error, best = None, float("inf"), float("inf")
+        converged = False
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.05)
+            with lock:
+                ball = truth[-1] if truth else None
+            if ball is None:
+                continue
+            try:
+                tf = buffer.lookup_transform("world", "tip", rospy.Time(0), rospy.Duration(0.1))
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+                continue
+            t = tf.transform.translation
+            error = abs(float(np.linalg.norm(np.array([t.x, t.y, t.z]) - ball)) - radius)
+            best = min(best, error)
+            now = rospy.get_time()
+            if error < tolerance:
+                within_since = now if within_since is None else within_since
+                if now - within_since >= hold_s:
+                    converged = True
+                    break
+            else:
+                within_since = None
+        with lock:
+            seen = [m for _, m in modes]
+            diag = dict(replanner)
+        rospy.loginfo("servo: modes %s, final error %.1f mm (best %.1f), %d goals, replanner %s",
+                      seen, 1000 * error, 1000 * best, len(goals), diag)
+        self.assertTrue(converged, f"the tip did not stay within {1000 * tolerance:.0f} mm of the ball's surface "
+                                   f"for {hold_s} s (last {1000 * error:.1f} mm, best {1000 * best:.1f} mm)")
+        self.assertGreater(len(seen), 0, "no /master/mode")
+        self.assertEqual(seen[0], "EtoH", f"the Master did not start in EtoH: {seen}")
+        self.assertIn("EinH", seen, f"the Master never switched to EinH: {seen}")
+        self.assertGreater(len(goals), 0, "no /replanner/goal")
+        self.assertGreater(int(diag.get("segments_sent", "0")), 0, f"replanner diagnostics: {diag}")
+        self.assertIn("plan_ms_median", diag)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hybrid_vs", "servo_test", ServoTest)
