@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import yaml
 
@@ -89,3 +89,34 @@ def as_choice(value: Any, name: str, choices: Iterable[str]) -> str:
     if value not in choices:
         raise ConfigError(f"{name}: {value!r} is not one of {', '.join(choices)}")
     return str(value)
+
+
+Converter = Callable[[Any, str], Any]  # (value, name) -> checked value, or ConfigError
+
+
+def checked_fields(spec: Mapping[str, Any], converters: Mapping[str, Converter], where: str) -> dict:
+    """The keys of ``spec`` passed through their converter (``converters[key](value,
+    'where.key')``); ConfigError for a key without one. For a dataclass's ``from_dict``."""
+    reject_unknown(spec, converters, where)
+    return {key: converters[key](value, f"{where}.{key}") for key, value in spec.items()}
+
+
+def float_in(lo: float, hi: float) -> Converter:
+    """A converter to a float in [lo, hi]."""
+    return lambda value, name: as_float(value, name, lo, hi)
+
+
+def choice_of(choices: Iterable[str]) -> Converter:
+    """A converter to one of ``choices``."""
+    choices = tuple(choices)
+    return lambda value, name: as_choice(value, name, choices)
+
+
+def vector_of(length: int, lo: float = -math.inf) -> Converter:
+    """A converter to a tuple of ``length`` floats, each >= ``lo``."""
+    def convert(value: Any, name: str) -> tuple:
+        vec = as_vector(value, name, length)
+        if min(vec) < lo:
+            raise ConfigError(f"{name}: values must be >= {lo}, got {vec}")
+        return tuple(vec)
+    return convert

@@ -20,7 +20,7 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.config import as_choice, as_float, reject_unknown
+from hybrid_vs.config import checked_fields, choice_of, float_in
 
 ETOH = "EtoH"
 EINH = "EinH"
@@ -40,14 +40,11 @@ class MasterParams:
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "master") -> "MasterParams":
-        reject_unknown(spec, cls.__dataclass_fields__, where)
-        values = dict(spec)
-        if "mode" in values:
-            values["mode"] = as_choice(values["mode"], f"{where}.mode", MODES)
-        for key in ("hysteresis_m", "einh_max_age_s", "etoh_max_age_s", "no_target_timeout_s", "camera_agree_m"):
-            if key in values:
-                values[key] = as_float(values[key], f"{where}.{key}", 0.0, 60.0)
-        return cls(**values)
+        seconds_or_metres = float_in(0.0, 60.0)
+        return cls(**checked_fields(spec, {"mode": choice_of(MODES), "hysteresis_m": seconds_or_metres,
+                                           "einh_max_age_s": seconds_or_metres, "etoh_max_age_s": seconds_or_metres,
+                                           "no_target_timeout_s": seconds_or_metres,
+                                           "camera_agree_m": seconds_or_metres}, where))
 
 
 @dataclass

@@ -24,7 +24,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from hybrid_vs.config import ConfigError, as_choice, as_float, as_vector, reject_unknown
+from hybrid_vs.config import ConfigError, as_float, checked_fields, choice_of, float_in, reject_unknown, vector_of
 from hybrid_vs.goal_ik import Eq2Result, Eq2Weights, solve_eq2
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.replanner_goal import GoalParams, goal_position, goal_yaw, tool_axis
@@ -54,19 +54,9 @@ class ScenarioGoal:
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "goal") -> "ScenarioGoal":
-        reject_unknown(spec, cls.__dataclass_fields__, where)
-        values: dict = {}
-        if "kind" in spec:
-            values["kind"] = as_choice(spec["kind"], f"{where}.kind", GOAL_KINDS)
-        if "axis" in spec:
-            values["axis"] = as_choice(spec["axis"], f"{where}.axis", AXIS_MODES)
-        if "radius_m" in spec:
-            values["radius_m"] = as_float(spec["radius_m"], f"{where}.radius_m", 0.0, 1.0)
-        if "offset_m" in spec:
-            values["offset_m"] = tuple(as_vector(spec["offset_m"], f"{where}.offset_m", 3))
-        if "tolerance_m" in spec:
-            values["tolerance_m"] = as_float(spec["tolerance_m"], f"{where}.tolerance_m", 1e-4, 0.5)
-        goal = cls(**values)
+        goal = cls(**checked_fields(spec, {"kind": choice_of(GOAL_KINDS), "axis": choice_of(AXIS_MODES),
+                                           "radius_m": float_in(0.0, 1.0), "offset_m": vector_of(3),
+                                           "tolerance_m": float_in(1e-4, 0.5)}, where))
         if goal.kind == "sphere_surface" and goal.radius_m <= 0.0:
             raise ConfigError(f"{where}.radius_m: a sphere_surface goal needs a radius > 0")
         return goal
@@ -100,10 +90,9 @@ class SegmentParams:
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "segments") -> "SegmentParams":
-        reject_unknown(spec, cls.__dataclass_fields__, where)
-        ranges = {"hold_m": (0.0, 0.1), "max_goal_error_m": (1e-4, 1.0), "arrive_tol_rad": (1e-5, 0.1),
-                  "overrun_s": (0.0, 30.0)}
-        return cls(**{k: as_float(v, f"{where}.{k}", *ranges[k]) for k, v in spec.items()})
+        return cls(**checked_fields(spec, {"hold_m": float_in(0.0, 0.1), "max_goal_error_m": float_in(1e-4, 1.0),
+                                           "arrive_tol_rad": float_in(1e-5, 0.1), "overrun_s": float_in(0.0, 30.0)},
+                                    where))
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 import ruckig
 
-from hybrid_vs.config import ConfigError, as_float, as_vector, reject_unknown
+from hybrid_vs.config import as_float, checked_fields, float_in, vector_of
 from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
 
 TipsFunction = Callable[[np.ndarray], np.ndarray]  # qs (N, 6) rad -> tip positions in world (N, 3), m
@@ -40,20 +40,10 @@ class TimingParams:
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "timing") -> "TimingParams":
-        reject_unknown(spec, cls.__dataclass_fields__, where)
-        values: dict = {}
-        if "limit_fraction" in spec:
-            values["limit_fraction"] = as_float(spec["limit_fraction"], f"{where}.limit_fraction", 0.05, 1.0)
-        if "jerk" in spec:
-            jerk = as_vector(spec["jerk"], f"{where}.jerk", 6)
-            if min(jerk) <= 0.0:
-                raise ConfigError(f"{where}.jerk: limits must be > 0, got {jerk}")
-            values["jerk"] = tuple(jerk)
-        if "waypoint_dt_s" in spec:
-            values["waypoint_dt_s"] = as_float(spec["waypoint_dt_s"], f"{where}.waypoint_dt_s", 0.005, 1.0)
-        if "tcp_samples" in spec:
-            values["tcp_samples"] = int(as_float(spec["tcp_samples"], f"{where}.tcp_samples", 2, 200))
-        return cls(**values)
+        return cls(**checked_fields(spec, {
+            "limit_fraction": float_in(0.05, 1.0), "jerk": vector_of(6, lo=1e-3),
+            "waypoint_dt_s": float_in(0.005, 1.0),
+            "tcp_samples": lambda v, n: int(as_float(v, n, 2, 200))}, where))
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
 
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
