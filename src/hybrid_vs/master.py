@@ -33,7 +33,7 @@ class MasterParams:
 
     mode: str = "hybrid"
     hysteresis_m: float = 0.05
-    einh_max_age_s: float = 0.3
+    einh_max_age_s: float = 0.35
     etoh_max_age_s: float = 0.6
     no_target_timeout_s: float = 2.0
     camera_agree_m: float = 0.08

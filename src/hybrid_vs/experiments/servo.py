@@ -32,8 +32,9 @@ def replanner_config(target: str, spec: Optional[dict] = None) -> ReplannerConfi
 
 @dataclass
 class ServoStep:
-    """One simulator step of the loop: its output, the Master's latest decision, the segment
-    sent at this step (if any) and the new estimates."""
+    """One simulator step of the loop: its output, the Master's decision if it decided at this
+    step (None otherwise; ServoLoop.decision keeps the latest), the segment sent at this step
+    (if any) and the new estimates."""
 
     out: StepOutput
     decision: Optional[Decision]
@@ -79,9 +80,10 @@ class ServoLoop:
         for est in estimates:
             self._on_estimate(est)
         now = self.sim.time
+        decided = None
         if now >= self._next_master - 1e-9:
             self._next_master = now + self.master_period
-            self.decision = self.master.decide(now)
+            self.decision = decided = self.master.decide(now)
             self.pipeline.allowed_kinects = set(select_etoh_cameras(self.kinect_latest, now, self.master.params,
                                                                     KINECT_NAMES))
         sent = None
@@ -92,7 +94,7 @@ class ServoLoop:
             sent = self.scheduler.tick(now, self.last_q, target)
             if sent is not None:
                 self.sim.command_trajectory(sent.trajectory)
-        return ServoStep(out, self.decision, sent, estimates)
+        return ServoStep(out, decided, sent, estimates)
 
     @property
     def mode(self) -> str:
