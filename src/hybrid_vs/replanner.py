@@ -29,11 +29,12 @@ from hybrid_vs.goal_ik import Eq2Result, Eq2Weights, solve_eq2
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.replanner_goal import GoalParams, goal_position, goal_yaw, tool_axis
 from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
-from hybrid_vs.timing import TimingParams, time_line
+from hybrid_vs.timing import TimingParams, stop_trajectory, time_line
 
 GOAL_KINDS = ("point", "sphere_surface")
 AXIS_MODES = ("horizontal", "down")
 DOWN = np.array([0.0, 0.0, -1.0])
+REPLAN_START_TOL_RAD = 1e-4  # a planned segment whose start moved more than this is planned again
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,9 @@ class ReplannerConfig:
 class Segment:
     """A planned segment: joint start and goal (rad), X*_k = (y*_k (m), a*_k), the goal point
     s_{k-1} (m) it was planned for and that estimate's stamp (s), its trajectory, its eq. 2
-    solution and the planning time (ms). ``index`` is set when it is sent."""
+    solution and the planning time (ms). ``index`` is set when it is sent. ``kind`` is
+    ``segment``, or ``stop`` for the deceleration to rest when the target is lost (no eq. 2;
+    its trajectory starts from the controller's current state)."""
 
     q_start: np.ndarray
     q_goal: np.ndarray
@@ -145,9 +148,10 @@ class Segment:
     goal_point: np.ndarray
     target_stamp_s: float
     trajectory: Trajectory
-    eq2: Eq2Result
+    eq2: Optional[Eq2Result]
     plan_ms: float
     index: int = -1
+    kind: str = "segment"
 
     @property
     def duration_s(self) -> float:
@@ -243,6 +247,7 @@ class SchedulerStatus:
     segments_sent: int = 0
     segments_lost: int = 0
     unreachable: int = 0
+    stops: int = 0
     plan_ms: list = field(default_factory=list)
 
 
@@ -250,8 +255,9 @@ class SegmentScheduler:
     """Fig. 4: plan segment k+1 from q*_k while k executes; send k+1 when k is done.
 
     Call :meth:`tick` periodically with the time (s), the measured joint positions (rad) and the
-    latest target estimate (or None to hold the arm: no new segment is sent, the one executing
-    finishes). It returns the segment to send now, if any."""
+    latest target estimate, or None to hold the arm: no new segment, and a segment executing is
+    replaced by a stop (:func:`hybrid_vs.timing.stop_trajectory`). It returns what to send now,
+    if anything."""
 
     def __init__(self, planner: SegmentPlanner) -> None:
         self.planner = planner
@@ -274,7 +280,8 @@ class SegmentScheduler:
             return True
         if now_s < self.started_s + seg.duration_s:
             return False
-        if float(np.max(np.abs(q_measured - seg.q_goal))) <= self.params.arrive_tol_rad:
+        # A stop starts from the controller's own state, so it ends near, not at, its q_goal.
+        if seg.kind == "stop" or float(np.max(np.abs(q_measured - seg.q_goal))) <= self.params.arrive_tol_rad:
             self.executing = None
             return True
         if now_s > self.started_s + seg.duration_s + self.params.overrun_s:
@@ -286,6 +293,24 @@ class SegmentScheduler:
             return True
         return False
 
+    def _stop(self, now_s: float, q_measured: np.ndarray) -> Optional[Segment]:
+        """Replace the segment executing with a deceleration to rest along its path."""
+        seg = self.executing
+        if seg.kind == "stop":
+            return None
+        _, qd_expected = seg.trajectory.sample(now_s - self.started_s)
+        stop = stop_trajectory(q_measured, qd_expected, self.planner.limits, self.planner.config.timing,
+                               from_current_state=True)
+        if stop is None:
+            return None
+        q_end = stop.positions[-1]
+        tip_end = self.planner.tip(q_end)
+        segment = Segment(q_measured.copy(), q_end, tip_end, seg.axis_goal, tip_end, seg.target_stamp_s, stop,
+                          None, 0.0, index=seg.index, kind="stop")
+        self.executing, self.started_s = segment, now_s
+        self.status.stops += 1
+        return segment
+
     def tick(self, now_s: float, q_measured: np.ndarray, target: Optional[tuple[float, np.ndarray]]) -> Optional[Segment]:
         """``target``: (stamp s, position m world) of the newest estimate, or None to hold."""
         q_measured = np.asarray(q_measured, dtype=float)
@@ -293,12 +318,12 @@ class SegmentScheduler:
         if target is None:
             self.next = None
             self.status.state = "holding: no target"
-            return None
+            return None if done else self._stop(now_s, q_measured)
         stamp_s, target_world = target
         q_from = q_measured if self.executing is None else self.executing.q_goal
         nxt = self.next
         if nxt is None or nxt.target_stamp_s < stamp_s or \
-                float(np.max(np.abs(nxt.q_start - q_from))) > 1e-9:
+                float(np.max(np.abs(nxt.q_start - q_from))) > REPLAN_START_TOL_RAD:
             nxt = self.next = self._plan(q_from, target_world, stamp_s)
         if not done:
             self.status.state = f"executing segment {self.executing.index}"

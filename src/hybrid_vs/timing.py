@@ -111,3 +111,29 @@ def time_line(q_start: Sequence[float], q_goal: Sequence[float], limits: ArmLimi
     s[-1], sd[-1], sdd[-1] = 1.0, 0.0, 0.0
     return Trajectory(times=times, positions=q_start + s[:, None] * step, velocities=sd[:, None] * step,
                       accelerations=sdd[:, None] * step)
+
+
+STOP_FRACTION = 0.5  # a stop decelerates at half the planning fraction of the limits
+
+
+def stop_trajectory(q: Sequence[float], qd: Sequence[float], limits: ArmLimits,
+                    params: TimingParams = TimingParams(), from_current_state: bool = False) -> Optional[Trajectory]:
+    """Bring the arm from (q rad, qd rad/s) to rest at constant deceleration along its current
+    direction; None when it is at rest.
+
+    The cubic from (q, qd) to (q + qd T / 2, 0) over T has the constant acceleration -qd / T;
+    T = max_j |qd_j| / (STOP_FRACTION limit_fraction a_j) keeps every joint well within its
+    limit, which leaves room for (q, qd) being a few ms old. The speeds (joint and tip) only
+    fall. With ``from_current_state`` the trajectory holds only its end point, and the
+    controller starts it from its own current state (as a JointTrajectoryController splices)."""
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    if float(np.max(np.abs(qd))) <= MIN_JOINT_MOVE_RAD:
+        return None
+    decel = STOP_FRACTION * params.limit_fraction * limits.acceleration
+    duration = max(params.waypoint_dt_s, float(np.max(np.abs(qd) / decel)))
+    end = q + 0.5 * duration * qd
+    if from_current_state:
+        return Trajectory(times=np.array([duration]), positions=end[None, :], velocities=np.zeros((1, len(q))))
+    return Trajectory(times=np.array([0.0, duration]), positions=np.vstack([q, end]),
+                      velocities=np.vstack([qd, np.zeros_like(qd)]))

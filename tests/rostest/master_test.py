@@ -74,9 +74,9 @@ class MasterTest(unittest.TestCase):
         self._wait(lambda g: g["mode"] and g["target"], "the first mode and target")
         with self.lock:
             self.assertEqual(self.got["mode"][0], "EtoH")
-        self._wait(lambda g: g["cameras"] and "kinect3" not in g["cameras"][-1], "kinect3 left out")
+        # kinect3 disagrees with the others: left out (once all four have been heard).
+        self._wait(lambda g: g["cameras"] and g["cameras"][-1] == "kinect1,kinect2,kinect4", "kinect3 left out")
         with self.lock:
-            self.assertEqual(self.got["cameras"][-1], "kinect1,kinect2,kinect4")
             self.assertIn("etoh", self.got["source"])
         world_T_target = conv.matrix_from_transform(self.tf.lookup_transform("world", "target", rospy.Time(0),
                                                                              rospy.Duration(2.0)))

@@ -170,3 +170,32 @@ def test_goal_pose_points_its_z_along_the_axis(axis):
     R = pose[:3, :3]
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
     assert np.allclose(R[:, 2], axis) and np.allclose(pose[:3, 3], BALL)
+
+
+def test_losing_the_target_mid_segment_stops_the_arm_within_the_limits(solver, limits):
+    from hybrid_vs.sim.arm_controller import ArmController
+    sched = SegmentScheduler(planner(solver, limits))
+    arm = ArmController(limits, lambda q: solver.fk(q)[:3, 3], HOME)
+    seg0 = sched.tick(0.0, arm.q, (0.0, BALL))
+    arm.command_trajectory(seg0.trajectory, 0.0)
+    now, dt = 0.0, 0.004
+    while now < 0.4 * seg0.duration_s:
+        now += dt
+        arm.step(now, dt)
+    moving = float(np.max(np.abs(arm.qd)))
+    assert moving > 0.05
+    stop = sched.tick(now, arm.q, None)
+    assert stop is not None and stop.kind == "stop" and sched.status.stops == 1
+    arm.command_trajectory(stop.trajectory, now)  # the controller's checks accept it
+    end = now + stop.duration_s + 0.2
+    while now < end:
+        now += dt
+        arm.step(now, dt)
+        assert sched.tick(now, arm.q, None) is None  # no second stop, no new segment
+    assert np.allclose(arm.qd, 0.0, atol=1e-6)
+    assert not arm.refusals
+    # Far less than the rest of segment 0's path was travelled.
+    assert np.linalg.norm(solver.fk(arm.q)[:3, 3] - solver.fk(seg0.q_goal)[:3, 3]) > 0.05
+    # With the target back, the servo goes on from where the arm stopped.
+    seg1 = sched.tick(now, arm.q, (now, BALL))
+    assert seg1 is not None and seg1.kind == "segment" and np.allclose(seg1.q_start, arm.q)

@@ -94,3 +94,17 @@ def test_params_are_checked():
     for bad in ({"limit_fraction": 1.5}, {"jerk": [1, 2]}, {"jerk": [0, 1, 1, 1, 1, 1]}, {"bogus": 1}):
         with pytest.raises(ConfigError):
             TimingParams.from_dict(bad)
+
+
+def test_a_stop_decelerates_within_the_limits_and_ends_at_rest(solver):
+    from hybrid_vs.timing import stop_trajectory
+    lim = limits()
+    qd = np.array([0.4, -0.3, 0.5, 0.2, -0.1, 0.3])
+    stop = stop_trajectory(HOME, qd, lim)
+    ts, qs, qds = sampled(stop)
+    assert np.allclose(qds[0], qd) and np.allclose(qds[-1], 0.0, atol=1e-9)
+    qdds = np.diff(qds, axis=0) / (ts[1] - ts[0])
+    assert np.all(np.abs(qdds) <= lim.acceleration * 0.5 * 0.9 * 1.01)
+    # speeds only fall: each joint's speed is monotone
+    assert np.all(np.diff(np.abs(qds), axis=0) <= 1e-9)
+    assert stop_trajectory(HOME, np.zeros(6), lim) is None
