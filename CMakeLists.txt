@@ -13,6 +13,7 @@ catkin_install_python(PROGRAMS
   scripts/calibration_publisher
   scripts/demo_monitor
   scripts/etoh_fusion
+  scripts/experiment_runner
   scripts/kinect_tracker
   scripts/master
   scripts/pybullet_bridge

@@ -60,8 +60,12 @@ workspace: venv
 	  || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	@echo "workspace: built in $(WS) (log: $(WS)/catkin_make.log)"
 
+# The ball-touching experiment (Table I) in hybrid mode through roslaunch; the runner prints our
+# figures beside the paper's. DEMO_TRIALS=4 make demo for a short one.
+DEMO_TRIALS ?= 22
 demo: setup
-	. ./env.sh && roslaunch hybrid_vs demo.launch
+	. ./env.sh && roslaunch hybrid_vs experiment.launch scenario:=ball mode:=hybrid trials:=$(DEMO_TRIALS) \
+	  results_dir:=$(ROOT)/results/demo
 
 unit-tests: setup
 	. ./env.sh && python -m pytest -q tests/unit

@@ -16,6 +16,7 @@
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
+  <arg name="gated_demonstrator" default="false" doc="true: the demonstrator waits at each waypoint for /sim/demonstrator/release (experiment.launch sets it)"/>
 
   <!-- Invalid values end the launch with an error naming the arg and the value. -->
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
@@ -44,6 +45,7 @@
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
+    <arg name="gated_demonstrator" value="$(arg gated_demonstrator)"/>
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>

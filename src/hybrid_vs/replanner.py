@@ -171,6 +171,14 @@ class PlanOutcome:
     target_stamp_s: float
 
 
+def goal_axis(goal: ScenarioGoal, eq1: GoalParams, y_start: np.ndarray, target_world: np.ndarray) -> np.ndarray:
+    """a* (unit, world): horizontal at eq. 1's clamped yaw from ``y_start`` toward the target, or
+    straight down for a ``down`` goal."""
+    if goal.axis == "down":
+        return DOWN.copy()
+    return tool_axis(goal_yaw(y_start, target_world, eq1))
+
+
 def goal_pose(y_goal: np.ndarray, axis_goal: np.ndarray) -> np.ndarray:
     """X*_k as a 4x4 pose in world: origin y* (m), z axis a*, x axis as close to down as a* allows
     (along +x when a* points down)."""
@@ -200,10 +208,8 @@ class SegmentPlanner:
         return self.solver.fk_batch(qs)[:, :3, 3]
 
     def axis_for(self, y_start: np.ndarray, target_world: np.ndarray) -> np.ndarray:
-        """a*: horizontal at eq. 1's clamped yaw toward the target, or straight down."""
-        if self.config.goal.axis == "down":
-            return DOWN.copy()
-        return tool_axis(goal_yaw(y_start, target_world, self.config.eq1))
+        """a* for a segment from ``y_start`` toward ``target_world`` (see :func:`goal_axis`)."""
+        return goal_axis(self.config.goal, self.config.eq1, y_start, target_world)
 
     def plan(self, q_start: np.ndarray, target_world: np.ndarray, target_stamp_s: float) -> PlanOutcome:
         """Segment from ``q_start`` (rad) toward the estimate ``target_world`` (m, world)."""

@@ -43,3 +43,18 @@ def test_from_config_and_waypoint_override():
     spec = {"waypoints": [[0, 0, 0.5], [0.1, 0, 0.5]], "speed": 0.1, "pause": 1.0}
     demo = demonstrator_from_config(spec, waypoints=[[0.2, 0.2, 0.6]])
     np.testing.assert_allclose(demo.position(5.0), [0.2, 0.2, 0.6])
+
+
+def test_the_gated_demonstrator_waits_for_its_release():
+    from hybrid_vs.sim.demonstrator import GatedDemonstrator
+    demo = GatedDemonstrator(np.array([[0.0, 0.0, 0.5], [0.3, 0.0, 0.5]]), speed_mps=0.15)
+    assert np.allclose(demo.position(100.0), [0.0, 0.0, 0.5]) and demo.arrived(100.0)
+    assert demo.release(100.0)
+    assert demo.waypoint_index(100.0) == 1 and not demo.arrived(101.0)
+    assert demo.arrival_time() == pytest.approx(102.0)
+    mid = demo.position(101.0)
+    assert 0.0 < mid[0] < 0.3
+    assert np.allclose(demo.position(102.0), [0.3, 0.0, 0.5]) and demo.arrived(102.0)
+    assert not demo.release(103.0)  # the last waypoint
+    looping = GatedDemonstrator(demo.waypoints, speed_mps=0.15, loop=True)
+    assert looping.release(0.0) and looping.release(5.0) and looping.waypoint_index(5.0) == 0

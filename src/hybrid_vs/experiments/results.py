@@ -7,7 +7,7 @@ import io
 import json
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -33,6 +33,7 @@ class TrialResult:
     detections: int = 0
     note: str = ""
     error_samples_mm: list = field(default_factory=list, repr=False)
+    history: list = field(default_factory=list, repr=False)  # (t s, distance m, mode, tip, estimate)
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -62,8 +63,7 @@ def write_trials(path: Path, trials: Sequence[TrialResult]) -> None:
     writer = csv.writer(buf)
     writer.writerow(TRIAL_FIELDS)
     for t in trials:
-        row = asdict(t)
-        writer.writerow([_cell(row[k]) for k in TRIAL_FIELDS])
+        writer.writerow([_cell(getattr(t, k)) for k in TRIAL_FIELDS])
     write_atomic(path, buf.getvalue())
 
 

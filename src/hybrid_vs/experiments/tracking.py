@@ -17,6 +17,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.experiments.results import TrialResult
@@ -26,7 +27,8 @@ from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
 from hybrid_vs.urdf_chain import UrdfModel
 
-PAPER_MEDIAN_MM = {"tracking_etoh": 38.0, "tracking_einh": 18.0}
+PAPER_MEDIAN_MM = {name: float(load_config("paper")[name]["hybrid"]["median_error_mm"])
+                   for name in ("tracking_etoh", "tracking_einh")}
 SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
 MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the limits
 

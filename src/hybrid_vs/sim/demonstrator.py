@@ -88,3 +88,56 @@ def demonstrator_from_config(spec: dict, waypoints: Sequence[Sequence[float]] | 
     pts = spec["waypoints"] if waypoints is None else waypoints
     return Demonstrator(np.asarray(pts, dtype=float), float(spec["speed"]), float(spec["pause"]),
                         bool(spec.get("loop", False)))
+
+
+@dataclass
+class GatedDemonstrator:
+    """The experiments' demonstrator: holds the target at a waypoint until :meth:`release`
+    (servoing converged, or the runner's timeout), then carries it to the next waypoint with a
+    minimum-jerk profile at a mean speed of ``speed_mps``, and holds it there. After the last
+    waypoint it goes back to the first with ``loop``, else it stays there."""
+
+    waypoints: np.ndarray
+    speed_mps: float
+    loop: bool = False
+    index: int = 0
+    _leg_start_s: float = field(init=False, default=0.0)
+    _from: np.ndarray = field(init=False, repr=False)
+    _duration_s: float = field(init=False, default=0.0)
+
+    def __post_init__(self) -> None:
+        self.waypoints = np.atleast_2d(np.asarray(self.waypoints, dtype=float))
+        if self.waypoints.shape[1] != 3 or len(self.waypoints) == 0 or not np.all(np.isfinite(self.waypoints)):
+            raise ValueError(f"waypoints: expected a non-empty list of finite [x, y, z], got {self.waypoints.tolist()}")
+        if not self.speed_mps > 0.0:
+            raise ValueError(f"speed_mps must be > 0, got {self.speed_mps}")
+        self._from = self.waypoints[self.index].copy()
+
+    def release(self, t: float) -> bool:
+        """Start the leg to the next waypoint at time t (s); False when at the last one (and not
+        looping)."""
+        if self.index + 1 >= len(self.waypoints) and not self.loop:
+            return False
+        self._from = self.position(t)
+        self.index = (self.index + 1) % len(self.waypoints)
+        self._leg_start_s = t
+        self._duration_s = float(np.linalg.norm(self.waypoints[self.index] - self._from)) / self.speed_mps
+        return True
+
+    def arrived(self, t: float) -> bool:
+        """True once the target rests at the current waypoint."""
+        return t >= self._leg_start_s + self._duration_s
+
+    def arrival_time(self) -> float:
+        """When the current leg ends (s)."""
+        return self._leg_start_s + self._duration_s
+
+    def waypoint_index(self, t: float) -> int:
+        return self.index
+
+    def position(self, t: float) -> np.ndarray:
+        """Target position (m, world) at time t (s)."""
+        goal = self.waypoints[self.index]
+        if self._duration_s <= 0.0 or self.arrived(t):
+            return goal.copy()
+        return self._from + (goal - self._from) * min_jerk((t - self._leg_start_s) / self._duration_s)

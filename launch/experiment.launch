@@ -1,0 +1,41 @@
+<?xml version="1.0"?>
+<!-- An experiment through the whole ROS graph: the workcell with the experiments' demonstrator
+     and the experiment runner, which is required, so the launch ends with the experiment.
+     Writes results_dir/summary.json and results_dir/trials.csv. -->
+<launch>
+  <arg name="scenario" default="ball" doc="the experiment: ball (the others run in-process so far)"/>
+  <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
+  <arg name="trials" default="22" doc="servoing actions (one per waypoint, in order)"/>
+  <arg name="seed" default="7" doc="the simulator's seed"/>
+  <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
+  <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
+  <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as the machine allows; results are on sim time)"/>
+  <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
+  <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
+  <arg name="rviz" default="false" doc="open rviz"/>
+  <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
+
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball',) else int('invalid value for arg scenario (experiment.launch runs ball): ' + scenario))"/>
+
+  <include file="$(find hybrid_vs)/launch/workcell.launch">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="results_dir" value="$(arg results_dir)"/>
+    <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="waypoints" value="$(arg waypoints)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="gated_demonstrator" value="true"/>
+  </include>
+
+  <node name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="trials" value="$(arg trials)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="results_dir" value="$(arg results_dir)"/>
+    <param name="wall_timeout" value="$(arg wall_timeout)"/>
+  </node>
+</launch>

@@ -1,0 +1,128 @@
+"""The paper's ball-touching experiment (Table I), in-process, through the servo loop.
+
+The demonstrator holds the ball at a waypoint; a trial is one servoing action to it. It starts
+when the demonstrator sets off for the waypoint and ends when the servo has converged, or after
+the scenario's ``trial.timeout`` s. Converged means: the ball rests at the waypoint and the
+servo's own view (the selected estimate's goal point against the tip) has stayed within the
+goal's tolerance for ``trial.settle`` s. The trial succeeds when, at that moment, the tip is
+within the tolerance (5 mm) of the ball's surface by the simulator's truth. Then the
+demonstrator moves on.
+
+Per trial: time to goal (sim s from the start of the trial to convergence), iterations
+(segments sent), the final error (mm, truth), the time in each mode and the mode switches.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from hybrid_vs.experiments.results import TrialResult
+from hybrid_vs.experiments.servo import ServoLoop
+from hybrid_vs.master import EINH, ETOH
+from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.sim.demonstrator import GatedDemonstrator
+from hybrid_vs.sim.simulation import Simulation
+
+SETTLE_START_S = 1.0  # the trackers and fusion see the ball before the first trial
+HISTORY_PERIOD_S = 0.04  # the plots' time step
+
+
+@dataclass(frozen=True)
+class TrialRules:
+    """How long a trial may last (s) and how long the servo must stay converged (s)."""
+
+    timeout_s: float = 20.0
+    settle_s: float = 0.5
+
+    @classmethod
+    def of(cls, scenario: dict) -> "TrialRules":
+        spec = scenario.get("trial", {})
+        return cls(float(spec.get("timeout", cls.timeout_s)), float(spec.get("settle", cls.settle_s)))
+
+
+def run_ball(sim: Simulation, mode: str, trials: int,
+             progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
+    """Run ``trials`` servoing actions, one per waypoint in order (cycling), in ``mode``."""
+    spec = sim.scenario["demonstrator"]
+    waypoints = np.asarray(sim.demonstrator.waypoints, dtype=float)
+    demo = GatedDemonstrator(waypoints, float(spec["speed"]), loop=True)
+    sim.demonstrator = demo
+    rules = TrialRules.of(sim.scenario)
+    loop = ServoLoop(sim, mode)
+    planner = loop.scheduler.planner
+    goal = loop.config.goal
+    while sim.time < SETTLE_START_S:
+        loop.step()
+    results: list[TrialResult] = []
+    for k in range(trials):
+        if k > 0:
+            demo.release(sim.time)
+        results.append(_trial(k, loop, planner, goal, demo, rules))
+        if progress is not None:
+            progress(results)
+    return results
+
+
+class TrialMonitor:
+    """Watches one servoing action and scores it (see the module docstring). ROS-free: the
+    in-process runner feeds it every simulator step, the ROS runner node at its rate."""
+
+    def __init__(self, trial: int, start_s: float, goal: ScenarioGoal, axis_for: Callable, rules: TrialRules,
+                 segments0: int, switches0: int) -> None:
+        self.trial, self.start_s, self.goal, self.axis_for, self.rules = trial, start_s, goal, axis_for, rules
+        self.segments0, self.switches0 = segments0, switches0
+        self.time_in = {ETOH: 0.0, EINH: 0.0}
+        self.within_since: Optional[float] = None
+        self.converged_at: Optional[float] = None
+        self.last: Optional[tuple] = None   # (t, tip, target truth, segments, switches)
+        self.history: list = []             # (t, truth distance m, mode, tip, estimate), for the plots
+
+    def update(self, t: float, dt: float, tip: np.ndarray, truth: np.ndarray, estimate: Optional[np.ndarray],
+               mode: str, arrived: bool, segments: int, switches: int) -> bool:
+        """Feed the state at time t (s); True when the trial is over (converged or timed out)."""
+        self.time_in[mode] = self.time_in.get(mode, 0.0) + dt
+        self.last = (t, np.asarray(tip, dtype=float), np.asarray(truth, dtype=float), segments, switches)
+        if not self.history or t - self.history[-1][0] >= HISTORY_PERIOD_S:
+            self.history.append((t, self.goal.error_m(tip, truth), mode, self.last[1],
+                                 None if estimate is None else np.asarray(estimate, dtype=float)))
+        estimated = None
+        if estimate is not None:
+            estimated = float(np.linalg.norm(self.goal.touch_point(estimate, self.axis_for(tip, estimate)) - tip))
+        if arrived and estimated is not None and estimated < self.goal.tolerance_m:
+            self.within_since = t if self.within_since is None else self.within_since
+            if t - self.within_since >= self.rules.settle_s:
+                self.converged_at = t
+                return True
+        else:
+            self.within_since = None
+        return t - self.start_s >= self.rules.timeout_s
+
+    def result(self) -> TrialResult:
+        """The trial's row: success, time to goal, iterations, final error (truth), modes."""
+        t, tip, truth, segments, switches = self.last
+        error_m = self.goal.error_m(tip, truth)
+        converged = self.converged_at is not None
+        return TrialResult(self.trial, converged and error_m < self.goal.tolerance_m,
+                           time_to_goal_s=self.converged_at - self.start_s if converged else None,
+                           iterations=segments - self.segments0, error_mm=1000.0 * error_m,
+                           time_etoh_s=self.time_in[ETOH], time_einh_s=self.time_in[EINH],
+                           switches=switches - self.switches0,
+                           note="" if converged else f"no convergence within {self.rules.timeout_s:.0f} s",
+                           history=self.history)
+
+
+def _trial(k: int, loop: ServoLoop, planner, goal: ScenarioGoal, demo: GatedDemonstrator,
+           rules: TrialRules) -> TrialResult:
+    sim = loop.sim
+    monitor = TrialMonitor(k, sim.time, goal, planner.axis_for, rules, loop.scheduler.status.segments_sent,
+                           loop.master.switches)
+    while True:
+        loop.step()
+        d = loop.decision
+        estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
+        if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), demo.position(sim.time), estimate,
+                          loop.mode, demo.arrived(sim.time), loop.scheduler.status.segments_sent,
+                          loop.master.switches):
+            return monitor.result()

@@ -1,0 +1,79 @@
+"""The ball experiment's trial rules (TrialMonitor), the report, and a short in-process run."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from hybrid_vs.experiments import cli
+from hybrid_vs.experiments.report import figures_table, plot_bars
+from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
+from hybrid_vs.replanner import ScenarioGoal
+
+GOAL = ScenarioGoal(kind="sphere_surface", radius_m=0.04, tolerance_m=0.005)
+BALL = np.array([0.2, 0.0, 0.5])
+AXIS = np.array([1.0, 0.0, 0.0])
+
+
+def monitor(rules=TrialRules(timeout_s=5.0, settle_s=0.5)):
+    return TrialMonitor(0, 0.0, GOAL, lambda y, t: AXIS, rules, segments0=10, switches0=1)
+
+
+def test_a_trial_converges_after_the_settle_time_and_scores_the_truth():
+    m = monitor()
+    touching = BALL - 0.04 * AXIS
+    t, done = 0.0, False
+    while not done:
+        t += 0.02
+        # The servo's estimate is 2 mm off the truth; the tip sits on the estimate's surface.
+        done = m.update(t, 0.02, touching + [0.002, 0, 0], BALL, BALL + [0.002, 0, 0], "EinH", True, 14, 2)
+    r = m.result()
+    assert r.success and r.time_to_goal_s == pytest.approx(0.52, abs=0.03)
+    assert r.iterations == 4 and r.switches == 1 and r.error_mm == pytest.approx(2.0, abs=1e-6)
+    assert r.time_einh_s == pytest.approx(t) and r.time_etoh_s == 0.0
+
+
+def test_converging_on_a_wrong_estimate_is_a_failure():
+    m = monitor()
+    t, done = 0.0, False
+    while not done:
+        t += 0.02
+        done = m.update(t, 0.02, BALL - 0.04 * AXIS + [0.012, 0, 0], BALL, BALL + [0.012, 0, 0], "EtoH", True, 10, 1)
+    r = m.result()
+    assert not r.success and r.time_to_goal_s is not None and r.error_mm == pytest.approx(12.0, abs=1e-6)
+
+
+def test_no_convergence_while_the_ball_moves_or_past_the_timeout():
+    m = monitor()
+    t, done = 0.0, False
+    while not done:
+        t += 0.02
+        done = m.update(t, 0.02, BALL - 0.04 * AXIS, BALL, BALL, "EinH", False, 10, 1)  # not arrived
+    r = m.result()
+    assert not r.success and r.time_to_goal_s is None and t == pytest.approx(5.0, abs=0.03)
+    assert "no convergence" in r.note
+
+
+def test_the_table_puts_ours_beside_the_papers(tmp_path):
+    summary = {"scenario": "ball", "mode": "kinect_only", "runner": "inprocess", "trials": 3, "seed": 1,
+               "success_rate": 0.5, "median_time_to_goal_s": 7.25, "median_iterations": 9,
+               "median_error_mm": 4.0, "sim_time_s": 30.0, "wall_time_s": 40.0}
+    text = figures_table(summary)
+    assert "50 %" in text and "68 %" in text and "10.2 s" in text and "7.2 s" in text
+    plot_bars([summary], tmp_path / "bars.png")
+    assert (tmp_path / "bars.png").stat().st_size > 1000
+
+
+def test_a_short_ball_run_in_process_writes_results_and_plots(tmp_path):
+    waypoints = tmp_path / "waypoints.yaml"
+    waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n")
+    out = tmp_path / "out"
+    assert cli.main(["--scenario", "ball", "--mode", "hybrid", "--trials", "2", "--seed", "3", "--out", str(out),
+                     "--waypoints", str(waypoints), "--workers", "0"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runner"] == "inprocess" and summary["trials"] == 2
+    assert summary["success_rate"] == 1.0 and summary["median_time_to_goal_s"] < 9.0
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == 2 and all(float(r["time_einh_s"]) > 0.0 for r in rows)
+    for png in ("distance.png", "paths.png", "paper.png"):
+        assert (out / png).stat().st_size > 1000
