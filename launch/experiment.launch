@@ -14,6 +14,7 @@
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
+  <arg name="runner_required" default="true" doc="the launch ends with the runner (false for rostest, whose test node ends it)"/>
 
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball',) else int('invalid value for arg scenario (experiment.launch runs ball): ' + scenario))"/>
 
@@ -30,7 +31,7 @@
     <arg name="gated_demonstrator" value="true"/>
   </include>
 
-  <node name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="true">
+  <node name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="trials" value="$(arg trials)"/>

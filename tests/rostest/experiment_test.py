@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""rostest (tests/experiment.test): the ROS runner's summary, the bag's replay and the
+in-process runner agree on a short ball experiment."""
+import json
+import shutil
+import subprocess
+import time
+import unittest
+from pathlib import Path
+
+import rospy
+import rostest
+import yaml
+
+from hybrid_vs import analysis
+from hybrid_vs.experiments import cli
+
+SUMMARY_KEYS = {"scenario", "mode", "runner", "trials", "seed", "success_rate", "median_time_to_goal_s",
+                "median_iterations", "median_error_mm", "sim_time_s", "wall_time_s"}
+
+
+class ExperimentTest(unittest.TestCase):
+    def test_ros_runner_bag_and_inprocess_agree(self):
+        rospy.init_node("experiment_test")
+        out = Path(rospy.get_param("~results_dir"))
+        waypoints = yaml.safe_load(rospy.get_param("~waypoints"))
+        deadline = time.monotonic() + rospy.get_param("~wall_timeout")
+        summary_path = out / "summary.json"
+        while not summary_path.exists() and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.5)
+        self.assertTrue(summary_path.exists(), f"no {summary_path} within the timeout")
+        ros = json.loads(summary_path.read_text())
+        self.assertTrue(SUMMARY_KEYS <= set(ros), f"summary lacks {SUMMARY_KEYS - set(ros)}")
+        self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", "ball", 2))
+        rows = (out / "trials.csv").read_text().strip().splitlines()
+        self.assertEqual(len(rows), 3, rows)
+
+        # Stop the recorder as roslaunch would (SIGINT): the bag must close without a reindex.
+        subprocess.run(["rosnode", "kill", "/recorder"], check=True, timeout=30, capture_output=True)
+        bag = None
+        while time.monotonic() < deadline:
+            bags = sorted(out.glob("hybrid_vs_*.bag"))
+            if bags and not list(out.glob("*.active")):
+                bag = bags[-1]
+                break
+            time.sleep(0.5)
+        self.assertIsNotNone(bag, f"no closed bag in {out}: {list(out.iterdir())}")
+        info = subprocess.run(["rosbag", "info", str(bag)], capture_output=True, text=True, timeout=60)
+        self.assertEqual(info.returncode, 0, info.stderr)
+        replayed = analysis.analyse(bag, out / "from_bag")
+        self.assertEqual(replayed["trials"], ros["trials"])
+        self.assertEqual(replayed["success_rate"], ros["success_rate"])
+        if ros["median_time_to_goal_s"] is not None:
+            self.assertAlmostEqual(replayed["median_time_to_goal_s"], ros["median_time_to_goal_s"], delta=0.3)
+
+        # The in-process runner on the same seed and waypoints.
+        wp_file = out / "waypoints.yaml"
+        wp_file.write_text(yaml.safe_dump(waypoints))
+        inprocess_dir = out / "inprocess"
+        shutil.rmtree(inprocess_dir, ignore_errors=True)
+        self.assertEqual(cli.main(["--scenario", "ball", "--mode", "hybrid", "--trials", "2", "--seed", "7",
+                                   "--out", str(inprocess_dir), "--waypoints", str(wp_file), "--workers", "0"]), 0)
+        inproc = json.loads((inprocess_dir / "summary.json").read_text())
+        rospy.loginfo("success: ros %.2f, bag %.2f, in-process %.2f; time to goal: ros %s, in-process %s",
+                      ros["success_rate"], replayed["success_rate"], inproc["success_rate"],
+                      ros["median_time_to_goal_s"], inproc["median_time_to_goal_s"])
+        self.assertLessEqual(abs(inproc["success_rate"] - ros["success_rate"]), 0.15)
+        self.assertGreaterEqual(ros["success_rate"], 0.5)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hybrid_vs", "experiment_test", ExperimentTest)
