@@ -25,10 +25,15 @@ class ExperimentTest(unittest.TestCase):
         out = Path(rospy.get_param("~results_dir"))
         waypoints = yaml.safe_load(rospy.get_param("~waypoints"))
         deadline = time.monotonic() + rospy.get_param("~wall_timeout")
+        started = time.time()
         summary_path = out / "summary.json"
-        while not summary_path.exists() and time.monotonic() < deadline and not rospy.is_shutdown():
+
+        def fresh(path):  # written by this run, not left by an earlier one
+            return path.exists() and path.stat().st_mtime >= started
+
+        while not fresh(summary_path) and time.monotonic() < deadline and not rospy.is_shutdown():
             time.sleep(0.5)
-        self.assertTrue(summary_path.exists(), f"no {summary_path} within the timeout")
+        self.assertTrue(fresh(summary_path), f"no new {summary_path} within the timeout")
         ros = json.loads(summary_path.read_text())
         self.assertTrue(SUMMARY_KEYS <= set(ros), f"summary lacks {SUMMARY_KEYS - set(ros)}")
         self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", "ball", 2))
@@ -39,7 +44,7 @@ class ExperimentTest(unittest.TestCase):
         subprocess.run(["rosnode", "kill", "/recorder"], check=True, timeout=30, capture_output=True)
         bag = None
         while time.monotonic() < deadline:
-            bags = sorted(out.glob("hybrid_vs_*.bag"))
+            bags = sorted(b for b in out.glob("hybrid_vs_*.bag") if b.stat().st_mtime >= started)
             if bags and not list(out.glob("*.active")):
                 bag = bags[-1]
                 break
