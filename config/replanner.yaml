@@ -6,6 +6,8 @@ eq1:
   alpha: 0.8            # the paper's discount
   alpha_near: 1.0       # ... once the goal is closer than near_m
   near_m: 0.02
+  yaw_hold_m: 0.03      # closer than this (horizontally) the yaw stays the tool's: a point target under
+                        # the tip gives no direction
 eq2:
   # Diagonal weights of |y* - y|^2_W1 + |a* - a|^2_W2 + |q* - q|^2_C: W1 on metres (1/m^2), W2
   # on the unit axis vector, C on radians (1/rad^2). Position dominates, then the axis; C only

@@ -46,6 +46,26 @@ scenarios:
         - [0.40, 0.50, 0.60]
         - [0.40, 0.50, 0.85]
         - [0.40, -0.50, 0.85]
+  bullseye:
+    doc: Bulls-eye aiming (Table I); the bulls-eye stands still at 3 locations, facing the arm; the arm servos the pointer's tip to its centre from 4 start poses, twice each (24 trials); the error is the tip's distance to the centre.
+    tool: pointer
+    props: [bullseye]
+    target: bullseye
+    target_pose: {xyz: [0.30, 0.0, 0.55], yaw: 3.141592653589793}   # the first location
+    etoh_profile: bullseye
+    einh_profile: bullseye
+    locations:                        # the bulls-eye's centre (world); it faces -x, toward the arm
+      - [0.30, 0.0, 0.55]
+      - [0.25, 0.35, 0.72]
+      - [0.35, -0.30, 0.45]
+    start_tips:                       # the tip at the 4 start poses (world), in the home orientation
+      - [-0.20, 0.30, 0.80]
+      - [-0.20, -0.30, 0.80]
+      - [-0.20, 0.30, 0.40]
+      - [-0.20, -0.30, 0.40]
+    repeats: 2
+    trial: {timeout: 20.0, settle: 0.5}
+    demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
   tracking_etoh:
     doc: EtoH tracking accuracy (the paper's "Tracking Accuracy"); the red ball fixed to the tool tip moves along a path at 10 cm/s; the error is the fused EtoH estimate against the truth.
     tool: touch

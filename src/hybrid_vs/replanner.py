@@ -171,12 +171,15 @@ class PlanOutcome:
     target_stamp_s: float
 
 
-def goal_axis(goal: ScenarioGoal, eq1: GoalParams, y_start: np.ndarray, target_world: np.ndarray) -> np.ndarray:
-    """a* (unit, world): horizontal at eq. 1's clamped yaw from ``y_start`` toward the target, or
-    straight down for a ``down`` goal."""
+def goal_axis(goal: ScenarioGoal, eq1: GoalParams, y_start: np.ndarray, target_world: np.ndarray,
+              current_axis: Optional[np.ndarray] = None) -> np.ndarray:
+    """a* (unit, world): horizontal at eq. 1's clamped yaw from ``y_start`` toward the target
+    (the tool's current yaw when the target is under the tip, see :func:`goal_yaw`), or straight
+    down for a ``down`` goal."""
     if goal.axis == "down":
         return DOWN.copy()
-    return tool_axis(goal_yaw(y_start, target_world, eq1))
+    current_yaw = None if current_axis is None else math.atan2(current_axis[1], current_axis[0])
+    return tool_axis(goal_yaw(y_start, target_world, eq1, current_yaw))
 
 
 def goal_pose(y_goal: np.ndarray, axis_goal: np.ndarray) -> np.ndarray:
@@ -207,17 +210,19 @@ class SegmentPlanner:
         """Tip positions (N, 3) (m, world) at qs (N, 6) (rad)."""
         return self.solver.fk_batch(qs)[:, :3, 3]
 
-    def axis_for(self, y_start: np.ndarray, target_world: np.ndarray) -> np.ndarray:
+    def axis_for(self, y_start: np.ndarray, target_world: np.ndarray,
+                 current_axis: Optional[np.ndarray] = None) -> np.ndarray:
         """a* for a segment from ``y_start`` toward ``target_world`` (see :func:`goal_axis`)."""
-        return goal_axis(self.config.goal, self.config.eq1, y_start, target_world)
+        return goal_axis(self.config.goal, self.config.eq1, y_start, target_world, current_axis)
 
     def plan(self, q_start: np.ndarray, target_world: np.ndarray, target_stamp_s: float) -> PlanOutcome:
         """Segment from ``q_start`` (rad) toward the estimate ``target_world`` (m, world)."""
         started = time.perf_counter()
         cfg = self.config
         q_start = np.asarray(q_start, dtype=float).copy()
-        y_start = self.tip(q_start)
-        axis = self.axis_for(y_start, target_world)
+        world_T_tip = self.solver.fk_batch(q_start)[0]
+        y_start = world_T_tip[:3, 3]
+        axis = self.axis_for(y_start, target_world, world_T_tip[:3, 2])
         point = cfg.goal.touch_point(target_world, axis)
 
         def outcome(status: str, segment: Optional[Segment], detail: str) -> PlanOutcome:

@@ -31,6 +31,7 @@ class GoalParams:
     alpha: float = 0.8
     alpha_near: float = 1.0
     near_m: float = 0.02
+    yaw_hold_m: float = 0.03
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "replanner", cell: Mapping | None = None) -> "GoalParams":
@@ -43,8 +44,9 @@ class GoalParams:
         for key in ("alpha", "alpha_near"):
             if key in spec:
                 values[key] = as_float(spec[key], f"{where}.{key}", 1e-6, 1.0)
-        if "near_m" in spec:
-            values["near_m"] = as_float(spec["near_m"], f"{where}.near_m", 0.0, 1.0)
+        for key in ("near_m", "yaw_hold_m"):
+            if key in spec:
+                values[key] = as_float(spec[key], f"{where}.{key}", 0.0, 1.0)
         if "yaw_limit_rad" in spec:
             values["yaw_limit_rad"] = as_float(spec["yaw_limit_rad"], f"{where}.yaw_limit_rad", 0.0, math.pi)
         for key in ("bounds_lower", "bounds_upper"):
@@ -66,12 +68,22 @@ def goal_position(y_start: np.ndarray, target: np.ndarray, params: GoalParams) -
     return np.clip(goal, params.bounds_lower, params.bounds_upper)
 
 
-def goal_yaw(y_start: np.ndarray, target: np.ndarray, params: GoalParams) -> float:
-    """g (rad): the yaw of (target - y_start) about +z from +x (toward the operator), clamped."""
+def goal_yaw(y_start: np.ndarray, target: np.ndarray, params: GoalParams,
+             current_yaw_rad: float | None = None) -> float:
+    """g (rad): the yaw of (target - y_start) about +z from +x (toward the operator), clamped.
+
+    Closer than ``yaw_hold_m`` (horizontally) the direction to the target is mostly noise: a
+    point target under the tip would swing the tool by up to +-pi/4 every segment. There the
+    yaw stays ``current_yaw_rad`` (the tool's, clamped), when given."""
     d = np.asarray(target, dtype=float) - np.asarray(y_start, dtype=float)
-    if math.hypot(d[0], d[1]) < 1e-9:
-        return 0.0
-    return float(np.clip(math.atan2(d[1], d[0]), -params.yaw_limit_rad, params.yaw_limit_rad))
+    horizontal = math.hypot(d[0], d[1])
+    if horizontal < params.yaw_hold_m and current_yaw_rad is not None:
+        yaw = current_yaw_rad
+    elif horizontal < 1e-9:
+        yaw = 0.0
+    else:
+        yaw = math.atan2(d[1], d[0])
+    return float(np.clip(yaw, -params.yaw_limit_rad, params.yaw_limit_rad))
 
 
 def tool_axis(yaw_rad: float) -> np.ndarray:

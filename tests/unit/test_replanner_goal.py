@@ -56,3 +56,13 @@ def test_params_from_dict_are_checked():
         GoalParams.from_dict({"bogus": 1})
     assert GoalParams.from_dict({"alpha": 0.7}).alpha == 0.7
     assert P.bounds_upper == (0.9, 0.9, 1.2) and P.yaw_limit_rad == pytest.approx(math.pi / 4)
+
+
+def test_the_yaw_holds_the_tools_when_the_target_is_under_the_tip():
+    p = GoalParams.from_dict({})
+    tip = np.array([0.3, 0.0, 0.55])
+    near = tip + np.array([0.002, -0.01, 0.0])  # noise around a point target
+    assert goal_yaw(tip, near, p, current_yaw_rad=0.2) == pytest.approx(0.2)
+    assert goal_yaw(tip, near, p, current_yaw_rad=1.5) == pytest.approx(np.pi / 4)  # still clamped
+    far = tip + np.array([0.2, 0.2, 0.0])
+    assert goal_yaw(tip, far, p, current_yaw_rad=0.2) == pytest.approx(np.pi / 4)

@@ -15,11 +15,12 @@ from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import run_ball
+from hybrid_vs.experiments.servoing import run_ball, run_bullseye
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
 from hybrid_vs.sim.simulation import Simulation
 
 MODES = ("hybrid", "kinect_only")
+RUNNERS = {"ball": run_ball, "bullseye": run_bullseye}
 
 
 def _waypoints(path: str) -> list:
@@ -58,9 +59,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         waypoints = _waypoints(args.waypoints) if args.waypoints else None
     except ConfigError as err:
         parser.error(str(err))
-    if not (is_tracking(args.scenario) or args.scenario == "ball"):
-        parser.error(f"--scenario {args.scenario}: only ball and the tracking scenarios (tracking_etoh, "
-                     "tracking_einh) run in-process so far")
+    if not (is_tracking(args.scenario) or args.scenario in RUNNERS):
+        parser.error(f"--scenario {args.scenario}: only {', '.join(RUNNERS)} and the tracking scenarios "
+                     "(tracking_etoh, tracking_einh) run in-process so far")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
@@ -71,8 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             def progress(so_far):
                 write_trials(out / "trials.csv", so_far)  # every finished trial is kept
                 bar.update(1)
-            if args.scenario == "ball":
-                results = run_ball(sim, args.mode, args.trials, progress=progress)
+            if args.scenario in RUNNERS:
+                results = RUNNERS[args.scenario](sim, args.mode, args.trials, progress=progress)
             else:
                 results = run_tracking(sim, args.trials, progress=progress)
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
@@ -92,5 +93,6 @@ def write_plots(out: Path, summary: dict, results: list, sim: Simulation) -> Non
     if histories:
         tolerance = replanner_config(sim.target).goal.tolerance_m
         plot_distances(histories, out / "distance.png", tolerance)
-        plot_paths(np.asarray(sim.demonstrator.waypoints), histories, out / "paths.png")
+        goals = sim.scenario.get("locations", sim.demonstrator.waypoints)
+        plot_paths(np.asarray(goals, dtype=float), histories, out / "paths.png")
     plot_bars([summary], out / "paper.png")

@@ -62,6 +62,17 @@ class ServoLoop:
         self.kinect_latest: dict[str, Sighting] = {}
         self.decision: Optional[Decision] = None
         self.last_q = sim.controller.q.copy()
+        self.paused = False
+
+    def pause(self) -> None:
+        """Stop sending segments (the runner moves the arm itself meanwhile)."""
+        self.paused = True
+
+    def resume(self) -> None:
+        """Servo again, planning from the measured state."""
+        self.scheduler.executing = None
+        self.scheduler.next = None
+        self.paused = False
 
     def _on_estimate(self, est: Estimate) -> None:
         if est.source == "etoh":
@@ -87,7 +98,7 @@ class ServoLoop:
             self.pipeline.allowed_kinects = set(select_etoh_cameras(self.kinect_latest, now, self.master.params,
                                                                     KINECT_NAMES))
         sent = None
-        if now >= self._next_replan - 1e-9 and self.decision is not None:
+        if now >= self._next_replan - 1e-9 and self.decision is not None and not self.paused:
             self._next_replan = now + self.replanner_period
             d = self.decision
             target = None if d.target_lost or d.target is None else (d.target.stamp_s, d.target.position_world)

@@ -1,4 +1,6 @@
-"""The paper's ball-touching experiment (Table I), in-process, through the servo loop.
+"""The paper's servoing experiments (Table I), in-process, through the servo loop.
+
+Ball touching (:func:`run_ball`):
 
 The demonstrator holds the ball at a waypoint; a trial is one servoing action to it. It starts
 when the demonstrator sets off for the waypoint and ends when the servo has converged, or after
@@ -7,6 +9,13 @@ servo's own view (the selected estimate's goal point against the tip) has stayed
 goal's tolerance for ``trial.settle`` s. The trial succeeds when, at that moment, the tip is
 within the tolerance (5 mm) of the ball's surface by the simulator's truth. Then the
 demonstrator moves on.
+
+Bulls-eye aiming (:func:`run_bullseye`): the bulls-eye stands at one of the scenario's
+``locations``; the arm is moved (not servoed) to one of its ``start_tips``, the trackers get
+``BULLSEYE_SETTLE_S`` to see the target, and the servo takes the pointer's tip to the centre.
+The trial ends as a ball trial does; a converged trial succeeds, and its error (the tip's
+distance to the true centre) is the score. Trials go through every start pose at a location,
+``repeats`` times, then the next location.
 
 Per trial: time to goal (sim s from the start of the trial to convergence), iterations
 (segments sent), the final error (mm, truth), the time in each mode and the mode switches.
@@ -18,14 +27,19 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from hybrid_vs.config import ConfigError
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.sim.arm_controller import rest_to_rest
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
 from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.transforms import make_transform, rot_z
 
 SETTLE_START_S = 1.0  # the trackers and fusion see the ball before the first trial
+BULLSEYE_SETTLE_S = 1.0  # after a start pose is reached, before the servo starts
+MOVE_FRACTION = 0.8      # moves to a start pose peak at this fraction of the limits
 HISTORY_PERIOD_S = 0.04  # the plots' time step
 
 
@@ -70,8 +84,11 @@ class TrialMonitor:
     in-process runner feeds it every simulator step, the ROS runner node at its rate."""
 
     def __init__(self, trial: int, start_s: float, goal: ScenarioGoal, axis_for: Callable, rules: TrialRules,
-                 segments0: int, switches0: int) -> None:
+                 segments0: int, switches0: int, success_on_convergence: bool = False) -> None:
+        """``success_on_convergence``: a converged trial succeeds whatever its error (the
+        bulls-eye, whose score is the error itself); else it must end within the tolerance."""
         self.trial, self.start_s, self.goal, self.axis_for, self.rules = trial, start_s, goal, axis_for, rules
+        self.success_on_convergence = success_on_convergence
         self.segments0, self.switches0 = segments0, switches0
         self.time_in = {ETOH: 0.0, EINH: 0.0}
         self.within_since: Optional[float] = None
@@ -104,7 +121,8 @@ class TrialMonitor:
         t, tip, truth, segments, switches = self.last
         error_m = self.goal.error_m(tip, truth)
         converged = self.converged_at is not None
-        return TrialResult(self.trial, converged and error_m < self.goal.tolerance_m,
+        success = converged and (self.success_on_convergence or error_m < self.goal.tolerance_m)
+        return TrialResult(self.trial, success,
                            time_to_goal_s=self.converged_at - self.start_s if converged else None,
                            iterations=segments - self.segments0, error_mm=1000.0 * error_m,
                            time_etoh_s=self.time_in[ETOH], time_einh_s=self.time_in[EINH],
@@ -126,3 +144,51 @@ def _trial(k: int, loop: ServoLoop, planner, goal: ScenarioGoal, demo: GatedDemo
                           loop.mode, demo.arrived(sim.time), loop.scheduler.status.segments_sent,
                           loop.master.switches):
             return monitor.result()
+
+
+def run_bullseye(sim: Simulation, mode: str, trials: int,
+                 progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
+    """Run ``trials`` bulls-eye trials (locations x start poses x repeats, cycling), in ``mode``."""
+    scenario = sim.scenario
+    locations = np.asarray(scenario["locations"], dtype=float)
+    start_tips = np.asarray(scenario["start_tips"], dtype=float)
+    repeats = int(scenario.get("repeats", 1))
+    yaw = float(scenario["target_pose"].get("yaw", 0.0))
+    rules = TrialRules.of(scenario)
+    loop = ServoLoop(sim, mode)
+    planner = loop.scheduler.planner
+    orientation = sim.tip_solver.fk(sim.controller.q)[:3, :3]
+    start_qs = []
+    for tip in start_tips:
+        q = sim.tip_solver.solve(make_transform(orientation, tip), sim.controller.q)
+        if q is None:
+            raise ConfigError(f"scenario bullseye: start tip {tip.tolist()} has no IK in the home orientation")
+        start_qs.append(q)
+    per_location = len(start_tips) * repeats
+    results: list[TrialResult] = []
+    for k in range(trials):
+        location = locations[(k // per_location) % len(locations)]
+        q_start = start_qs[k % len(start_tips)]
+        loop.pause()
+        sim.place_fixed_target(make_transform(rot_z(yaw), location))
+        move = rest_to_rest(sim.controller.q, q_start, sim.limits, sim.tip_position, MOVE_FRACTION)
+        sim.command_trajectory(move)
+        end = sim.time + move.duration + BULLSEYE_SETTLE_S
+        while sim.time < end:
+            loop.step()
+        loop.resume()
+        monitor = TrialMonitor(k, sim.time, loop.config.goal, planner.axis_for, rules,
+                               loop.scheduler.status.segments_sent, loop.master.switches,
+                               success_on_convergence=True)
+        while True:
+            loop.step()
+            d = loop.decision
+            estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
+            truth = sim.world.prop_pose(sim.target)[:3, 3]
+            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), truth, estimate, loop.mode,
+                              True, loop.scheduler.status.segments_sent, loop.master.switches):
+                break
+        results.append(monitor.result())
+        if progress is not None:
+            progress(results)
+    return results

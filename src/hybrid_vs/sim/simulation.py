@@ -214,6 +214,14 @@ class Simulation:
         """Count a command refused before it reached the controller (malformed message)."""
         self.controller.refusals[kind] = self.controller.refusals.get(kind, 0) + 1
 
+    def place_fixed_target(self, world_T_target: np.ndarray) -> None:
+        """Move a fixed target (a scenario with ``target_pose``) to a new pose (4x4, world) at
+        the next step."""
+        if self.fixed_target_pose is None:
+            raise ConfigError(f"scenario {self.scenario_name!r} has no fixed target to move")
+        self.fixed_target_pose = np.asarray(world_T_target, dtype=float).copy()
+        self._target_position = None
+
     # --- stepping -----------------------------------------------------------------------------
     def _place_target(self, pose_person: bool = True) -> None:
         """Move the target as the scenario says: on the tool tip, at a fixed pose, or in the
