@@ -66,6 +66,30 @@ scenarios:
     repeats: 2
     trial: {timeout: 20.0, settle: 0.5}
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
+  straw:
+    doc: Straw to mouth (Table I); the smiley box (0.6 kg, dynamic) rests on a pedestal at 6 locations, its face toward the arm; the straw's tip is servoed to the mouth from 4 start poses (24 trials). Success - the tip ends within 1 cm of the mouth and the box has not been pushed.
+    tool: straw
+    props: [smiley, pedestal]
+    target: smiley
+    target_pose: {xyz: [0.35, 0.0, 0.55], yaw: 3.141592653589793}   # the box's centre; the face looks -x
+    etoh_profile: mouth
+    einh_profile: mouth
+    locations:                        # the box's centre (world)
+      - [0.35, 0.0, 0.55]
+      - [0.30, 0.30, 0.65]
+      - [0.40, -0.30, 0.50]
+      - [0.30, -0.15, 0.72]
+      - [0.42, 0.25, 0.48]
+      - [0.35, 0.10, 0.62]
+    start_tips:
+      - [-0.20, 0.30, 0.80]
+      - [-0.20, -0.30, 0.80]
+      - [-0.20, 0.30, 0.40]
+      - [-0.20, -0.30, 0.40]
+    repeats: 1
+    pushed_m: 0.01                    # the box moved farther than this: the straw pushed it
+    trial: {timeout: 20.0, settle: 0.5}
+    demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
   tracking_etoh:
     doc: EtoH tracking accuracy (the paper's "Tracking Accuracy"); the red ball fixed to the tool tip moves along a path at 10 cm/s; the error is the fused EtoH estimate against the truth.
     tool: touch

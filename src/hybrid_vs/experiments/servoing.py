@@ -12,10 +12,14 @@ demonstrator moves on.
 
 Bulls-eye aiming (:func:`run_bullseye`): the bulls-eye stands at one of the scenario's
 ``locations``; the arm is moved (not servoed) to one of its ``start_tips``, the trackers get
-``BULLSEYE_SETTLE_S`` to see the target, and the servo takes the pointer's tip to the centre.
+``STATIC_SETTLE_S`` to see the target, and the servo takes the pointer's tip to the centre.
 The trial ends as a ball trial does; a converged trial succeeds, and its error (the tip's
 distance to the true centre) is the score. Trials go through every start pose at a location,
 ``repeats`` times, then the next location.
+
+Straw to mouth (:func:`run_straw`): as the bulls-eye, with the smiley box (a dynamic body)
+resting on a pedestal; the goal is the mouth, and the trial succeeds when the straw's tip ends
+within 1 cm of the true mouth without having pushed the box.
 
 Per trial: time to goal (sim s from the start of the trial to convergence), iterations
 (segments sent), the final error (mm, truth), the time in each mode and the mode switches.
@@ -32,13 +36,14 @@ from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.arm_controller import rest_to_rest
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import make_transform, rot_z
 
 SETTLE_START_S = 1.0  # the trackers and fusion see the ball before the first trial
-BULLSEYE_SETTLE_S = 1.0  # after a start pose is reached, before the servo starts
+STATIC_SETTLE_S = 1.0  # after a start pose is reached, before the servo starts
 MOVE_FRACTION = 0.8      # moves to a start pose peak at this fraction of the limits
 HISTORY_PERIOD_S = 0.04  # the plots' time step
 
@@ -149,11 +154,60 @@ def _trial(k: int, loop: ServoLoop, planner, goal: ScenarioGoal, demo: GatedDemo
 def run_bullseye(sim: Simulation, mode: str, trials: int,
                  progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
     """Run ``trials`` bulls-eye trials (locations x start poses x repeats, cycling), in ``mode``."""
+    yaw = float(sim.scenario["target_pose"].get("yaw", 0.0))
+
+    def place(location: np.ndarray) -> None:
+        sim.place_fixed_target(make_transform(rot_z(yaw), location))
+
+    def truth() -> np.ndarray:
+        return sim.world.prop_pose(sim.target)[:3, 3]
+
+    return _static_target_trials(sim, mode, trials, progress, place, truth, success_on_convergence=True)
+
+
+def run_straw(sim: Simulation, mode: str, trials: int,
+              progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
+    """Run ``trials`` straw-to-mouth trials: the smiley box rests on its pedestal at each of the
+    scenario's locations, facing the arm. A trial succeeds when the straw's tip ends within the
+    goal's tolerance of the true mouth and the box has not moved more than ``pushed_m``."""
+    yaw = float(sim.scenario["target_pose"].get("yaw", 0.0))
+    pushed_m = float(sim.scenario.get("pushed_m", 0.01))
+    mouth_in_box = np.asarray(props_mod.SMILEY_MOUTH_IN_BOX)
+    rest: dict = {}
+
+    def place(location: np.ndarray) -> None:
+        box_bottom = location[2] - props_mod.SMILEY_BOX_M / 2
+        sim.world.place("pedestal", [location[0], location[1], box_bottom - 0.001])
+        sim.place_fixed_target(make_transform(rot_z(yaw), location))
+        rest.clear()
+
+    def truth() -> np.ndarray:
+        world_T_box = sim.world.prop_pose(sim.target)
+        if "box" not in rest:
+            rest["box"] = world_T_box[:3, 3].copy()  # settled on the pedestal when the trial starts
+        rest["moved_m"] = max(rest.get("moved_m", 0.0), float(np.linalg.norm(world_T_box[:3, 3] - rest["box"])))
+        return world_T_box[:3, :3] @ mouth_in_box + world_T_box[:3, 3]
+
+    def check(result: TrialResult) -> TrialResult:
+        moved = rest.get("moved_m", 0.0)
+        if moved > pushed_m:
+            result.success = False
+            result.note = (result.note + "; " if result.note else "") + f"pushed the box {1000 * moved:.0f} mm"
+        return result
+
+    return _static_target_trials(sim, mode, trials, progress, place, truth, check=check)
+
+
+def _static_target_trials(sim: Simulation, mode: str, trials: int, progress: Optional[Callable[[list], None]],
+                          place: Callable[[np.ndarray], None], truth: Callable[[], np.ndarray],
+                          success_on_convergence: bool = False,
+                          check: Callable[[TrialResult], TrialResult] = lambda r: r) -> list[TrialResult]:
+    """Trials on a target that stands still: for each, place the target at a location, move the
+    arm to a start pose, let the trackers settle, then servo (see the module docstring)."""
     scenario = sim.scenario
     locations = np.asarray(scenario["locations"], dtype=float)
     start_tips = np.asarray(scenario["start_tips"], dtype=float)
     repeats = int(scenario.get("repeats", 1))
-    yaw = float(scenario["target_pose"].get("yaw", 0.0))
     rules = TrialRules.of(scenario)
     loop = ServoLoop(sim, mode)
     planner = loop.scheduler.planner
@@ -162,33 +216,33 @@ def run_bullseye(sim: Simulation, mode: str, trials: int,
     for tip in start_tips:
         q = sim.tip_solver.solve(make_transform(orientation, tip), sim.controller.q)
         if q is None:
-            raise ConfigError(f"scenario bullseye: start tip {tip.tolist()} has no IK in the home orientation")
+            raise ConfigError(f"scenario {sim.scenario_name}: start tip {tip.tolist()} has no IK in the home "
+                              "orientation")
         start_qs.append(q)
     per_location = len(start_tips) * repeats
     results: list[TrialResult] = []
     for k in range(trials):
         location = locations[(k // per_location) % len(locations)]
-        q_start = start_qs[k % len(start_tips)]
         loop.pause()
-        sim.place_fixed_target(make_transform(rot_z(yaw), location))
-        move = rest_to_rest(sim.controller.q, q_start, sim.limits, sim.tip_position, MOVE_FRACTION)
+        place(location)
+        move = rest_to_rest(sim.controller.q, start_qs[k % len(start_tips)], sim.limits, sim.tip_position,
+                            MOVE_FRACTION)
         sim.command_trajectory(move)
-        end = sim.time + move.duration + BULLSEYE_SETTLE_S
+        end = sim.time + move.duration + STATIC_SETTLE_S
         while sim.time < end:
             loop.step()
         loop.resume()
         monitor = TrialMonitor(k, sim.time, loop.config.goal, planner.axis_for, rules,
                                loop.scheduler.status.segments_sent, loop.master.switches,
-                               success_on_convergence=True)
+                               success_on_convergence=success_on_convergence)
         while True:
             loop.step()
             d = loop.decision
             estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-            truth = sim.world.prop_pose(sim.target)[:3, 3]
-            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), truth, estimate, loop.mode,
+            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), truth(), estimate, loop.mode,
                               True, loop.scheduler.status.segments_sent, loop.master.switches):
                 break
-        results.append(monitor.result())
+        results.append(check(monitor.result()))
         if progress is not None:
             progress(results)
     return results

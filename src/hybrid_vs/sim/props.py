@@ -116,7 +116,23 @@ def make_bullseye(client: int, radius: float = 0.075, ring_thickness: float = 0.
     return Prop("bullseye", body)
 
 
-def make_smiley_box(client: int, box_size: float = 0.26, face_width: float = 0.20) -> Prop:
+SMILEY_BOX_M = 0.26
+SMILEY_MOUTH_IN_BOX = (SMILEY_BOX_M / 2 + 0.003, 0.0, -0.04)  # the mouth's centre, box frame (m)
+SMILEY_MOUTH_HALF_M = (0.035, 0.012)                          # its half width and half height (m)
+PEDESTAL_M = (0.20, 0.20, 0.42)                                 # the box's stand: x, y, height
+
+
+def make_pedestal(client: int) -> Prop:
+    """A static grey stand for the smiley box; its origin is the centre of its top face."""
+    x, y, z = PEDESTAL_M
+    body = _compound(client, [{"kind": pb.GEOM_BOX, "rgba": (0.5, 0.5, 0.52, 1.0),
+                               "shape": {"halfExtents": [x / 2, y / 2, z / 2]}, "xyz": (0, 0, -z / 2)}],
+                     mass=0.0, position=(0, 0, -5))
+    pb.changeDynamics(body, -1, lateralFriction=0.6, physicsClientId=client)
+    return Prop("pedestal", body)
+
+
+def make_smiley_box(client: int, box_size: float = SMILEY_BOX_M, face_width: float = 0.20) -> Prop:
     """A cardboard box with a 20 cm smiley face printed on its +x side; dynamic (it can be pushed)."""
     h = box_size / 2
     face_r = face_width / 2
@@ -131,8 +147,9 @@ def make_smiley_box(client: int, box_size: float = 0.26, face_width: float = 0.2
                       "xyz": (h + 0.003, side * 0.035, 0.035), "orn": _X_AXIS_QUAT})
     # The mouth: a dark red ellipse-ish bar, the straw's goal.
     parts.append({"kind": pb.GEOM_BOX, "rgba": (0.60, 0.0, 0.12, 1.0),
-                  "shape": {"halfExtents": [0.0015, 0.035, 0.012]}, "xyz": (h + 0.003, 0, -0.04)})
+                  "shape": {"halfExtents": [0.0015, *SMILEY_MOUTH_HALF_M]}, "xyz": SMILEY_MOUTH_IN_BOX})
     body = _compound(client, parts, mass=0.6, position=(0, 0, -5))
+    pb.changeDynamics(body, -1, lateralFriction=0.6, physicsClientId=client)
     return Prop("smiley", body, dynamic=True)
 
 

@@ -24,6 +24,7 @@ PROP_BUILDERS = {
     "ball": props_mod.make_ball,
     "bullseye": props_mod.make_bullseye,
     "smiley": props_mod.make_smiley_box,
+    "pedestal": props_mod.make_pedestal,
     "hand": props_mod.make_hand,
     "cube": props_mod.make_cube,
     "marker": calibration_props.make_marker,
