@@ -77,3 +77,15 @@ def test_a_short_ball_run_in_process_writes_results_and_plots(tmp_path):
     assert len(rows) == 2 and all(float(r["time_einh_s"]) > 0.0 for r in rows)
     for png in ("distance.png", "paths.png", "paper.png"):
         assert (out / png).stat().st_size > 1000
+
+
+@pytest.mark.parametrize("scenario", ["bullseye", "straw"])
+def test_one_static_target_trial_converges(tmp_path, scenario):
+    out = tmp_path / scenario
+    assert cli.main(["--scenario", scenario, "--mode", "hybrid", "--trials", "1", "--seed", "3", "--out", str(out),
+                     "--workers", "0"]) == 0
+    row = next(csv.DictReader((out / "trials.csv").open()))
+    assert row["time_to_goal_s"] != "", f"{scenario}: no convergence ({row['note']})"
+    assert float(row["time_einh_s"]) > 0.0
+    # The bulls-eye's score is its error (the paper: 15 mm); the straw must end at the mouth (1 cm).
+    assert float(row["error_mm"]) < (15.0 if scenario == "bullseye" else 10.0)
