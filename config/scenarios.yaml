@@ -90,6 +90,35 @@ scenarios:
     pushed_m: 0.01                    # the box moved farther than this: the straw pushed it
     trial: {timeout: 20.0, settle: 0.5}
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
+  hand:
+    doc: Item to hand (Table I); the gripper picks the green cube from its stand and delivers it to the demonstrator's moving, pink-gloved hand at 12 locations, releasing it 10 cm above the palm with the tool pointing down. Success - the cube comes to rest on the palm.
+    tool: gripper
+    props: [hand, cube, pedestal]
+    target: hand
+    etoh_profile: glove
+    einh_profile: palm
+    pick:
+      cube: [-0.15, -0.45, 0.44]      # the cube's centre on its stand (world)
+      above: 0.12                     # m above it for the approach and the lift
+      grip: 0.0225                    # each finger's travel from open to hold the 4 cm cube (m)
+    rest_s: 1.5                       # after the release, before the cube's place is scored
+    trial: {timeout: 20.0, settle: 0.5}
+    demonstrator:
+      speed: 0.10
+      pause: 8.0
+      waypoints:                      # the palm's centre (world), palm up
+        - [0.20, 0.00, 0.45]
+        - [0.25, 0.25, 0.40]
+        - [0.15, -0.25, 0.50]
+        - [0.30, 0.10, 0.55]
+        - [0.10, 0.20, 0.45]
+        - [0.25, -0.10, 0.38]
+        - [0.35, 0.25, 0.50]
+        - [0.15, -0.30, 0.42]
+        - [0.30, -0.25, 0.55]
+        - [0.10, 0.05, 0.55]
+        - [0.35, 0.00, 0.42]
+        - [0.20, 0.30, 0.52]
   tracking_etoh:
     doc: EtoH tracking accuracy (the paper's "Tracking Accuracy"); the red ball fixed to the tool tip moves along a path at 10 cm/s; the error is the fused EtoH estimate against the truth.
     tool: touch

@@ -15,12 +15,12 @@ from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import run_ball, run_bullseye, run_straw
+from hybrid_vs.experiments.servoing import run_ball, run_bullseye, run_hand, run_straw
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
 from hybrid_vs.sim.simulation import Simulation
 
 MODES = ("hybrid", "kinect_only")
-RUNNERS = {"ball": run_ball, "bullseye": run_bullseye, "straw": run_straw}
+RUNNERS = {"ball": run_ball, "bullseye": run_bullseye, "straw": run_straw, "hand": run_hand}
 
 
 def _waypoints(path: str) -> list:

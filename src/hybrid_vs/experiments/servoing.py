@@ -21,6 +21,10 @@ Straw to mouth (:func:`run_straw`): as the bulls-eye, with the smiley box (a dyn
 resting on a pedestal; the goal is the mouth, and the trial succeeds when the straw's tip ends
 within 1 cm of the true mouth without having pushed the box.
 
+Item to hand (:func:`run_hand`): the gripper picks the cube from its stand (moves, not servoing),
+then the servo takes the tip 10 cm above the moving palm, tool down; the cube is released there
+and the trial succeeds when it comes to rest on the palm.
+
 Per trial: time to goal (sim s from the start of the trial to convergence), iterations
 (segments sent), the final error (mm, truth), the time in each mode and the mode switches.
 """
@@ -35,7 +39,7 @@ from hybrid_vs.config import ConfigError
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
-from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.replanner import ScenarioGoal, goal_pose
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.arm_controller import rest_to_rest
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
@@ -246,3 +250,90 @@ def _static_target_trials(sim: Simulation, mode: str, trials: int, progress: Opt
         if progress is not None:
             progress(results)
     return results
+
+
+def run_hand(sim: Simulation, mode: str, trials: int,
+             progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
+    """Run ``trials`` item-to-hand deliveries: pick the cube from its stand, servo 10 cm above the
+    moving palm with the tool down, release; success when the cube comes to rest on the palm."""
+    scenario = sim.scenario
+    pick = scenario["pick"]
+    cube_at = np.asarray(pick["cube"], dtype=float)
+    demo = GatedDemonstrator(np.asarray(sim.demonstrator.waypoints, dtype=float),
+                             float(scenario["demonstrator"]["speed"]), loop=True)
+    sim.demonstrator = demo
+    rules = TrialRules.of(scenario)
+    loop = ServoLoop(sim, mode)
+    planner = loop.scheduler.planner
+    goal = loop.config.goal
+    down = goal_pose(np.zeros(3), np.array([0.0, 0.0, -1.0]))[:3, :3]
+    q_above = _ik(sim, make_transform(down, cube_at + [0.0, 0.0, float(pick["above"])]))
+    q_grasp = _ik(sim, make_transform(down, cube_at), q_above)
+    results: list[TrialResult] = []
+    for k in range(trials):
+        loop.pause()
+        # Pick: the cube on its stand, the gripper open above it, down, close, up.
+        sim.release()
+        sim.set_gripper(0.0)
+        sim.world.place("pedestal", cube_at - [0.0, 0.0, props_mod.CUBE_M / 2 + 0.001])
+        sim.world.place("cube", cube_at)
+        for q, then in ((q_above, None), (q_grasp, "grasp"), (q_above, None)):
+            _move_and_wait(loop, q)
+            if then == "grasp":
+                sim.set_gripper(float(pick["grip"]))
+                sim.grasp("cube")
+        if k > 0:
+            demo.release(sim.time)
+        loop.resume()
+        monitor = TrialMonitor(k, sim.time, goal, planner.axis_for, rules, loop.scheduler.status.segments_sent,
+                               loop.master.switches, success_on_convergence=True)
+        while True:
+            loop.step()
+            d = loop.decision
+            estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
+            palm = sim.world.prop_pose("hand")[:3, 3]
+            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), palm, estimate, loop.mode,
+                              demo.arrived(sim.time), loop.scheduler.status.segments_sent, loop.master.switches):
+                break
+        result = monitor.result()
+        # Release where the servo ended, and see where the cube comes to rest.
+        loop.pause()
+        sim.release()
+        sim.set_gripper(0.0)
+        end = sim.time + float(scenario.get("rest_s", 1.5))
+        while sim.time < end:
+            loop.step()
+        on_palm, where = _on_palm(sim)
+        result.success = result.success and on_palm
+        if not on_palm:
+            result.note = (result.note + "; " if result.note else "") + where
+        results.append(result)
+        if progress is not None:
+            progress(results)
+    return results
+
+
+def _ik(sim: Simulation, world_T_tip: np.ndarray, seed: Optional[np.ndarray] = None) -> np.ndarray:
+    q = sim.tip_solver.solve(world_T_tip, sim.controller.q if seed is None else seed)
+    if q is None:
+        raise ConfigError(f"scenario {sim.scenario_name}: no IK for the tip at {world_T_tip[:3, 3].round(3).tolist()}")
+    return q
+
+
+def _move_and_wait(loop: ServoLoop, q_goal: np.ndarray) -> None:
+    sim = loop.sim
+    move = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
+    sim.command_trajectory(move)
+    end = sim.time + move.duration + 0.1
+    while sim.time < end:
+        loop.step()
+
+
+def _on_palm(sim: Simulation) -> tuple[bool, str]:
+    """Whether the cube rests on the palm, and where it is if not."""
+    hand_T_cube = np.linalg.inv(sim.world.prop_pose("hand")) @ sim.world.prop_pose("cube")
+    x, y, z = hand_T_cube[:3, 3]
+    half_x, half_y, top = props_mod.PALM_HALF_M
+    if abs(x) <= half_x and abs(y) <= half_y and top <= z <= top + props_mod.CUBE_M:
+        return True, ""
+    return False, f"the cube came to rest {1000 * np.hypot(x, y):.0f} mm from the palm's centre, {1000 * (z - top):.0f} mm above it"

@@ -153,10 +153,14 @@ def make_smiley_box(client: int, box_size: float = SMILEY_BOX_M, face_width: flo
     return Prop("smiley", body, dynamic=True)
 
 
+PALM_HALF_M = (0.05, 0.045, 0.012)  # the palm box's half extents (m): x, y, and its top above the origin
+CUBE_M = 0.04
+
+
 def make_hand(client: int) -> Prop:
     """A pink-gloved hand, palm up, with a blue circle on the palm (the EinH target)."""
     pink = (0.95, 0.45, 0.70, 1.0)
-    parts = [{"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": [0.05, 0.045, 0.012]}}]
+    parts = [{"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": list(PALM_HALF_M)}}]
     for k, y in enumerate((-0.03, -0.01, 0.01, 0.03)):
         parts.append({"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": [0.035, 0.008, 0.008]},
                       "xyz": (-0.085, y, 0.004)})
@@ -168,7 +172,7 @@ def make_hand(client: int) -> Prop:
     return Prop("hand", body)
 
 
-def make_cube(client: int, size: float = 0.04) -> Prop:
+def make_cube(client: int, size: float = CUBE_M) -> Prop:
     """The green cube to deliver; dynamic."""
     body = _compound(client, [{"kind": pb.GEOM_BOX, "rgba": (0.10, 0.75, 0.15, 1.0),
                                "shape": {"halfExtents": [size / 2] * 3}}], mass=0.05, position=(0, 0, -5))

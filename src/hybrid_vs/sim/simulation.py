@@ -23,7 +23,7 @@ from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
 from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
 from hybrid_vs.sim.world import SimWorld, quat_of
-from hybrid_vs.transforms import make_transform, rot_z, transform_points
+from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
@@ -163,6 +163,7 @@ class Simulation:
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
+        self._held: Optional[tuple[str, np.ndarray]] = None  # (prop, tip_T_prop) in the gripper
         # Where the target is: on the tool tip (tracking_etoh), at a fixed pose, or held.
         self.target_on_tip = bool(self.scenario.get("target_on_tip", False))
         self.tip_offset = np.asarray(self.scenario.get("tip_offset", [0.0, 0.0, 0.0]), dtype=float)
@@ -214,6 +215,20 @@ class Simulation:
         """Count a command refused before it reached the controller (malformed message)."""
         self.controller.refusals[kind] = self.controller.refusals.get(kind, 0) + 1
 
+    def set_gripper(self, closing_m: float) -> None:
+        """Both fingers' travel from open (m, 0 = open)."""
+        self.world.set_fingers([closing_m, closing_m])
+
+    def grasp(self, prop: str) -> None:
+        """Hold ``prop`` in the gripper from now on: it moves with the tip, as a closed gripper
+        carries it (a kinematic attachment, not friction)."""
+        world_T_tip = self.world.link_pose("tip")
+        self._held = (prop, invert(world_T_tip) @ self.world.prop_pose(prop))
+
+    def release(self) -> None:
+        """Let go of the held prop; physics takes it from here."""
+        self._held = None
+
     def place_fixed_target(self, world_T_target: np.ndarray) -> None:
         """Move a fixed target (a scenario with ``target_pose``) to a new pose (4x4, world) at
         the next step."""
@@ -256,6 +271,10 @@ class Simulation:
         self.world.set_arm(q, qd)
         # The person's body only matters to the cameras: pose it at the truth rate, not every step.
         self._place_target(pose_person=self._truth_sched.next_time <= self.time + 1e-9)
+        if self._held is not None:
+            prop, tip_T_prop = self._held
+            world_T_prop = self.world.link_pose("tip") @ tip_T_prop
+            self.world.place(prop, world_T_prop[:3, 3], quat_of(world_T_prop[:3, :3]))
         self.world.step_physics()
         self.world.set_arm(q, qd)  # the arm is position-controlled: no sag under gravity in the step
         out = StepOutput()
