@@ -89,3 +89,12 @@ def test_one_static_target_trial_converges(tmp_path, scenario):
     assert float(row["time_einh_s"]) > 0.0
     # The bulls-eye's score is its error (the paper: 15 mm); the straw must end at the mouth (1 cm).
     assert float(row["error_mm"]) < (15.0 if scenario == "bullseye" else 10.0)
+
+
+def test_one_hand_delivery_puts_the_cube_on_the_palm(tmp_path):
+    out = tmp_path / "hand"
+    assert cli.main(["--scenario", "hand", "--mode", "hybrid", "--trials", "1", "--seed", "3", "--out", str(out),
+                     "--workers", "0"]) == 0
+    row = next(csv.DictReader((out / "trials.csv").open()))
+    assert row["success"] == "1", row["note"]
+    assert float(row["error_mm"]) < 40.0

@@ -118,3 +118,26 @@ def test_workers_render_what_inline_renders():
     finally:
         inline.close()
         pooled.close()
+
+
+def test_a_grasped_prop_follows_the_tip_and_falls_when_released():
+    from hybrid_vs.sim.arm_controller import rest_to_rest
+    sim = Simulation("hand", 0.25, seed=1, enable_cameras=False)
+    try:
+        tip = sim.world.link_pose("tip")[:3, 3]
+        sim.world.place("cube", tip)
+        sim.grasp("cube")
+        q_goal = sim.controller.q + np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+        move = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, 0.8)
+        sim.command_trajectory(move)
+        while sim.time < move.duration + 0.1:
+            sim.step()
+        held = sim.world.prop_pose("cube")[:3, 3]
+        assert np.linalg.norm(held - sim.world.link_pose("tip")[:3, 3]) < 1e-3
+        assert np.linalg.norm(held - tip) > 0.05
+        sim.release()
+        for _ in range(100):
+            sim.step()
+        assert sim.world.prop_pose("cube")[2, 3] < held[2] - 0.05  # it falls
+    finally:
+        sim.close()
