@@ -145,13 +145,19 @@ def _trial(k: int, loop: ServoLoop, planner, goal: ScenarioGoal, demo: GatedDemo
     sim = loop.sim
     monitor = TrialMonitor(k, sim.time, goal, planner.axis_for, rules, loop.scheduler.status.segments_sent,
                            loop.master.switches)
+    return _servo_until_done(loop, monitor, lambda: demo.position(sim.time), lambda: demo.arrived(sim.time))
+
+
+def _servo_until_done(loop: ServoLoop, monitor: TrialMonitor, truth: Callable[[], np.ndarray],
+                      arrived: Callable[[], bool]) -> TrialResult:
+    """Step the servo loop, feeding ``monitor``, until the trial is over; its result."""
+    sim = loop.sim
     while True:
         loop.step()
         d = loop.decision
         estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-        if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), demo.position(sim.time), estimate,
-                          loop.mode, demo.arrived(sim.time), loop.scheduler.status.segments_sent,
-                          loop.master.switches):
+        if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), truth(), estimate, loop.mode,
+                          arrived(), loop.scheduler.status.segments_sent, loop.master.switches):
             return monitor.result()
 
 
@@ -239,14 +245,7 @@ def _static_target_trials(sim: Simulation, mode: str, trials: int, progress: Opt
         monitor = TrialMonitor(k, sim.time, loop.config.goal, planner.axis_for, rules,
                                loop.scheduler.status.segments_sent, loop.master.switches,
                                success_on_convergence=success_on_convergence)
-        while True:
-            loop.step()
-            d = loop.decision
-            estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), truth(), estimate, loop.mode,
-                              True, loop.scheduler.status.segments_sent, loop.master.switches):
-                break
-        results.append(check(monitor.result()))
+        results.append(check(_servo_until_done(loop, monitor, truth, lambda: True)))
         if progress is not None:
             progress(results)
     return results
@@ -287,15 +286,8 @@ def run_hand(sim: Simulation, mode: str, trials: int,
         loop.resume()
         monitor = TrialMonitor(k, sim.time, goal, planner.axis_for, rules, loop.scheduler.status.segments_sent,
                                loop.master.switches, success_on_convergence=True)
-        while True:
-            loop.step()
-            d = loop.decision
-            estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-            palm = sim.world.prop_pose("hand")[:3, 3]
-            if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), palm, estimate, loop.mode,
-                              demo.arrived(sim.time), loop.scheduler.status.segments_sent, loop.master.switches):
-                break
-        result = monitor.result()
+        result = _servo_until_done(loop, monitor, lambda: sim.world.prop_pose("hand")[:3, 3],
+                                   lambda: demo.arrived(sim.time))
         # Release where the servo ended, and see where the cube comes to rest.
         loop.pause()
         sim.release()
