@@ -234,11 +234,10 @@ def _static_target_trials(sim: Simulation, mode: str, trials: int, progress: Opt
     for k in range(trials):
         location = locations[(k // per_location) % len(locations)]
         loop.pause()
+        # To the start pose first: the target's new place may be where the tool ended.
+        _move_and_wait(loop, start_qs[k % len(start_tips)])
         place(location)
-        move = rest_to_rest(sim.controller.q, start_qs[k % len(start_tips)], sim.limits, sim.tip_position,
-                            MOVE_FRACTION)
-        sim.command_trajectory(move)
-        end = sim.time + move.duration + STATIC_SETTLE_S
+        end = sim.time + STATIC_SETTLE_S
         while sim.time < end:
             loop.step()
         loop.resume()
@@ -313,6 +312,7 @@ def _ik(sim: Simulation, world_T_tip: np.ndarray, seed: Optional[np.ndarray] = N
 
 
 def _move_and_wait(loop: ServoLoop, q_goal: np.ndarray) -> None:
+    """Move the arm to ``q_goal`` (rad) from rest to rest, the servo paused, and wait there."""
     sim = loop.sim
     move = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
     sim.command_trajectory(move)
