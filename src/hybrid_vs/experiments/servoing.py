@@ -127,7 +127,7 @@ class TrialMonitor:
 
     def result(self) -> TrialResult:
         """The trial's row: success, time to goal, iterations, final error (truth), modes."""
-        t, tip, truth, segments, switches = self.last
+        _, tip, truth, segments, switches = self.last
         error_m = self.goal.error_m(tip, truth)
         converged = self.converged_at is not None
         success = converged and (self.success_on_convergence or error_m < self.goal.tolerance_m)
