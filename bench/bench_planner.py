@@ -8,7 +8,7 @@ import numpy as np
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.replanner import SegmentPlanner
 from hybrid_vs.sim.arm_controller import ArmLimits
 from hybrid_vs.urdf_chain import UrdfModel
@@ -21,10 +21,7 @@ def planner_figures(repeats: int = 3) -> dict:
     "planner_segments_per_waypoint_median"} over ``repeats`` passes of the 22 waypoints."""
     scenarios = load_config("scenarios")
     scenario = scenarios["scenarios"]["ball"]
-    ur = load_ur_model()
-    bounds = load_config("workcell")["bounds"]
-    limits = ArmLimits(tuple(ur.joint_names), ur.lower, ur.upper, ur.velocity_limit, ur.acceleration_limit,
-                       np.asarray(bounds["lower"], dtype=float), np.asarray(bounds["upper"], dtype=float), 0.25)
+    limits = ArmLimits.from_config(0.25)
     solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")
     planner = SegmentPlanner(solver, limits, replanner_config(scenario["target"]))
     times_ms, per_waypoint = [], []

@@ -5,14 +5,12 @@ import pytest
 
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.replanner import ReplannerConfig, ScenarioGoal, SegmentPlanner, SegmentScheduler
 from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
 from hybrid_vs.urdf_chain import UrdfModel
 
-UR = load_ur_model()
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
-BOUNDS = load_config("workcell")["bounds"]
 BALL = np.array([0.15, 0.25, 0.55])
 
 
@@ -23,8 +21,7 @@ def solver():
 
 @pytest.fixture(scope="module")
 def limits():
-    return ArmLimits(tuple(UR.joint_names), UR.lower, UR.upper, UR.velocity_limit, UR.acceleration_limit,
-                     np.array(BOUNDS["lower"]), np.array(BOUNDS["upper"]), 0.25)
+    return ArmLimits.from_config(0.25)
 
 
 def planner(solver, limits, goal="ball"):

@@ -1,18 +1,18 @@
 """Time parametrisation of a segment: every joint limit and the TCP speed limit hold along the
 trajectory as the controller samples it; the tighter the limit, the longer the segment."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
 from hybrid_vs.timing import TimingParams, path_limits, time_line
 from hybrid_vs.urdf_chain import UrdfModel
 
-UR = load_ur_model()
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
-BOUNDS = load_config("workcell")["bounds"]
 
 
 @pytest.fixture(scope="module")
@@ -21,9 +21,8 @@ def solver():
 
 
 def limits(tcp=0.25, velocity=None):
-    return ArmLimits(tuple(UR.joint_names), UR.lower, UR.upper,
-                     UR.velocity_limit if velocity is None else np.asarray(velocity), UR.acceleration_limit,
-                     np.array(BOUNDS["lower"]), np.array(BOUNDS["upper"]), tcp)
+    lim = ArmLimits.from_config(tcp)
+    return lim if velocity is None else dataclasses.replace(lim, velocity=np.asarray(velocity))
 
 
 def tips_of(solver):

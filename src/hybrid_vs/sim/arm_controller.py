@@ -21,6 +21,9 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from hybrid_vs.config import load_config
+from hybrid_vs.kinematics import URModel, load_ur_model
+
 TipFunction = Callable[[np.ndarray], np.ndarray]  # q (6,) -> tip position in world (3,), m
 
 
@@ -36,6 +39,18 @@ class ArmLimits:
     bounds_lower: np.ndarray
     bounds_upper: np.ndarray
     tcp_speed_limit: float  # m/s
+
+    @classmethod
+    def from_config(cls, tcp_speed_limit: float, ur_model: Optional[URModel] = None,
+                    bounds: Optional[dict] = None) -> "ArmLimits":
+        """The UR10's limits (config/ur10.yaml, or ``ur_model``), the workcell bounds
+        (config/workcell.yaml, or ``bounds``) and ``tcp_speed_limit`` (m/s)."""
+        ur = load_ur_model() if ur_model is None else ur_model
+        bounds = load_config("workcell")["bounds"] if bounds is None else bounds
+        return cls(joint_names=tuple(ur.joint_names), lower=np.asarray(ur.lower), upper=np.asarray(ur.upper),
+                   velocity=np.asarray(ur.velocity_limit), acceleration=np.asarray(ur.acceleration_limit),
+                   bounds_lower=np.asarray(bounds["lower"], dtype=float),
+                   bounds_upper=np.asarray(bounds["upper"], dtype=float), tcp_speed_limit=float(tcp_speed_limit))
 
     def within_bounds(self, tip_world: np.ndarray, margin: float = 0.0) -> bool:
         """True when the tip position (m) is inside the workcell bounds (less ``margin``)."""

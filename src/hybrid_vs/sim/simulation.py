@@ -133,12 +133,7 @@ class Simulation:
                             mount_error=self.sim_cfg["mount_error"], seed=self.seed, physics_dt=self.dt,
                             floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui)
         self.world = SimWorld(**world_kwargs)
-        bounds = cell["bounds"]
-        self.limits = ArmLimits(
-            joint_names=tuple(self.ur.joint_names), lower=np.asarray(self.ur.lower), upper=np.asarray(self.ur.upper),
-            velocity=np.asarray(self.ur.velocity_limit), acceleration=np.asarray(self.ur.acceleration_limit),
-            bounds_lower=np.asarray(bounds["lower"], dtype=float), bounds_upper=np.asarray(bounds["upper"], dtype=float),
-            tcp_speed_limit=float(tcp_speed_limit))
+        self.limits = ArmLimits.from_config(tcp_speed_limit, self.ur, cell["bounds"])
         home_q = np.asarray(self.scenario.get("home_q", scen_all["defaults"]["home_q"]), dtype=float)
         self.controller = ArmController(self.limits, self.tip_position, home_q,
                                         velocity_timeout_s=float(self.sim_cfg["velocity_timeout"]))
