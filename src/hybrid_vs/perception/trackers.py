@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Union
 
 import numpy as np
 
@@ -305,6 +305,19 @@ class _Tracker:
                                              f"{self.profile.min_area_px} px")
         return seg
 
+    def _track(self, bgr: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray], world_T_optical: np.ndarray,
+               what: str) -> TrackResult:
+        """Segment ``bgr``, take the blob's 3D points with ``points_of(mask)`` (optical frame, m)
+        and finish; a ValueError from ``points_of`` is a bad input."""
+        seg = self._segment(bgr)
+        if isinstance(seg, NoDetection):
+            return seg
+        try:
+            points = points_of(seg.mask)
+        except ValueError as err:
+            return NoDetection("bad_input", str(err))
+        return self._finish(seg, points, world_T_optical, what)
+
     def _finish(self, seg: Segmentation, points_optical: np.ndarray, world_T_optical: np.ndarray,
                 what: str) -> TrackResult:
         if points_optical.shape[0] == 0:
@@ -346,14 +359,7 @@ class KinectTracker(_Tracker):
                    or _pose_problem(world_T_optical))
         if problem is not None:
             return NoDetection("bad_input", problem)
-        seg = self._segment(bgr)
-        if isinstance(seg, NoDetection):
-            return seg
-        try:
-            points = points_from_depth(depth_mm, seg.mask, intr)
-        except ValueError as err:
-            return NoDetection("bad_input", str(err))
-        return self._finish(seg, points, world_T_optical, "depth")
+        return self._track(bgr, lambda mask: points_from_depth(depth_mm, mask, intr), world_T_optical, "depth")
 
 
 class StereoTracker(_Tracker):
@@ -387,15 +393,9 @@ class StereoTracker(_Tracker):
                        f"f_px={f_px}, baseline_m={baseline_m}, range [{min_disparity}, {max_disparity}]")
         if problem is not None:
             return NoDetection("bad_input", problem)
-        seg = self._segment(bgr)
-        if isinstance(seg, NoDetection):
-            return seg
-        try:
-            points = points_from_disparity(disparity, seg.mask, float(f_px), float(baseline_m), float(cx),
-                                           float(cy), float(min_disparity), float(max_disparity))
-        except ValueError as err:
-            return NoDetection("bad_input", str(err))
-        return self._finish(seg, points, world_T_optical, "disparity")
+        return self._track(bgr, lambda mask: points_from_disparity(
+            disparity, mask, float(f_px), float(baseline_m), float(cx), float(cy), float(min_disparity),
+            float(max_disparity)), world_T_optical, "disparity")
 
 
 # ----------------------------------------------------------------------------------------------
