@@ -16,14 +16,10 @@ from hybrid_vs.perception.points import (
     target_centroid,
 )
 from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from synthetic import pixel_grid, sphere_depth_m
 
 INTR = PinholeIntrinsics(160, 120, 150.0, 140.0, 77.3, 61.8)   # off-centre, non-square pixels
 F_PX, BASELINE_M = 869.1, 0.06
-
-
-def pixel_grid(intr):
-    v, u = np.mgrid[0:intr.height, 0:intr.width].astype(np.float64)
-    return u, v
 
 
 def plane_depth_m(intr, normal, offset_m):
@@ -32,19 +28,6 @@ def plane_depth_m(intr, normal, offset_m):
     rx, ry = (u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy
     n = np.asarray(normal, float)
     return offset_m / (n[0] * rx + n[1] * ry + n[2])
-
-
-def sphere_depth_m(intr, centre, radius):
-    """Front-surface depth z (m) of a sphere through every pixel (NaN where the ray misses)."""
-    u, v = pixel_grid(intr)
-    d = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], axis=-1)
-    c = np.asarray(centre, float)
-    a = (d * d).sum(-1)
-    b = (d * c).sum(-1)
-    disc = b * b - a * (c @ c - radius * radius)
-    with np.errstate(invalid="ignore"):
-        t = (b - np.sqrt(disc)) / a
-    return np.where(disc > 0, t, np.nan)
 
 
 def test_plane_back_projection_recovers_the_plane():

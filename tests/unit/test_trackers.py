@@ -21,6 +21,7 @@ from hybrid_vs.perception.trackers import (
 )
 from hybrid_vs.sim.camera_models import PinholeIntrinsics
 from hybrid_vs.transforms import make_transform, rpy_to_matrix, transform_points
+from synthetic import sphere_depth_m
 
 PROFILES = load_profiles()
 BALL = PROFILES["ball"]
@@ -33,18 +34,6 @@ STEREO_INTR = PinholeIntrinsics.from_fov(720, 480, math.radians(45.0))
 F_PX, BASELINE_M = STEREO_INTR.fx, 0.06
 D_MIN, D_MAX = F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20
 WORLD_T_OPTICAL = make_transform(rpy_to_matrix((-2.0, 0.3, 0.8)), (1.1, -0.9, 1.3))
-
-
-def sphere_depth_m(intr, centre, radius):
-    """Front-surface depth (m) through every pixel, NaN where the ray misses the sphere."""
-    v, u = np.mgrid[0:intr.height, 0:intr.width].astype(np.float64)
-    d = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], axis=-1)
-    c = np.asarray(centre, float)
-    a = (d * d).sum(-1)
-    b = (d * c).sum(-1)
-    disc = b * b - a * (c @ c - radius * radius)
-    with np.errstate(invalid="ignore"):
-        return np.where(disc > 0, (b - np.sqrt(disc)) / a, np.nan)
 
 
 def kinect_frame(centre=(0.10, -0.05, 1.50), wall_mm=2500, colour_grow_px=0):
