@@ -14,7 +14,7 @@
   <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
-  <arg name="gated_demonstrator" default="false" doc="true: the demonstrator waits at each waypoint for /sim/demonstrator/release (the experiments)"/>
+  <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (/sim/trial/begin, /sim/trial/end; experiment.launch sets it)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
 
@@ -25,7 +25,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="seed" value="$(arg seed)"/>
-    <param name="demonstrator_gated" value="$(arg gated_demonstrator)"/>
+    <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>
 

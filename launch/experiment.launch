@@ -3,9 +3,9 @@
      and the experiment runner, which is required, so the launch ends with the experiment.
      Writes results_dir/summary.json and results_dir/trials.csv. -->
 <launch>
-  <arg name="scenario" default="ball" doc="the experiment: ball (the others run in-process so far)"/>
+  <arg name="scenario" default="ball" doc="the experiment: ball | bullseye | straw | hand"/>
   <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
-  <arg name="trials" default="22" doc="servoing actions (one per waypoint, in order)"/>
+  <arg name="trials" default="22" doc="trials (servoing actions; the scenario says how they cycle through waypoints, locations and start poses)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
@@ -16,7 +16,7 @@
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
   <arg name="runner_required" default="true" doc="the launch ends with the runner (false for rostest, whose test node ends it)"/>
 
-  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball',) else int('invalid value for arg scenario (experiment.launch runs ball): ' + scenario))"/>
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw or hand): ' + scenario))"/>
 
   <include file="$(find hybrid_vs)/launch/workcell.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -28,7 +28,7 @@
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="rviz" value="$(arg rviz)"/>
-    <arg name="gated_demonstrator" value="true"/>
+    <arg name="staged" value="true"/>
   </include>
 
   <node name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">

@@ -16,7 +16,7 @@
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
-  <arg name="gated_demonstrator" default="false" doc="true: the demonstrator waits at each waypoint for /sim/demonstrator/release (experiment.launch sets it)"/>
+  <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
 
   <!-- Invalid values end the launch with an error naming the arg and the value. -->
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
@@ -45,11 +45,11 @@
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
-    <arg name="gated_demonstrator" value="$(arg gated_demonstrator)"/>
+    <arg name="staged" value="$(arg staged)"/>
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record" machine="control"
-        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /kinect1/target /kinect2/target /kinect3/target /kinect4/target /etoh/target /einh/target /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics /master/mode /master/target /master/target_lost /master/etoh_cameras /replanner/goal /sim/demonstrator/arrived /sim/demonstrator/release /experiment/info /experiment/trial"/>
+        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /kinect1/target /kinect2/target /kinect3/target /kinect4/target /etoh/target /einh/target /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics /master/mode /master/target /master/target_lost /master/etoh_cameras /replanner/goal /sim/goal_truth /sim/demonstrator/arrived /sim/trial/begin /sim/trial/ready /sim/trial/end /sim/trial/outcome /replanner/enable /replanner/enabled /experiment/info /experiment/trial"/>
 </launch>

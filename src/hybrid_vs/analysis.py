@@ -6,10 +6,10 @@
 writes DIR/summary.json, DIR/trials.csv and the plots, as the runners do. The trials are
 replayed with the runner's own rules (hybrid_vs.experiments.servoing.TrialMonitor) from what
 the bag holds: /experiment/info (scenario, mode, seed, trials) and /experiment/trial (each
-trial's start), /joint_states (the tip, by forward kinematics), /sim/target_truth,
+trial's start), /joint_states (the tip, by forward kinematics), /sim/goal_truth,
 /master/target, /master/target_lost, /master/mode, the segments sent
-(/scaled_pos_joint_traj_controller/command) and /sim/demonstrator/arrived. Times are the bag's
-(sim time).
+(/scaled_pos_joint_traj_controller/command), /sim/demonstrator/arrived and the stage's verdicts
+(/sim/trial/outcome). Times are the bag's (sim time).
 """
 from __future__ import annotations
 
@@ -28,15 +28,16 @@ from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
+from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules, with_outcome
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.master import ETOH
 from hybrid_vs.replanner import goal_axis
+from hybrid_vs.sim.staging import stage_class
 from hybrid_vs.urdf_chain import UrdfModel
 
-TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/target_truth", "/master/target",
+TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/master/target",
           "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
-          "/sim/demonstrator/arrived")
+          "/sim/demonstrator/arrived", "/sim/trial/outcome")
 SAMPLE_RATE_HZ = 50.0  # as experiment_runner
 
 
@@ -82,12 +83,12 @@ def read_bag(path: Path) -> dict:
                 if joint_names is None:
                     joint_names = list(msg.name)
                 value = np.asarray(msg.position, dtype=float)
-            elif topic in ("/master/target", "/sim/demonstrator/arrived"):
+            elif topic in ("/master/target", "/sim/demonstrator/arrived", "/sim/goal_truth"):
                 value = np.array([msg.point.x, msg.point.y, msg.point.z])
-            elif topic == "/sim/target_truth":
-                value = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
             elif topic in ("/master/mode", "/experiment/info"):
                 value = msg.data
+            elif topic == "/sim/trial/outcome":
+                value = json.loads(msg.data)
             elif topic == "/master/target_lost":
                 value = bool(msg.data)
             elif topic == "/experiment/trial":
@@ -108,6 +109,8 @@ def replay(series: dict) -> tuple[dict, list]:
     if not starts.times or not series["/joint_states"].times:
         raise BagError("no /experiment/trial or /joint_states in the bag")
     scenario = load_config("scenarios")["scenarios"][info["scenario"]]
+    stage = stage_class(info["scenario"])
+    outcomes = {int(o["trial"]): (bool(o["ok"]), str(o["why"])) for o in series["/sim/trial/outcome"].values}
     config = replanner_config(scenario["target"])
     rules = TrialRules.of(scenario)
     solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")
@@ -120,26 +123,27 @@ def replay(series: dict) -> tuple[dict, list]:
     end_of_bag = max(series["/joint_states"].times[-1], starts.times[-1])
     for k, start in enumerate(starts.times):
         monitor = TrialMonitor(k, start, config.goal, lambda y, tg: goal_axis(config.goal, config.eq1, y, tg), rules,
-                               segments.count(start), bisect.bisect_right(switch_times, start))
+                               segments.count(start), bisect.bisect_right(switch_times, start),
+                               success_on_convergence=stage.success_on_convergence)
         arrivals0 = arrivals.count(start)
         t, last = start, start
         while t < end_of_bag:
             t += 1.0 / SAMPLE_RATE_HZ
             q = series["/joint_states"].latest(t)
-            truth = series["/sim/target_truth"].latest(t)
+            truth = series["/sim/goal_truth"].latest(t)
             if q is None or truth is None:
                 continue
             tip = solver.fk(q[order])[:3, 3]
             lost = series["/master/target_lost"].latest(t, False)
             estimate = series["/master/target"].latest(t)
-            arrived = k == 0 or arrivals.count(t) > arrivals0
+            arrived = not stage.moving_target or k == 0 or arrivals.count(t) > arrivals0
             done = monitor.update(t, t - last, tip, truth, None if lost else estimate, modes.latest(t, ETOH),
                                   arrived, segments.count(t), bisect.bisect_right(switch_times, t))
             last = t
             if done:
                 break
         if monitor.last is not None:
-            results.append(monitor.result())
+            results.append(with_outcome(monitor.result(), *outcomes.get(k, (True, ""))))
     return info, results
 
 
@@ -158,7 +162,9 @@ def analyse(bag: Path, out: Path) -> dict:
     if histories:
         tolerance = replanner_config(load_config("scenarios")["scenarios"][info["scenario"]]["target"]).goal.tolerance_m
         plot_distances(histories, out / "distance.png", tolerance)
-        rests = np.asarray(series["/sim/demonstrator/arrived"].values, dtype=float).reshape(-1, 3)
+        rests = np.asarray(series["/sim/demonstrator/arrived"].values or
+                           load_config("scenarios")["scenarios"][info["scenario"]].get("locations", []),
+                           dtype=float).reshape(-1, 3)
         plot_paths(rests, histories, out / "paths.png")
     plot_bars([summary], out / "paper.png")
     return summary

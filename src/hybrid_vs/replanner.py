@@ -278,6 +278,12 @@ class SegmentScheduler:
         self.next: Optional[PlanOutcome] = None
         self.status = SchedulerStatus()
 
+    def reset(self) -> None:
+        """Forget the segment executing and the one planned: someone else moved the arm, so the
+        next tick plans from the measured state."""
+        self.executing = None
+        self.next = None
+
     def _plan(self, q_start: np.ndarray, target_world: np.ndarray, stamp_s: float) -> PlanOutcome:
         outcome = self.planner.plan(q_start, target_world, stamp_s)
         self.status.unreachable += int(outcome.status == "unreachable")

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""rostest (tests/experiment.test): the ROS runner's summary, the bag's replay and the
-in-process runner agree on a short ball experiment."""
+"""rostest (tests/experiment*.test): the ROS runner's summary, the bag's replay and the
+in-process runner agree on a short experiment. Params: ~scenario, ~trials, ~results_dir,
+~wall_timeout, ~waypoints (YAML list, or empty for the scenario's own)."""
 import json
 import shutil
 import subprocess
@@ -23,7 +24,9 @@ class ExperimentTest(unittest.TestCase):
     def test_ros_runner_bag_and_inprocess_agree(self):
         rospy.init_node("experiment_test")
         out = Path(rospy.get_param("~results_dir"))
-        waypoints = yaml.safe_load(rospy.get_param("~waypoints"))
+        scenario = rospy.get_param("~scenario", "ball")
+        trials = int(rospy.get_param("~trials", 2))
+        waypoints = yaml.safe_load(rospy.get_param("~waypoints", "") or "null")
         deadline = time.monotonic() + rospy.get_param("~wall_timeout")
         started = time.time()
         summary_path = out / "summary.json"
@@ -36,9 +39,9 @@ class ExperimentTest(unittest.TestCase):
         self.assertTrue(fresh(summary_path), f"no new {summary_path} within the timeout")
         ros = json.loads(summary_path.read_text())
         self.assertTrue(SUMMARY_KEYS <= set(ros), f"summary lacks {SUMMARY_KEYS - set(ros)}")
-        self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", "ball", 2))
+        self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", scenario, trials))
         rows = (out / "trials.csv").read_text().strip().splitlines()
-        self.assertEqual(len(rows), 3, rows)
+        self.assertEqual(len(rows), trials + 1, rows)
 
         # Stop the recorder as roslaunch would (SIGINT): the bag must close without a reindex.
         subprocess.run(["rosnode", "kill", "/recorder"], check=True, timeout=30, capture_output=True)
@@ -59,12 +62,14 @@ class ExperimentTest(unittest.TestCase):
             self.assertAlmostEqual(replayed["median_time_to_goal_s"], ros["median_time_to_goal_s"], delta=0.3)
 
         # The in-process runner on the same seed and waypoints.
-        wp_file = out / "waypoints.yaml"
-        wp_file.write_text(yaml.safe_dump(waypoints))
+        args = ["--scenario", scenario, "--mode", "hybrid", "--trials", str(trials), "--seed", str(ros["seed"])]
+        if waypoints is not None:
+            wp_file = out / "waypoints.yaml"
+            wp_file.write_text(yaml.safe_dump(waypoints))
+            args += ["--waypoints", str(wp_file)]
         inprocess_dir = out / "inprocess"
         shutil.rmtree(inprocess_dir, ignore_errors=True)
-        self.assertEqual(cli.main(["--scenario", "ball", "--mode", "hybrid", "--trials", "2", "--seed", "7",
-                                   "--out", str(inprocess_dir), "--waypoints", str(wp_file), "--workers", "0"]), 0)
+        self.assertEqual(cli.main(args + ["--out", str(inprocess_dir), "--workers", "0"]), 0)
         inproc = json.loads((inprocess_dir / "summary.json").read_text())
         rospy.loginfo("success: ros %.2f, bag %.2f, in-process %.2f; time to goal: ros %s, in-process %s",
                       ros["success_rate"], replayed["success_rate"], inproc["success_rate"],

@@ -15,12 +15,12 @@ from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import run_ball, run_bullseye, run_hand, run_straw
+from hybrid_vs.experiments.servoing import run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
 from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.sim.staging import STAGES
 
 MODES = ("hybrid", "kinect_only")
-RUNNERS = {"ball": run_ball, "bullseye": run_bullseye, "straw": run_straw, "hand": run_hand}
 
 
 def _waypoints(path: str) -> list:
@@ -59,8 +59,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         waypoints = _waypoints(args.waypoints) if args.waypoints else None
     except ConfigError as err:
         parser.error(str(err))
-    if not (is_tracking(args.scenario) or args.scenario in RUNNERS):
-        parser.error(f"--scenario {args.scenario}: only {', '.join(RUNNERS)} and the tracking scenarios "
+    if not (is_tracking(args.scenario) or args.scenario in STAGES):
+        parser.error(f"--scenario {args.scenario}: only {', '.join(STAGES)} and the tracking scenarios "
                      "(tracking_etoh, tracking_einh) run in-process so far")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -72,8 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             def progress(so_far):
                 write_trials(out / "trials.csv", so_far)  # every finished trial is kept
                 bar.update(1)
-            if args.scenario in RUNNERS:
-                results = RUNNERS[args.scenario](sim, args.mode, args.trials, progress=progress)
+            if args.scenario in STAGES:
+                results = run_trials(sim, args.mode, args.trials, progress=progress)
             else:
                 results = run_tracking(sim, args.trials, progress=progress)
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,

@@ -70,8 +70,7 @@ class ServoLoop:
 
     def resume(self) -> None:
         """Servo again, planning from the measured state."""
-        self.scheduler.executing = None
-        self.scheduler.next = None
+        self.scheduler.reset()
         self.paused = False
 
     def _on_estimate(self, est: Estimate) -> None:

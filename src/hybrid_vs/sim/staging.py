@@ -1,0 +1,294 @@
+"""The experimenter between servoing actions, in the simulator: what is done before a trial
+(carry the ball on, place the bulls-eye, move the arm to a start pose, pick the cube) and after
+it (release the cube), and what the simulator's truth says at the end (the box pushed, the
+cube on the palm).
+
+Both experiment runners use one :class:`Stage` per scenario: the in-process runner steps it
+with the simulator, the pybullet bridge steps it on /sim/trial/begin and /sim/trial/end. Call
+:meth:`Stage.step` before every ``Simulation.step``; :attr:`Stage.busy` says whether what was
+asked is still going on. ROS-free.
+
+Set-ups:
+
+- ball: trial 0 starts once the trackers have seen the ball (``SETTLE_START_S`` of sim time);
+  each later trial releases the gated demonstrator toward the next waypoint. The servo runs
+  throughout.
+- bullseye, straw: the servo paused, the arm moves (rest to rest, not servoed) to one of the
+  scenario's ``start_tips``, the target is placed at one of its ``locations`` (the straw's box
+  on its pedestal), and the trackers get ``STATIC_SETTLE_S``. Trials go through every start
+  pose at a location, ``repeats`` times, then the next location.
+- hand: the servo paused, the gripper picks the cube from its stand (above, down, close, up),
+  then the demonstrator carries the hand to its next location. After the trial the cube is
+  released and left ``rest_s`` to come to rest.
+"""
+from __future__ import annotations
+
+from collections import deque
+from typing import Callable, Optional
+
+import numpy as np
+
+from hybrid_vs.config import ConfigError
+from hybrid_vs.replanner import goal_pose
+from hybrid_vs.sim import props as props_mod
+from hybrid_vs.sim.arm_controller import rest_to_rest
+from hybrid_vs.sim.demonstrator import GatedDemonstrator
+from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.transforms import make_transform, rot_z
+
+SETTLE_START_S = 1.0   # the trackers and fusion see the ball before the first trial
+STATIC_SETTLE_S = 1.0  # after a static target is placed, before the servo starts
+MOVE_FRACTION = 0.8    # moves to a start pose peak at this fraction of the limits
+MOVE_MARGIN_S = 0.1    # waited after a move's planned end
+
+
+class Stage:
+    """A scenario's set-up and scoring (see the module docstring). Subclasses queue actions."""
+
+    pauses_servo = False            # the servo must not command the arm while the stage works
+    moving_target = False           # the target travels between trials: wait for its arrival
+    success_on_convergence = False  # a converged trial succeeds whatever its error (the bulls-eye)
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        self._queue: deque = deque()
+        self._waiting: Optional[Callable[[], bool]] = None
+
+    # --- what the runners call ----------------------------------------------------------------------
+    def begin(self, trial: int) -> None:
+        """Queue the set-up of ``trial`` (0-based)."""
+
+    def end(self, trial: int) -> None:
+        """Queue what follows ``trial`` once the servo has finished it."""
+
+    def truth(self) -> np.ndarray:
+        """The goal's true position (m, world) that the trial is scored against."""
+        return self.sim.world.prop_pose(self.sim.target)[:3, 3].copy()
+
+    def arrived(self) -> bool:
+        """Whether the target rests where the trial wants it."""
+        demo = self.sim.demonstrator
+        return demo.arrived(self.sim.time) if isinstance(demo, GatedDemonstrator) else True
+
+    def outcome(self) -> tuple[bool, str]:
+        """What the truth says after :meth:`end` is done: (nothing went wrong, why if it did)."""
+        return True, ""
+
+    @property
+    def busy(self) -> bool:
+        return self._waiting is not None or bool(self._queue)
+
+    def step(self) -> None:
+        """Run the queued actions that are due; call before every simulator step."""
+        while True:
+            if self._waiting is not None:
+                if not self._waiting():
+                    return
+                self._waiting = None
+            if not self._queue:
+                return
+            action = self._queue.popleft()
+            self._waiting = action()
+
+    # --- actions: each returns None (done) or a predicate that says when it is done ------------
+    def _do(self, fn: Callable[[], object]) -> None:
+        """Queue ``fn``, done at once (its return value is ignored)."""
+        def start():
+            fn()
+        self._queue.append(start)
+
+    def _wait_until(self, time_s_of: Callable[[], float]) -> None:
+        def start():
+            until = time_s_of()
+            return lambda: self.sim.time >= until - 1e-9
+        self._queue.append(start)
+
+    def _wait(self, duration_s: float) -> None:
+        self._wait_until(lambda: self.sim.time + duration_s)
+
+    def _move(self, q_goal: np.ndarray) -> None:
+        """Move the arm from rest to rest to ``q_goal`` (rad) and wait until it has arrived."""
+        def start():
+            sim = self.sim
+            move = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
+            sim.command_trajectory(move)
+            until = sim.time + move.duration + MOVE_MARGIN_S
+            return lambda: sim.time >= until - 1e-9
+        self._queue.append(start)
+
+    def _ik(self, world_T_tip: np.ndarray, seed: Optional[np.ndarray] = None) -> np.ndarray:
+        sim = self.sim
+        q = sim.tip_solver.solve(world_T_tip, sim.controller.q if seed is None else seed)
+        if q is None:
+            raise ConfigError(f"scenario {sim.scenario_name}: no IK for the tip at "
+                              f"{world_T_tip[:3, 3].round(3).tolist()} in the stage's orientation")
+        return q
+
+
+class BallStage(Stage):
+    """The ball: the gated demonstrator carries it from waypoint to waypoint."""
+
+    moving_target = True
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        demo = sim.demonstrator
+        sim.demonstrator = GatedDemonstrator(np.asarray(demo.waypoints, dtype=float), float(demo.speed_mps),
+                                             loop=True)
+
+    def begin(self, trial: int) -> None:
+        if trial == 0:
+            self._wait_until(lambda: max(self.sim.time, SETTLE_START_S))
+        else:
+            self._do(lambda: self.sim.demonstrator.release(self.sim.time))
+
+
+class StaticStage(Stage):
+    """The bulls-eye (and the straw's box): a fixed target at the scenario's locations, the arm
+    moved to a start pose before each trial."""
+
+    pauses_servo = True
+    success_on_convergence = True
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        scenario = sim.scenario
+        self.locations = np.asarray(scenario["locations"], dtype=float)
+        start_tips = np.asarray(scenario["start_tips"], dtype=float)
+        self.repeats = int(scenario.get("repeats", 1))
+        self.yaw = float(scenario["target_pose"].get("yaw", 0.0))
+        orientation = sim.tip_solver.fk(sim.controller.q)[:3, :3]
+        self.start_qs = [self._ik(make_transform(orientation, tip)) for tip in start_tips]
+
+    def location(self, trial: int) -> np.ndarray:
+        """The target's place (m, world) for ``trial``."""
+        per_location = len(self.start_qs) * self.repeats
+        return self.locations[(trial // per_location) % len(self.locations)]
+
+    def place(self, location: np.ndarray) -> None:
+        self.sim.place_fixed_target(make_transform(rot_z(self.yaw), location))
+
+    def begin(self, trial: int) -> None:
+        # To the start pose first: the target's new place may be where the tool ended.
+        self._move(self.start_qs[trial % len(self.start_qs)])
+        location = self.location(trial)
+        self._do(lambda: self.place(location))
+        self._wait(STATIC_SETTLE_S)
+
+
+class StrawStage(StaticStage):
+    """The smiley box on its pedestal; the goal is the mouth. The straw must not push the box:
+    a trial fails when the box has moved more than the scenario's ``pushed_m`` from where it
+    settled."""
+
+    success_on_convergence = False
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self.pushed_m = float(sim.scenario.get("pushed_m", 0.01))
+        self.mouth_in_box = np.asarray(props_mod.SMILEY_MOUTH_IN_BOX, dtype=float)
+        self.box_rest: Optional[np.ndarray] = None
+        self.moved_m = 0.0
+
+    def place(self, location: np.ndarray) -> None:
+        box_bottom = location[2] - props_mod.SMILEY_BOX_M / 2
+        self.sim.world.place("pedestal", [location[0], location[1], box_bottom - 0.001])
+        super().place(location)
+
+    def begin(self, trial: int) -> None:
+        super().begin(trial)
+        self._do(self._settled)
+
+    def _settled(self) -> None:
+        self.box_rest = self.sim.world.prop_pose(self.sim.target)[:3, 3].copy()
+        self.moved_m = 0.0
+
+    def step(self) -> None:
+        super().step()
+        if self.box_rest is not None and not self.busy:
+            box = self.sim.world.prop_pose(self.sim.target)[:3, 3]
+            self.moved_m = max(self.moved_m, float(np.linalg.norm(box - self.box_rest)))
+
+    def truth(self) -> np.ndarray:
+        world_T_box = self.sim.world.prop_pose(self.sim.target)
+        return world_T_box[:3, :3] @ self.mouth_in_box + world_T_box[:3, 3]
+
+    def outcome(self) -> tuple[bool, str]:
+        if self.moved_m > self.pushed_m:
+            return False, f"pushed the box {1000 * self.moved_m:.0f} mm"
+        return True, ""
+
+
+class HandStage(Stage):
+    """Item to hand: pick the cube, let the demonstrator carry the hand on, release after."""
+
+    pauses_servo = True
+    moving_target = True
+    success_on_convergence = True
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        scenario = sim.scenario
+        self.pick = scenario["pick"]
+        self.cube_at = np.asarray(self.pick["cube"], dtype=float)
+        self.rest_s = float(scenario.get("rest_s", 1.5))
+        demo = sim.demonstrator
+        sim.demonstrator = GatedDemonstrator(np.asarray(demo.waypoints, dtype=float), float(demo.speed_mps),
+                                             loop=True)
+        down = goal_pose(np.zeros(3), np.array([0.0, 0.0, -1.0]))[:3, :3]
+        self.q_above = self._ik(make_transform(down, self.cube_at + [0.0, 0.0, float(self.pick["above"])]))
+        self.q_grasp = self._ik(make_transform(down, self.cube_at), self.q_above)
+
+    def begin(self, trial: int) -> None:
+        sim = self.sim
+
+        def reset():
+            sim.release()
+            sim.set_gripper(0.0)
+            sim.world.place("pedestal", self.cube_at - [0.0, 0.0, props_mod.CUBE_M / 2 + 0.001])
+            sim.world.place("cube", self.cube_at)
+
+        def close():
+            sim.set_gripper(float(self.pick["grip"]))
+            sim.grasp("cube")
+
+        self._do(reset)
+        self._move(self.q_above)
+        self._move(self.q_grasp)
+        self._do(close)
+        self._move(self.q_above)
+        if trial > 0:
+            self._do(lambda: sim.demonstrator.release(sim.time))
+
+    def end(self, trial: int) -> None:
+        def let_go():
+            self.sim.release()
+            self.sim.set_gripper(0.0)
+        self._do(let_go)
+        self._wait(self.rest_s)
+
+    def outcome(self) -> tuple[bool, str]:
+        """Whether the cube rests on the palm, and where it is if not."""
+        world = self.sim.world
+        hand_T_cube = np.linalg.inv(world.prop_pose("hand")) @ world.prop_pose("cube")
+        x, y, z = hand_T_cube[:3, 3]
+        half_x, half_y, top = props_mod.PALM_HALF_M
+        if abs(x) <= half_x and abs(y) <= half_y and top <= z <= top + props_mod.CUBE_M:
+            return True, ""
+        return False, (f"the cube came to rest {1000 * np.hypot(x, y):.0f} mm from the palm's centre, "
+                       f"{1000 * (z - top):.0f} mm above it")
+
+
+STAGES: dict[str, type] = {"ball": BallStage, "bullseye": StaticStage, "straw": StrawStage, "hand": HandStage}
+
+
+def stage_class(scenario: str) -> type:
+    """The :class:`Stage` subclass for a scenario of config/scenarios.yaml (ConfigError if none)."""
+    if scenario not in STAGES:
+        raise ConfigError(f"scenario: {scenario!r} has no experiment stage (one of {', '.join(STAGES)})")
+    return STAGES[scenario]
+
+
+def make_stage(sim: Simulation) -> Stage:
+    """The stage for the simulation's scenario."""
+    return stage_class(sim.scenario_name)(sim)

@@ -1,0 +1,85 @@
+"""The experiments' stages: set-ups and verdicts in the simulator, without the servo."""
+import numpy as np
+import pytest
+
+from hybrid_vs.config import ConfigError
+from hybrid_vs.sim import props as props_mod
+from hybrid_vs.sim.staging import STATIC_SETTLE_S, HandStage, StaticStage, StrawStage, make_stage, stage_class
+from hybrid_vs.sim.simulation import Simulation
+
+
+def run(sim, stage, max_s=60.0):
+    """Step the stage and the simulator until the stage is done; the sim time it took (s)."""
+    t0 = sim.time
+    stage.step()
+    while stage.busy:
+        assert sim.time - t0 < max_s, "the stage never finished"
+        sim.step()
+        stage.step()
+    return sim.time - t0
+
+
+@pytest.fixture
+def bullseye():
+    sim = Simulation("bullseye", 0.25, seed=1, enable_cameras=False)
+    yield sim
+    sim.close()
+
+
+def test_every_scenario_of_table_one_has_a_stage_and_others_are_refused():
+    assert stage_class("straw") is StrawStage and stage_class("hand") is HandStage
+    assert stage_class("ball").pauses_servo is False and StaticStage.pauses_servo
+    with pytest.raises(ConfigError, match="tracking_etoh"):
+        stage_class("tracking_etoh")
+
+
+def test_a_static_trial_moves_the_arm_to_its_start_pose_then_places_the_target(bullseye):
+    stage = make_stage(bullseye)
+    trial = 5  # the second start pose at the first location, its second repeat... cycling: 5 % 4 = 1
+    stage.begin(trial)
+    took = run(bullseye, stage)
+    tip = bullseye.tip_position(bullseye.controller.q)
+    assert np.linalg.norm(tip - np.asarray(bullseye.scenario["start_tips"][1])) < 1e-3
+    assert took > STATIC_SETTLE_S
+    # Four start poses x 2 repeats per location: trial 8 is at the second location.
+    assert np.allclose(stage.location(8), bullseye.scenario["locations"][1])
+    assert np.allclose(stage.truth(), bullseye.scenario["locations"][0], atol=1e-6)
+    assert stage.outcome() == (True, "")
+
+
+def test_a_pushed_box_fails_the_straw_trial():
+    sim = Simulation("straw", 0.25, seed=1, enable_cameras=False)
+    try:
+        stage = make_stage(sim)
+        stage.begin(0)
+        run(sim, stage)
+        mouth = stage.truth()
+        assert np.linalg.norm(mouth - np.asarray(sim.scenario["locations"][0])) < props_mod.SMILEY_BOX_M
+        assert stage.outcome() == (True, "")
+        box = sim.world.prop_pose("smiley")[:3, 3]
+        sim.world.place("smiley", box + [0.03, 0.0, 0.0])  # as a straw that hits the face would
+        sim.step()
+        stage.step()
+        ok, why = stage.outcome()
+        assert not ok and "pushed the box" in why
+    finally:
+        sim.close()
+
+
+def test_the_hand_stage_picks_the_cube_and_a_release_off_the_palm_fails():
+    sim = Simulation("hand", 0.25, seed=1, enable_cameras=False)
+    try:
+        stage = make_stage(sim)
+        stage.begin(1)
+        run(sim, stage)
+        cube = sim.world.prop_pose("cube")[:3, 3]
+        tip = sim.world.link_pose("tip")[:3, 3]
+        assert np.linalg.norm(cube - tip) < 0.03, "the cube is not in the gripper"
+        assert cube[2] > np.asarray(sim.scenario["pick"]["cube"])[2] + 0.05, "the cube was not lifted"
+        assert not stage.arrived(), "the demonstrator should be carrying the hand to its next location"
+        stage.end(1)  # released here, far from the palm: it falls on the table
+        run(sim, stage)
+        ok, why = stage.outcome()
+        assert not ok and "from the palm" in why
+    finally:
+        sim.close()
