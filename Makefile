@@ -22,11 +22,11 @@ APT_PACKAGES := \
 	ros-robot-state-publisher rviz \
 	xvfb x11-apps imagemagick iproute2 cmake g++ make
 
-.PHONY: help setup apt venv workspace demo test unit-tests ros-tests bench lint clean
+.PHONY: help setup apt venv workspace demo test unit-tests ros-tests e2e-tests bench lint clean
 
 help:
 	@echo "make demo   install what is missing, build, run the simulated workcell demo"
-	@echo "make test   install what is missing, build, run every test (pytest + rostest)"
+	@echo "make test   install what is missing, build, run every test (pytest, rostest, the two-host end-to-end test)"
 	@echo "make bench  run the benchmarks and write bench/results.json"
 
 setup: apt venv workspace
@@ -73,9 +73,13 @@ unit-tests: setup
 ros-tests: setup
 	. ./env.sh && tests/run_ros_tests.sh $(WS)
 
+e2e-tests: setup
+	. ./env.sh && python -m pytest -q tests/e2e
+
 test: setup
 	. ./env.sh && python -m pytest -q tests/unit
 	. ./env.sh && tests/run_ros_tests.sh $(WS)
+	. ./env.sh && python -m pytest -q tests/e2e
 
 bench: setup
 	. ./env.sh && python bench/run.py --json bench/results.json

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Runs every rostest (tests/*.test) and the launch-file checks through catkin, then prints a
-# summary line. Usage: tests/run_ros_tests.sh WORKSPACE
+# summary line. Usage: tests/run_ros_tests.sh WORKSPACE. rviz's screenshot lands in
+# WORKSPACE/build/test_results/hybrid_vs/rviz_workcell.png.
 set -uo pipefail
 ws="$1"
 log="$ws/run_tests.log"
 results="$ws/build/test_results/hybrid_vs"
 rm -rf "$results"
 echo "rostest: running (log: $log)"
-(cd "$ws" && catkin_make run_tests_hybrid_vs -j1 > "$log" 2>&1)
+# Under a virtual X display: tests/integration.test brings rviz up and takes its screenshot.
+(cd "$ws" && xvfb-run -a -s "-screen 0 1280x800x24" catkin_make run_tests_hybrid_vs -j1 > "$log" 2>&1)
 build_rc=$?
 summary=$(catkin_test_results "$ws/build/test_results" 2>&1)
 rc=$?

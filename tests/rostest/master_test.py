@@ -15,7 +15,6 @@ import rostest
 import tf2_ros
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import CameraInfo
-from std_msgs.msg import Bool, Header, String
 
 from hybrid_vs import conversions as conv
 

@@ -431,6 +431,15 @@ class Frustum:
         half_v = min(math.atan((intr.cy + 0.5) / intr.fy), math.atan((intr.height - 0.5 - intr.cy) / intr.fy))
         return cls(2.0 * half_h, 2.0 * half_v, float(z_min_m), float(z_max_m))
 
+    def edges_optical(self) -> np.ndarray:
+        """(12, 2, 3) the frustum's edges (m, optical frame): the near and far rectangles and
+        the four lines joining them, for display."""
+        th, tv = math.tan(0.5 * self.hfov_rad), math.tan(0.5 * self.vfov_rad)
+        signs = ((-1, -1), (1, -1), (1, 1), (-1, 1))
+        near, far = ([np.array([sx * z * th, sy * z * tv, z]) for sx, sy in signs] for z in (self.z_min_m, self.z_max_m))
+        ring = [(a[i], a[(i + 1) % 4]) for a in (near, far) for i in range(4)]
+        return np.array(ring + [(near[i], far[i]) for i in range(4)])
+
     def _side_planes(self) -> np.ndarray:
         """(4, 3) inward unit normals of the side planes (through the optical centre)."""
         ch, sh = math.cos(0.5 * self.hfov_rad), math.sin(0.5 * self.hfov_rad)

@@ -3,6 +3,7 @@ a node status for diagnostics."""
 from __future__ import annotations
 
 import threading
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -45,18 +46,34 @@ class TfLookup:
         return conv.matrix_from_transform(msg)
 
 
+RATE_WINDOW_S = 5.0  # the rates in diagnostics are over this much (sim) time
+
+
 @dataclass
 class NodeStatus:
-    """Counters and the latest problem of a node, for its diagnostics task (thread-safe)."""
+    """Counters, rates and the latest problem of a node, for its diagnostics task (thread-safe).
+    The keys in ``rated`` also get ``<key>_hz``: how often they were counted over the last
+    RATE_WINDOW_S of ROS time."""
 
+    rated: tuple = ()
     counts: dict = field(default_factory=dict)
     problem: str = ""
     latencies_s: list = field(default_factory=list)
+    _times: dict = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def count(self, key: str, n: int = 1) -> None:
         with self._lock:
             self.counts[key] = self.counts.get(key, 0) + n
+            if key in self.rated:
+                self._times.setdefault(key, deque(maxlen=2000)).append(rospy.get_time())
+
+    def rates_hz(self) -> dict:
+        """``<key>_hz`` for each rated key, over the last RATE_WINDOW_S (s) of ROS time."""
+        now = rospy.get_time()
+        with self._lock:
+            return {f"{key}_hz": sum(1 for t in self._times.get(key, ()) if now - t <= RATE_WINDOW_S) / RATE_WINDOW_S
+                    for key in self.rated}
 
     def set_problem(self, text: str) -> None:
         with self._lock:
@@ -77,6 +94,8 @@ class NodeStatus:
             stat.summary(DiagnosticStatus.OK, ok_summary)
         for key in sorted(counts):
             stat.add(key, str(counts[key]))
+        for key, hz in self.rates_hz().items():
+            stat.add(key, "%.1f" % hz)
         if lat:
             stat.add("latency_median_ms", "%.1f" % (1000.0 * float(np.median(lat))))
         return stat
