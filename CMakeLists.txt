@@ -7,6 +7,12 @@ catkin_python_setup()
 
 catkin_package()
 
+# Preloaded by env.sh while ROS stays on loopback: binds to "any address" go to loopback
+# (roscpp's XML-RPC server ignores ROS_HOSTNAME).
+add_library(hybrid_vs_loopback SHARED src/native/loopback_bind.c)
+target_link_libraries(hybrid_vs_loopback ${CMAKE_DL_LIBS})
+install(TARGETS hybrid_vs_loopback LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
 # Every Python executable in scripts/ (tests/unit/test_package.py checks the list is complete).
 catkin_install_python(PROGRAMS
   scripts/calibrate
@@ -18,6 +24,7 @@ catkin_install_python(PROGRAMS
   scripts/master
   scripts/pybullet_bridge
   scripts/replanner
+  scripts/safety
   scripts/stereo_tracker
   scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

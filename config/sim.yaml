@@ -50,3 +50,8 @@ person:
   height: 1.75
   standing: [1.15, 0.0]        # where the demonstrator stands (operator's side, +x)
   min_x: 0.85                  # never closer to the cell centre than this
+  idle:                        # with a fixed target (bulls-eye, straw), the person shares the cell:
+    first_s: 3.0               # every period_s, from first_s on, the hand reaches toward the target
+    period_s: 9.0              # for reach_s, to reach_offset from it (m, world; +x is the person's side)
+    reach_s: 3.0
+    reach_offset: [0.22, 0.12, 0.10]

@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- The control workstation: the driver (or the pybullet bridge), the robot model on tf, the
+<!-- The control workstation: the pybullet bridge (or, sim:=false, the safety node in front of the real driver), the robot model on tf, the
      calibrated sensor frames, the EinH stereo tracker, the Master and the segmented replanner.
      Included by workcell.launch; runnable on its own. -->
 <launch>
@@ -14,6 +14,7 @@
   <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
+  <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (/sim/trial/begin, /sim/trial/end; experiment.launch sets it)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
@@ -27,6 +28,12 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
+  </node>
+
+  <!-- On the real arm every command goes through the safety node (in sim the bridge checks). -->
+  <node unless="$(arg sim)" name="safety" pkg="hybrid_vs" type="safety" output="screen" required="true">
+    <param name="driver_ns" value="$(arg driver_ns)"/>
+    <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
   </node>
 
   <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher">

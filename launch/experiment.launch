@@ -14,6 +14,7 @@
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
+  <arg name="resume" default="false" doc="keep the finished trials of an interrupted run in results_dir (same scenario, mode, seed) and run the rest"/>
   <arg name="runner_required" default="true" doc="the launch ends with the runner (false for rostest, whose test node ends it)"/>
 
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw or hand): ' + scenario))"/>
@@ -38,5 +39,6 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="results_dir" value="$(arg results_dir)"/>
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
+    <param name="resume" value="$(arg resume)"/>
   </node>
 </launch>

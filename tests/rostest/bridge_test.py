@@ -19,9 +19,17 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hybrid_vs import conversions as conv
 from hybrid_vs.config import load_config
-from hybrid_vs.kinematics import load_ur_model
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.sim.arm_controller import ArmLimits
+from hybrid_vs.urdf_chain import UrdfModel
+
+import fuzz  # tests/rostest/fuzz.py
 
 NAMES = list(load_ur_model().joint_names)
+SCENARIO = load_config("scenarios")["scenarios"]["idle"]
+FUZZ_MESSAGES = 1000
+FUZZ_PERIOD_S = 0.01
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
 SIM = load_config("sim")
 WALL_TIMEOUT_S = 60.0
@@ -174,6 +182,48 @@ class BridgeTest(unittest.TestCase):
         with self.lock:
             velocity = np.array(self.joint_state.velocity)
         self.assertLess(np.max(np.abs(velocity)), 1e-6)
+
+    def test_06_fuzz_never_takes_the_arm_beyond_a_limit(self):
+        """FUZZ_MESSAGES random trajectories, mostly malformed or unsafe, some small valid moves:
+        every joint state meanwhile stays within the position and velocity limits and the tip
+        within the workcell bounds."""
+        limits = ArmLimits.from_config(0.25)
+        tip = IKSolver(UrdfModel.from_string(workcell_urdf(SCENARIO["tool"])), "world", "tip")
+        rng = np.random.default_rng(11)
+        states = []
+
+        def outside(q):
+            return not limits.within_bounds(tip.fk(q)[:3, 3])
+
+        def record(msg):
+            order = [msg.name.index(n) for n in NAMES]
+            states.append((np.array(msg.position)[order], np.array(msg.velocity)[order]))
+
+        sub = rospy.Subscriber("/joint_states", JointState, record, queue_size=500)
+        sent = {kind: 0 for kind in fuzz.KINDS}
+        start_q = self.q_now()
+        for i in range(FUZZ_MESSAGES):
+            kind = fuzz.KINDS[i % len(fuzz.KINDS)] if i < len(fuzz.KINDS) else rng.choice(fuzz.KINDS)
+            sent[kind] += 1
+            self.traj_pub.publish(fuzz.trajectory(rng, kind, NAMES, self.q_now(), limits.lower, limits.upper,
+                                                  limits.velocity, outside))
+            time.sleep(FUZZ_PERIOD_S)
+        self.sim_sleep(3.0)
+        sub.unregister()
+        self.assertGreater(len(states), 100, "too few joint states recorded")
+        qs = np.array([q for q, _ in states])
+        qds = np.array([qd for _, qd in states])
+        self.assertTrue(np.all(np.isfinite(qs)) and np.all(np.isfinite(qds)))
+        self.assertTrue(np.all(qs >= limits.lower - 1e-6) and np.all(qs <= limits.upper + 1e-6),
+                        "a joint went beyond its position limit")
+        worst = float(np.max(np.abs(qds) / limits.velocity))
+        self.assertLessEqual(worst, 1.02, f"a joint reached {worst:.2f} of its velocity limit")
+        outside = [q for q in qs[::5] if not limits.within_bounds(tip.fk(q)[:3, 3], margin=-1e-3)]
+        self.assertFalse(outside, f"the tip left the workcell bounds at {len(outside)} sampled states")
+        moved = float(np.max(np.abs(qs - start_q)))
+        rospy.loginfo("fuzz: %d trajectories %s; the arm moved up to %.3f rad, peak %.2f of a velocity limit",
+                      FUZZ_MESSAGES, sent, moved, worst)
+        self.assertGreater(moved, 1e-3, "the valid moves among the fuzz did not move the arm: nothing was tested")
 
 
 if __name__ == "__main__":

@@ -5,13 +5,19 @@
 - tf gives world -> tip, world -> kinect{i}_rgb_optical_frame, world -> stereo_optical_frame and
   world -> target;
 - the servo touches the moving ball (the tip within 5 mm of its true surface) and the Master
-  switches to EinH and back to EtoH when the ball moves on.
+  switches to EinH and back to EtoH when the ball moves on;
+- every node of ours reports on /diagnostics, with its rates where it has any;
+- no process of the graph listens beyond loopback (ss), since ROS 1 has no authentication.
 """
+import re
+import subprocess
 import threading
 import time
 import unittest
+import xmlrpc.client
 
 import numpy as np
+import rosgraph
 import rosnode
 import rospy
 import rostest
@@ -47,6 +53,10 @@ for _k in KINECT_NAMES:
     RATES[f"/{_k}/sd/image_color_rect"] = (Image, SIM["kinect"]["rate"])
     RATES[f"/{_k}/sd/image_depth_rect"] = (Image, SIM["kinect"]["rate"])
     RATES[f"/{_k}/sd/camera_info"] = (CameraInfo, SIM["kinect"]["rate"])
+DIAGNOSED = {  # node: a key its status must carry
+    "pybullet_bridge": "real_time_factor_measured", "etoh_fusion": "fused_hz", "stereo_tracker": "frames_hz",
+    "master": "targets_hz", "replanner": "segments_hz", "calibration_publisher": "calibration_file",
+    **{f"{k}_tracker": "frames_hz" for k in KINECT_NAMES}}
 FRAMES = ["tip", "stereo_optical_frame", "target"] + [f"{k}_rgb_optical_frame" for k in KINECT_NAMES]
 RATE_WINDOW_S = 4.0   # sim s over which the rates are counted
 
@@ -62,6 +72,8 @@ class IntegrationTest(unittest.TestCase):
         for topic, (kind, _) in RATES.items():
             rospy.Subscriber(topic, kind, cls._on_msg, callback_args=topic, queue_size=20)
         rospy.Subscriber("/master/mode", String, cls._on_mode, queue_size=20)
+        cls.diagnosed = {}
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls._on_diagnostics, queue_size=50)
         cls.tf = tf2_ros.Buffer()
         cls.listener = tf2_ros.TransformListener(cls.tf)
 
@@ -72,6 +84,13 @@ class IntegrationTest(unittest.TestCase):
             if topic == "/sim/target_truth":
                 p = msg.pose.position
                 cls.truth = np.array([p.x, p.y, p.z])
+
+    @classmethod
+    def _on_diagnostics(cls, msg):
+        with cls.lock:
+            for status in msg.status:
+                node = status.name.split(":")[0].strip()
+                cls.diagnosed.setdefault(node, set()).update(kv.key for kv in status.values)
 
     @classmethod
     def _on_mode(cls, msg):
@@ -143,6 +162,34 @@ class IntegrationTest(unittest.TestCase):
                                               f"(closest {1000 * best[0]:.1f} mm, modes {self.modes})")
         rospy.loginfo("closest to the ball's surface %.1f mm; modes %s", 1000 * best[0], self.modes)
 
+    def test_4_every_node_reports_on_diagnostics(self):
+        def all_in():
+            with self.lock:
+                return all(key in self.diagnosed.get(node, ()) for node, key in DIAGNOSED.items())
+        self._wait(all_in, lambda: "diagnostics from " + ", ".join(
+            f"{n} ({k})" for n, k in DIAGNOSED.items() if k not in self.diagnosed.get(n, ())))
+
+    def test_5_nothing_listens_beyond_loopback(self):
+        pids = {rosgraph.Master("/integration_test").getPid()}
+        for node in rosnode.get_node_names():
+            uri = rosnode.get_api_uri(rosgraph.Master("/integration_test"), node, skip_cache=True)
+            if uri:
+                code, _msg, pid = xmlrpc.client.ServerProxy(uri).getPid("/integration_test")
+                if code == 1:
+                    pids.add(int(pid))
+        self.assertGreater(len(pids), len(NODES), f"pids of the graph: {pids}")
+        sockets = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True, timeout=30, check=True).stdout
+        open_to_all, checked = [], 0
+        for line in sockets.splitlines():
+            owners = {int(p) for p in re.findall(r"pid=(\d+)", line)}
+            if not owners & pids:
+                continue
+            checked += 1
+            address = line.split()[3].rsplit(":", 1)[0].strip("[]")
+            if not re.fullmatch(r"127(\.\d+){3}|::1", address):
+                open_to_all.append(line)
+        self.assertGreater(checked, len(NODES), f"too few of the graph's sockets found by ss:\n{sockets}")
+        self.assertFalse(open_to_all, "the graph listens beyond loopback:\n" + "\n".join(open_to_all))
 
 if __name__ == "__main__":
     rostest.rosrun("hybrid_vs", "integration_test", IntegrationTest)

@@ -15,6 +15,7 @@ import rostest
 import tf2_ros
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import CameraInfo
+from std_msgs.msg import Bool, String
 
 from hybrid_vs import conversions as conv
 

@@ -98,3 +98,19 @@ def test_one_hand_delivery_puts_the_cube_on_the_palm(tmp_path):
     row = next(csv.DictReader((out / "trials.csv").open()))
     assert row["success"] == "1", row["note"]
     assert float(row["error_mm"]) < 40.0
+
+
+def test_an_interrupted_run_resumes_with_its_finished_trials(tmp_path):
+    waypoints = tmp_path / "waypoints.yaml"
+    waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n")
+    out = tmp_path / "out"
+    args = ["--scenario", "ball", "--mode", "hybrid", "--seed", "3", "--out", str(out), "--waypoints", str(waypoints),
+            "--workers", "0"]
+    assert cli.main(args + ["--trials", "1"]) == 0   # as if stopped after its first trial
+    first = (out / "trials.csv").read_text().splitlines()
+    assert cli.main(args + ["--trials", "2", "--resume"]) == 0
+    rows = (out / "trials.csv").read_text().splitlines()
+    assert rows[:2] == first and len(rows) == 3 and rows[2].startswith("1,1,"), rows
+    assert json.loads((out / "summary.json").read_text())["trials"] == 2
+    with pytest.raises(SystemExit):  # another seed is another run
+        cli.main([*args[:5], "4", *args[6:], "--trials", "3", "--resume"])

@@ -12,8 +12,9 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid_vs.config import ConfigError, load_config, load_yaml
+from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
-from hybrid_vs.experiments.results import summarise, write_summary, write_trials
+from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
@@ -45,6 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--waypoints", help="YAML/JSON list of target positions [x, y, z] (world, m)")
     parser.add_argument("--workers", type=int, default=None, help="render worker processes (default: config/sim.yaml; 0 inline)")
     parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the finished trials in --out (same scenario, mode, seed) and run the rest")
+    parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
+                        help="inject a fault (config/faults.yaml; default: %(default)s)")
     return parser
 
 
@@ -62,22 +67,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (is_tracking(args.scenario) or args.scenario in STAGES):
         parser.error(f"--scenario {args.scenario}: only {', '.join(STAGES)} and the tracking scenarios "
                      "(tracking_etoh, tracking_einh) run in-process so far")
+    if args.resume and args.scenario not in STAGES:
+        parser.error(f"--resume: only the servoing experiments ({', '.join(STAGES)}) resume")
+    if args.fault != "none" and args.scenario not in STAGES:
+        parser.error(f"--fault {args.fault}: faults apply to the servoing scenarios ({', '.join(STAGES)})")
+    fault = make_fault(args.fault, args.seed) if args.fault != "none" else None
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    run = {"runner": "inprocess", "scenario": args.scenario, "mode": args.mode, "seed": args.seed,
+           "trials": args.trials, "waypoints": waypoints, "fault": args.fault}
+    if not args.resume:
+        for stale in ("run.json", "trials.csv", "summary.json"):
+            (out / stale).unlink(missing_ok=True)
+    try:
+        done = resume_trials(out, run)
+    except ValueError as err:
+        parser.error(f"--resume: {err}")
+    if len(done) >= args.trials:
+        parser.error(f"--resume: {out} already holds {len(done)} trials of the {args.trials} asked")
     wall0 = time.perf_counter()
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, waypoints=waypoints,
                      render_workers=args.workers)
     try:
-        with tqdm(total=args.trials, desc=f"{args.scenario} trials", unit="trial") as bar:
+        with tqdm(total=args.trials, initial=len(done), desc=f"{args.scenario} trials", unit="trial") as bar:
             def progress(so_far):
                 write_trials(out / "trials.csv", so_far)  # every finished trial is kept
                 bar.update(1)
             if args.scenario in STAGES:
-                results = run_trials(sim, args.mode, args.trials, progress=progress)
+                results = run_trials(sim, args.mode, args.trials, progress=progress, fault=fault, done=done)
             else:
                 results = run_tracking(sim, args.trials, progress=progress)
+        extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
-                            time.perf_counter() - wall0)
+                            time.perf_counter() - wall0, extra=extra)
         write_summary(out / "summary.json", summary)
         write_plots(out, summary, results, sim)
     finally:

@@ -67,6 +67,41 @@ def write_trials(path: Path, trials: Sequence[TrialResult]) -> None:
     write_atomic(path, buf.getvalue())
 
 
+def read_trials(path: Path) -> list[TrialResult]:
+    """The trials of a DIR/trials.csv written by :func:`write_trials` (ValueError if malformed)."""
+    rows = list(csv.DictReader(Path(path).open(encoding="utf-8")))
+    trials = []
+    for i, row in enumerate(rows):
+        if set(TRIAL_FIELDS) - set(row):
+            raise ValueError(f"{path}: row {i + 1} lacks {sorted(set(TRIAL_FIELDS) - set(row))}")
+
+        def num(key, kind=float):
+            return kind(float(row[key])) if row[key] != "" else None
+        trials.append(TrialResult(int(row["trial"]), row["success"] == "1", num("time_to_goal_s"),
+                                  num("iterations", int), num("error_mm"), num("time_etoh_s") or 0.0,
+                                  num("time_einh_s") or 0.0, num("switches", int) or 0,
+                                  num("detections", int) or 0, row["note"]))
+        if trials[-1].trial != i:
+            raise ValueError(f"{path}: row {i + 1} is trial {trials[-1].trial}, expected {i}")
+    return trials
+
+
+def resume_trials(out: Path, run: dict) -> list[TrialResult]:
+    """The finished trials of an interrupted run in ``out`` to resume ([] if none).
+
+    ``run`` (scenario, mode, seed, ...) is written to DIR/run.json; an existing run.json must
+    hold the same (the number of trials may grow), or ValueError says what differs."""
+    manifest, trials_csv = Path(out) / "run.json", Path(out) / "trials.csv"
+    existed = manifest.exists()
+    if existed:
+        before = json.loads(manifest.read_text())
+        differ = {k: (before.get(k), v) for k, v in run.items() if k != "trials" and before.get(k) != v}
+        if differ:
+            raise ValueError(f"{out} holds another run (was, now): {differ}")
+    write_atomic(manifest, json.dumps(run, indent=2) + "\n")
+    return read_trials(trials_csv) if existed and trials_csv.exists() else []
+
+
 def _median(values) -> Optional[float]:
     vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
     return float(np.median(vals)) if vals else None

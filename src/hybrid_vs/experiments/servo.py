@@ -6,8 +6,7 @@ time.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
-
+from typing import TYPE_CHECKING, Optional
 
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
@@ -16,6 +15,9 @@ from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, S
 from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
 from hybrid_vs.sim.simulation import Simulation, StepOutput
+
+if TYPE_CHECKING:
+    from hybrid_vs.experiments.faults import Fault
 
 
 def master_params(mode: str, spec: Optional[dict] = None) -> tuple[MasterParams, float]:
@@ -45,8 +47,11 @@ class ServoStep:
 class ServoLoop:
     """Perception -> Master -> replanner -> arm, in-process. Call :meth:`step` repeatedly."""
 
-    def __init__(self, sim: Simulation, mode: str = "hybrid", pipeline: Optional[PerceptionPipeline] = None) -> None:
+    def __init__(self, sim: Simulation, mode: str = "hybrid", pipeline: Optional[PerceptionPipeline] = None,
+                 fault: Optional["Fault"] = None) -> None:
+        """``fault`` (hybrid_vs.experiments.faults) acts on the world and the frames, if given."""
         self.sim = sim
+        self.fault = fault
         self.pipeline = pipeline or PerceptionPipeline(sim)
         params, master_rate = master_params(mode)
         self.master = MasterStateMachine(params)
@@ -83,7 +88,11 @@ class ServoLoop:
             self.kinect_latest[est.source] = Sighting(est.stamp, est.position_world)
 
     def step(self) -> ServoStep:
+        if self.fault is not None:
+            self.fault.before_step(self)
         out = self.sim.step()
+        if self.fault is not None:
+            out.frames = self.fault.frames(out.frames, self.sim.time, self)
         if out.joint_state is not None:
             self.last_q = out.joint_state.positions
         estimates = self.pipeline.feed(out)

@@ -19,10 +19,11 @@ Per trial: time to goal (sim s from the start of the trial to convergence), iter
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from hybrid_vs.experiments.faults import Fault
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
@@ -55,14 +56,20 @@ def with_outcome(result: TrialResult, ok: bool, why: str) -> TrialResult:
 
 
 def run_trials(sim: Simulation, mode: str, trials: int,
-               progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
-    """Run ``trials`` trials of the simulation's scenario (ball, bullseye, straw or hand) in ``mode``."""
+               progress: Optional[Callable[[list], None]] = None, fault: Optional[Fault] = None,
+               done: Sequence[TrialResult] = ()) -> list[TrialResult]:
+    """Run ``trials`` trials of the simulation's scenario (ball, bullseye, straw or hand) in ``mode``,
+    with ``fault`` injected if given (hybrid_vs.experiments.faults). ``done``: the finished trials
+    of an interrupted run, which this one resumes after (the results include them)."""
+    if fault is not None:
+        fault.prepare(sim)
     stage = make_stage(sim)
     rules = TrialRules.of(sim.scenario)
-    loop = ServoLoop(sim, mode)
+    loop = ServoLoop(sim, mode, fault=fault)
     planner = loop.scheduler.planner
-    results: list[TrialResult] = []
-    for k in range(trials):
+    results: list[TrialResult] = list(done)
+    stage.start_at(len(results))
+    for k in range(len(results), trials):
         if stage.pauses_servo:
             loop.pause()
         stage.begin(k)

@@ -3,7 +3,7 @@ each, as the person in the paper's experiments does."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -113,16 +113,22 @@ class GatedDemonstrator:
             raise ValueError(f"speed_mps must be > 0, got {self.speed_mps}")
         self._from = self.waypoints[self.index].copy()
 
-    def release(self, t: float) -> bool:
-        """Start the leg to the next waypoint at time t (s); False when at the last one (and not
-        looping)."""
-        if self.index + 1 >= len(self.waypoints) and not self.loop:
+    def release(self, t: float, index: Optional[int] = None) -> bool:
+        """Start the leg to waypoint ``index`` (default: the next) at time t (s); False when at
+        the last one (and not looping)."""
+        if index is None and self.index + 1 >= len(self.waypoints) and not self.loop:
             return False
         self._from = self.position(t)
-        self.index = (self.index + 1) % len(self.waypoints)
+        self.index = (self.index + 1) % len(self.waypoints) if index is None else int(index) % len(self.waypoints)
         self._leg_start_s = t
         self._duration_s = float(np.linalg.norm(self.waypoints[self.index] - self._from)) / self.speed_mps
         return True
+
+    def jump_to(self, index: int) -> None:
+        """Hold the target at waypoint ``index`` at once (a resumed experiment starts there)."""
+        self.index = int(index) % len(self.waypoints)
+        self._from = self.waypoints[self.index].copy()
+        self._leg_start_s, self._duration_s = 0.0, 0.0
 
     def arrived(self, t: float) -> bool:
         """True once the target rests at the current waypoint."""

@@ -22,7 +22,7 @@ from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
 from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
-from hybrid_vs.sim.world import SimWorld, quat_of
+from hybrid_vs.sim.world import PARKED_POSITION, SimWorld, quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
@@ -159,6 +159,7 @@ class Simulation:
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
         self._held: Optional[tuple[str, np.ndarray]] = None  # (prop, tip_T_prop) in the gripper
+        self.target_hidden_until = -np.inf  # sim s: a held target is out of the cell until then
         # Where the target is: on the tool tip (tracking_etoh), at a fixed pose, or held.
         self.target_on_tip = bool(self.scenario.get("target_on_tip", False))
         self.tip_offset = np.asarray(self.scenario.get("tip_offset", [0.0, 0.0, 0.0]), dtype=float)
@@ -248,9 +249,15 @@ class Simulation:
             if self._target_position is None:
                 self._target_position = self.fixed_target_pose[:3, 3]
                 self.world.place(self.target, self._target_position, quat_of(self.fixed_target_pose[:3, :3]))
-                self.world.pose_person(self._rest_hand)
+            if pose_person:
+                hand = self.idle_hand(self.time)
+                if not np.array_equal(hand, self._person_for):
+                    self._person_for = hand
+                    self.world.pose_person(hand)
             return
         position = self.demonstrator.position(self.time)
+        if self.time < self.target_hidden_until:  # the demonstrator took it out of the cell
+            position = np.asarray(PARKED_POSITION, dtype=float)
         if self._target_position is None or not np.array_equal(position, self._target_position):
             self._target_position = position
             self.world.place(self.target, position)
@@ -258,6 +265,22 @@ class Simulation:
         if offset is not None and pose_person and not np.array_equal(position, self._person_for):
             self._person_for = position
             self.world.pose_person(position + np.asarray(offset))
+
+    def idle_hand(self, t: float) -> np.ndarray:
+        """Where the person's hand is at time t (s) while nobody holds the target (a fixed
+        target): hanging at rest, and every ``idle.period_s`` reaching toward the target for
+        ``idle.reach_s`` (to ``idle.reach_offset`` from it, m, world), as a person who shares the
+        cell points or leans in; the arm and body then occlude some views of the target."""
+        idle = (self.sim_cfg.get("person") or {}).get("idle")
+        if not idle or self._target_position is None:
+            return self._rest_hand
+        period, reach = float(idle["period_s"]), float(idle["reach_s"])
+        phase = (t - float(idle.get("first_s", 0.0))) % period
+        if t < float(idle.get("first_s", 0.0)) or phase >= reach:
+            return self._rest_hand
+        s = np.sin(np.pi * phase / reach) ** 2  # out and back, smoothly
+        toward = self._target_position + np.asarray(idle["reach_offset"], dtype=float)
+        return self._rest_hand + s * (toward - self._rest_hand)
 
     def step(self) -> StepOutput:
         """Advance by one physics step; returns what became due at the new time."""

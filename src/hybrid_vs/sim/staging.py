@@ -3,7 +3,8 @@
 it (release the cube), and what the simulator's truth says at the end (the box pushed, the
 cube on the palm).
 
-Both experiment runners use one :class:`Stage` per scenario: the in-process runner steps it
+A resumed experiment (:meth:`Stage.start_at`) starts trial k with the world as the set-up of
+trial k expects it. Both experiment runners use one :class:`Stage` per scenario: the in-process runner steps it
 with the simulator, the pybullet bridge steps it on /sim/trial/begin and /sim/trial/end. Call
 :meth:`Stage.step` before every ``Simulation.step``; :attr:`Stage.busy` says whether what was
 asked is still going on. ROS-free.
@@ -11,14 +12,14 @@ asked is still going on. ROS-free.
 Set-ups:
 
 - ball: trial 0 starts once the trackers have seen the ball (``SETTLE_START_S`` of sim time);
-  each later trial releases the gated demonstrator toward the next waypoint. The servo runs
+  each later trial k releases the gated demonstrator toward waypoint k (cycling). The servo runs
   throughout.
 - bullseye, straw: the servo paused, the arm moves (rest to rest, not servoed) to one of the
   scenario's ``start_tips``, the target is placed at one of its ``locations`` (the straw's box
   on its pedestal), and the trackers get ``STATIC_SETTLE_S``. Trials go through every start
   pose at a location, ``repeats`` times, then the next location.
 - hand: the servo paused, the gripper picks the cube from its stand (above, down, close, up),
-  then the demonstrator carries the hand to its next location. After the trial the cube is
+  then the demonstrator carries the hand to location k. After the trial the cube is
   released and left ``rest_s`` to come to rest.
 """
 from __future__ import annotations
@@ -53,8 +54,15 @@ class Stage:
         self.sim = sim
         self._queue: deque = deque()
         self._waiting: Optional[Callable[[], bool]] = None
+        self.first_trial = 0
 
     # --- what the runners call ----------------------------------------------------------------------
+    def start_at(self, trial: int) -> None:
+        """Resume an interrupted experiment at ``trial``: the world as that trial's set-up expects
+        it (the demonstrator at the previous trial's waypoint). Call once, before the first
+        :meth:`begin`."""
+        self.first_trial = trial
+
     def begin(self, trial: int) -> None:
         """Queue the set-up of ``trial`` (0-based)."""
 
@@ -136,11 +144,16 @@ class BallStage(Stage):
         sim.demonstrator = GatedDemonstrator(np.asarray(demo.waypoints, dtype=float), float(demo.speed_mps),
                                              loop=True)
 
+    def start_at(self, trial: int) -> None:
+        super().start_at(trial)
+        if trial > 0:
+            self.sim.demonstrator.jump_to(trial - 1)
+
     def begin(self, trial: int) -> None:
-        if trial == 0:
+        if trial == self.first_trial:
             self._wait_until(lambda: max(self.sim.time, SETTLE_START_S))
-        else:
-            self._do(lambda: self.sim.demonstrator.release(self.sim.time))
+        if trial > 0:
+            self._do(lambda: self.sim.demonstrator.release(self.sim.time, trial))
 
 
 class StaticStage(Stage):
@@ -258,7 +271,12 @@ class HandStage(Stage):
         self._do(close)
         self._move(self.q_above)
         if trial > 0:
-            self._do(lambda: sim.demonstrator.release(sim.time))
+            self._do(lambda: sim.demonstrator.release(sim.time, trial))
+
+    def start_at(self, trial: int) -> None:
+        super().start_at(trial)
+        if trial > 0:
+            self.sim.demonstrator.jump_to(trial - 1)
 
     def end(self, trial: int) -> None:
         def let_go():

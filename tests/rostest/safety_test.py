@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""rostest (tests/safety.test): the safety node forwards only safe commands to the driver."""
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from hybrid_vs import conversions as conv
+from hybrid_vs.config import load_config
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory, check_trajectory
+from hybrid_vs.urdf_chain import UrdfModel
+
+import fuzz  # tests/rostest/fuzz.py
+
+LIMITS = ArmLimits.from_config(0.25)
+NAMES = list(LIMITS.joint_names)
+HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
+TIP = IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+FUZZ_MESSAGES = 1000
+OUTSIDE = lambda q: not LIMITS.within_bounds(TIP.fk(q)[:3, 3])  # noqa: E731
+TIMEOUT_S = 30.0
+
+
+class SafetyTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("safety_test")
+        cls.lock = threading.Lock()
+        cls.forwarded, cls.velocities, cls.diag = [], [], {}
+        cls.publish_state = True
+        rospy.Subscriber("/mock_driver/scaled_pos_joint_traj_controller/command", JointTrajectory,
+                         lambda m: cls._store(cls.forwarded, m), queue_size=2000)
+        rospy.Subscriber("/mock_driver/joint_group_vel_controller/command", Float64MultiArray,
+                         lambda m: cls._store(cls.velocities, m), queue_size=100)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls._on_diag, queue_size=10)
+        cls.traj_pub = rospy.Publisher("/scaled_pos_joint_traj_controller/command", JointTrajectory, queue_size=2000)
+        cls.vel_pub = rospy.Publisher("/joint_group_vel_controller/command", Float64MultiArray, queue_size=10)
+        cls.state_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
+        rospy.Timer(rospy.Duration(0.008), cls._publish_state)
+        cls.wait(lambda: cls.traj_pub.get_num_connections() > 0 and cls.vel_pub.get_num_connections() > 0,
+                 "the safety node's subscriptions")
+        time.sleep(0.5)
+
+    @classmethod
+    def _store(cls, box, msg):
+        with cls.lock:
+            box.append(msg)
+
+    @classmethod
+    def _on_diag(cls, msg):
+        for status in msg.status:
+            if status.name.startswith("safety"):
+                with cls.lock:
+                    cls.diag = {kv.key: kv.value for kv in status.values}
+
+    @classmethod
+    def _publish_state(cls, _event):
+        if cls.publish_state and not rospy.is_shutdown():
+            try:
+                cls.state_pub.publish(conv.joint_state_msg(rospy.get_time(), NAMES, HOME, np.zeros(6)))
+            except rospy.ROSException:  # shutting down
+                pass
+
+    @staticmethod
+    def wait(predicate, what, timeout_s=TIMEOUT_S):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+    def count(self, box):
+        with self.lock:
+            return len(box)
+
+    def send_safe(self):
+        goal = HOME + np.array([0.05, -0.03, 0.04, 0.05, -0.05, 0.1])
+        self.traj_pub.publish(conv.joint_trajectory_msg(
+            Trajectory(times=np.array([2.0]), positions=goal[None, :]), NAMES))
+
+    def test_1_a_safe_trajectory_and_velocity_go_through_and_the_velocities_stop(self):
+        before = self.count(self.forwarded)
+        self.send_safe()
+        self.wait(lambda: self.count(self.forwarded) > before, "the forwarded trajectory")
+        for _ in range(5):
+            self.vel_pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, 0.1]))
+            time.sleep(0.02)
+        self.wait(lambda: self.count(self.velocities) >= 5, "the forwarded velocities")
+        self.wait(lambda: self.velocities and not any(self.velocities[-1].data), "zeros after the stream stopped")
+
+    def test_2_fuzzed_trajectories_never_reach_the_driver_unsafe(self):
+        rng = np.random.default_rng(5)
+        before = self.count(self.forwarded)
+        for i in range(FUZZ_MESSAGES):
+            kind = rng.choice([k for k in fuzz.KINDS if k != "valid_small"])
+            self.traj_pub.publish(fuzz.trajectory(rng, kind, NAMES, HOME, LIMITS.lower, LIMITS.upper, LIMITS.velocity,
+                                                   OUTSIDE))
+            time.sleep(0.01)  # the node checks each in a few ms (long moves: tens); its queue holds 100
+        self.wait(lambda: int(self.diag.get("refused_trajectory_commands", 0))
+                  + int(self.diag.get("forwarded_trajectory_commands", 0)) >= FUZZ_MESSAGES + 1,
+                  "every fuzzed trajectory to be handled", timeout_s=60.0)
+        with self.lock:
+            forwarded = self.forwarded[before:]
+        tip_of = lambda q: TIP.fk(q)[:3, 3]  # noqa: E731
+        for msg in forwarded:  # whatever passed must be safe by the same checks, from HOME
+            check_trajectory(conv.trajectory_from_msg(msg, NAMES), LIMITS, tip_of)
+        rospy.loginfo("safety fuzz: %d sent, %d forwarded, diagnostics %s", FUZZ_MESSAGES, len(forwarded), self.diag)
+        self.assertGreaterEqual(int(self.diag["refused_trajectory_commands"]), FUZZ_MESSAGES - len(forwarded))
+
+    def test_3_a_stale_joint_state_refuses_everything(self):
+        type(self).publish_state = False
+        time.sleep(0.5)
+        before = self.count(self.forwarded)
+        self.send_safe()
+        time.sleep(1.0)
+        self.assertEqual(self.count(self.forwarded), before, "forwarded a trajectory on a stale joint state")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hybrid_vs", "safety_test", SafetyTest)

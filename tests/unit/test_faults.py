@@ -1,0 +1,90 @@
+"""Fault injection (hybrid_vs.experiments.faults): each fault's effect on frames and on the
+world, and short servoing runs under the faults that must stop or redirect the arm."""
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hybrid_vs.config import ConfigError
+from hybrid_vs.experiments import cli
+from hybrid_vs.experiments.faults import FAULTS, make_fault
+from hybrid_vs.master import EINH, ETOH
+from hybrid_vs.sim.rendering import Frame
+
+
+def kinect(camera, t):
+    return Frame(camera, t, np.zeros((4, 4, 3), np.uint8), depth_mm=np.full((40, 50), 900, np.uint16))
+
+
+def stereo(t):
+    return Frame("stereo", t, np.zeros((4, 4, 3), np.uint8), disparity=np.full((40, 50), 30.0, np.float32))
+
+
+def test_every_fault_is_configured_and_a_bogus_one_is_refused():
+    for name in FAULTS:
+        assert make_fault(name, 1).name == name
+    with pytest.raises(ConfigError, match="bogus"):
+        make_fault("bogus", 1)
+
+
+def test_a_downed_kinect_sends_nothing_while_down_and_comes_back():
+    fault = make_fault("kinect_down", 1, {"camera": "kinect1", "down_s": 4.0, "period_s": 8.0})
+    frames = [kinect("kinect1", 0.0), kinect("kinect2", 0.0)]
+    assert [f.camera for f in fault.frames(frames, 1.0, None)] == ["kinect2"]
+    assert [f.camera for f in fault.frames(frames, 5.0, None)] == ["kinect1", "kinect2"]
+
+
+def test_half_the_frames_are_dropped():
+    fault = make_fault("drop_half", 3, {"p": 0.5})
+    kept = sum(len(fault.frames([kinect("kinect1", t)], t, None)) for t in np.arange(0.0, 200.0, 0.2))
+    assert 400 < kept < 600
+
+
+def test_a_frozen_camera_repeats_its_frame_with_the_old_stamp():
+    fault = make_fault("freeze", 1, {"camera": "kinect2", "after_s": 3.0})
+    assert fault.frames([kinect("kinect2", 2.8)], 2.8, None)[0].capture_time == 2.8
+    first = fault.frames([kinect("kinect2", 3.0)], 3.0, None)[0]
+    later = fault.frames([kinect("kinect2", 9.0)], 9.0, None)[0]
+    assert first.capture_time == later.capture_time == 3.0
+
+
+def test_depth_holes_make_invalid_rectangles_in_every_image():
+    fault = make_fault("depth_holes", 1, {"holes": 3, "max_side": 0.35})
+    k, s = fault.frames([kinect("kinect1", 0.0), stereo(0.0)], 0.0, None)
+    assert 0 < np.count_nonzero(k.depth_mm == 0) < k.depth_mm.size
+    assert 0 < np.count_nonzero(np.isnan(s.disparity)) < s.disparity.size
+
+
+def test_the_stereo_goes_dark_on_the_final_approach_only():
+    fault = make_fault("stereo_lost", 1, {"near_m": 0.06, "lost_s": 3.0})
+    sim = SimpleNamespace(tip_position=lambda q: np.zeros(3), controller=SimpleNamespace(q=None))
+    far = SimpleNamespace(sim=sim, mode=EINH, decision=SimpleNamespace(target=SimpleNamespace(
+        position_world=np.array([0.2, 0.0, 0.0]))))
+    near = SimpleNamespace(sim=sim, mode=EINH, decision=SimpleNamespace(target=SimpleNamespace(
+        position_world=np.array([0.03, 0.0, 0.0]))))
+    assert len(fault.frames([stereo(0.0)], 0.0, far)) == 1
+    assert fault.frames([stereo(1.0), kinect("kinect1", 1.0)], 1.0, near)[0].camera == "kinect1"
+    assert fault.frames([stereo(3.9)], 3.9, SimpleNamespace(**{**vars(near), "mode": ETOH})) == []
+    assert len(fault.frames([stereo(4.1)], 4.1, far)) == 1
+
+
+@pytest.mark.parametrize("fault", ["target_gone", "unreachable"])
+def test_servoing_stops_and_goes_on_under_the_fault(tmp_path, fault):
+    """target_gone: the ball leaves the cell for 3 s in the first trial, then the servo touches it.
+    unreachable: the third waypoint is out of reach: that trial fails, the fourth succeeds."""
+    waypoints = tmp_path / "waypoints.yaml"
+    waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n- [0.10, -0.20, 0.55]\n- [0.20, 0.10, 0.50]\n")
+    out = tmp_path / fault
+    trials = 1 if fault == "target_gone" else 4
+    assert cli.main(["--scenario", "ball", "--trials", str(trials), "--seed", "3", "--out", str(out),
+                     "--waypoints", str(waypoints), "--workers", "0", "--fault", fault]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    rows = (out / "trials.csv").read_text().strip().splitlines()[1:]
+    assert summary["fault"] == fault and summary["fault_events"] >= 1
+    success = [r.split(",")[1] == "1" for r in rows]
+    if fault == "target_gone":
+        assert success == [True], rows
+        assert float(rows[0].split(",")[2]) > 3.0, "it converged while the ball was gone"
+    else:
+        assert success[2] is False and success[3] is True, rows
