@@ -17,7 +17,6 @@ install(TARGETS hybrid_vs_loopback LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DEST
 catkin_install_python(PROGRAMS
   scripts/calibrate
   scripts/calibration_publisher
-  scripts/demo_monitor
   scripts/etoh_fusion
   scripts/experiment_runner
   scripts/kinect_tracker
