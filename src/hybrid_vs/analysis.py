@@ -121,11 +121,12 @@ def replay(series: dict) -> tuple[dict, list]:
     segments = series["/scaled_pos_joint_traj_controller/command"]
     results = []
     end_of_bag = max(series["/joint_states"].times[-1], starts.times[-1])
-    for k, start in enumerate(starts.times):
+    for start, k in zip(starts.times, starts.values):  # a resumed run's first trial is not 0
         monitor = TrialMonitor(k, start, config.goal, lambda y, tg: goal_axis(config.goal, config.eq1, y, tg), rules,
                                segments.count(start), bisect.bisect_right(switch_times, start),
                                success_on_convergence=stage.success_on_convergence)
         arrivals0 = arrivals.count(start)
+        first = start == starts.times[0]
         t, last = start, start
         while t < end_of_bag:
             t += 1.0 / SAMPLE_RATE_HZ
@@ -136,7 +137,7 @@ def replay(series: dict) -> tuple[dict, list]:
             tip = solver.fk(q[order])[:3, 3]
             lost = series["/master/target_lost"].latest(t, False)
             estimate = series["/master/target"].latest(t)
-            arrived = not stage.moving_target or k == 0 or arrivals.count(t) > arrivals0
+            arrived = not stage.moving_target or (first and k == 0) or arrivals.count(t) > arrivals0
             done = monitor.update(t, t - last, tip, truth, None if lost else estimate, modes.latest(t, ETOH),
                                   arrived, segments.count(t), bisect.bisect_right(switch_times, t))
             last = t

@@ -44,13 +44,14 @@ class SafetyGate:
 
     def _state(self, now_s: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
         if self._q is None:
-            raise self._refuse(kind, "no joint state yet")
+            raise self.refuse(kind, "no joint state yet")
         if now_s - self._stamp_s > self.state_timeout_s:
-            raise self._refuse(kind, f"the joint state is {now_s - self._stamp_s:.2f} s old "
+            raise self.refuse(kind, f"the joint state is {now_s - self._stamp_s:.2f} s old "
                                      f"(limit {self.state_timeout_s:.2f} s)")
         return self._q, self._qd
 
-    def _refuse(self, kind: str, reason: str) -> CommandRefused:
+    def refuse(self, kind: str, reason: str) -> CommandRefused:
+        """Count a refusal of ``kind`` with its reason; the exception to raise."""
         self.refusals[kind] = self.refusals.get(kind, 0) + 1
         self.last_refusal = f"{kind}: {reason}"
         return CommandRefused(reason)
@@ -62,7 +63,7 @@ class SafetyGate:
             spliced = splice(traj, q, qd, self.tolerances)
             check_trajectory(spliced, self.limits, self.tip_of, self.tolerances)
         except CommandRefused as err:
-            raise self._refuse("trajectory", str(err)) from None
+            raise self.refuse("trajectory", str(err)) from None
         self.passed["trajectory"] = self.passed.get("trajectory", 0) + 1
         return spliced
 
@@ -77,7 +78,7 @@ class SafetyGate:
                                positions=np.vstack([q, q + v * VELOCITY_HORIZON_S]))
             check_trajectory(ahead, self.limits, self.tip_of, self.tolerances)
         except CommandRefused as err:
-            raise self._refuse("velocity", str(err)) from None
+            raise self.refuse("velocity", str(err)) from None
         self.passed["velocity"] = self.passed.get("velocity", 0) + 1
         return v
 

@@ -39,7 +39,8 @@ def two_hosts(tmp_path):
     if os.geteuid() != 0 or shutil.which("ip") is None:
         pytest.fail("the two-host test needs root and iproute2 (ip netns); HYBRID_VS_SKIP_NETNS=1 skips it")
     delete_namespaces()
-    (c_ns, _c_ip, c_dev), (e_ns, _e_ip, e_dev) = HOSTS["control"], HOSTS["etoh"]
+    c_ns, c_dev = HOSTS["control"][0], HOSTS["control"][2]
+    e_ns, e_dev = HOSTS["etoh"][0], HOSTS["etoh"][2]
     for ns in (c_ns, e_ns):
         sh("ip", "netns", "add", ns)
         sh("ip", "-n", ns, "link", "set", "lo", "up")
@@ -50,12 +51,11 @@ def two_hosts(tmp_path):
     procs = []
 
     def start(host: str, command: str, log: str) -> subprocess.Popen:
-        ns, ip, _dev = HOSTS[host]
-        env = {k: v for k, v in os.environ.items() if k not in ("ROS_HOSTNAME", "ROS_IP", "ROS_MASTER_URI")}
-        env.update(ROS_IP=ip, ROS_MASTER_URI=MASTER_URI, ROS_HOME=str(tmp_path / host))
-        stream = open(tmp_path / log, "w")
-        proc = subprocess.Popen(["ip", "netns", "exec", ns, "bash", "-c", f"source env.sh && exec {command}"],
-                                cwd=ROOT, env=env, stdout=stream, stderr=subprocess.STDOUT, start_new_session=True)
+        ns = HOSTS[host][0]
+        with open(tmp_path / log, "w") as stream:
+            proc = subprocess.Popen(["ip", "netns", "exec", ns, "bash", "-c", f"source env.sh && exec {command}"],
+                                    cwd=ROOT, env=host_env(host, tmp_path), stdout=stream,
+                                    stderr=subprocess.STDOUT, start_new_session=True)
         procs.append(proc)
         return proc
 
@@ -72,33 +72,39 @@ def two_hosts(tmp_path):
     delete_namespaces()
 
 
-def wait_for_master(timeout_s: float) -> None:
+def host_env(host: str, tmp_path: Path) -> dict:
+    """The environment of a process on ``host``: its ROS_IP, the master on the control host, and
+    none of this shell's loopback settings (env.sh then leaves the loopback shim out)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_HOSTNAME", "ROS_IP", "ROS_MASTER_URI", "LD_PRELOAD")}
+    env.update(ROS_IP=HOSTS[host][1], ROS_MASTER_URI=MASTER_URI, ROS_HOME=str(tmp_path / host))
+    return env
+
+
+def wait_for_master(timeout_s: float, tmp_path: Path) -> None:
     """Wait until the master answers on the control host's address, and set /use_sim_time."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         probe = subprocess.run(["ip", "netns", "exec", HOSTS["control"][0], "bash", "-c",
-                                f"source env.sh && ROS_IP={HOSTS['control'][1]} ROS_MASTER_URI={MASTER_URI} "
-                                "rosparam set /use_sim_time true"],
-                               cwd=ROOT, capture_output=True, text=True, timeout=30)
+                                "source env.sh && rosparam set /use_sim_time true"],
+                               cwd=ROOT, env=host_env("control", tmp_path), capture_output=True, text=True, timeout=30)
         if probe.returncode == 0:
             return
         time.sleep(0.5)
     raise AssertionError(f"no ROS master at {MASTER_URI} within {timeout_s} s")
 
 
-def node_uri(host: str, node: str) -> str:
+def node_uri(host: str, node: str, tmp_path: Path) -> str:
     """The XML-RPC URI that the master holds for ``node``, asked from ``host``."""
     ask = f"import rosgraph; print(rosgraph.Master('/two_hosts_probe').lookupNode('{node}'))"
-    out = subprocess.run(["ip", "netns", "exec", HOSTS[host][0], "bash", "-c",
-                          f"source env.sh && ROS_IP={HOSTS[host][1]} ROS_MASTER_URI={MASTER_URI} python -c \"{ask}\""],
-                         cwd=ROOT, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(["ip", "netns", "exec", HOSTS[host][0], "bash", "-c", f"source env.sh && python -c \"{ask}\""],
+                         cwd=ROOT, env=host_env(host, tmp_path), capture_output=True, text=True, timeout=60)
     return out.stdout + out.stderr
 
 
 def test_the_servo_converges_with_the_etoh_nodes_on_another_host(two_hosts, tmp_path):
     start = two_hosts
     roscore = start("control", "roscore -p 11311", "roscore.log")
-    wait_for_master(60)
+    wait_for_master(60, tmp_path)
     start("control", f"roslaunch --wait hybrid_vs control.launch scenario:=ball real_time_factor:=0 "
                      f"waypoints:='{WAYPOINT}'", "control.log")
     start("etoh", "roslaunch --wait hybrid_vs etoh.launch scenario:=ball", "etoh.log")
@@ -113,6 +119,6 @@ def test_the_servo_converges_with_the_etoh_nodes_on_another_host(two_hosts, tmp_
     assert code == 0, f"the servo did not converge across the two hosts (exit {code}):\n{logs['servo_test.log']}"
     for node, host in (("/kinect1_tracker", "etoh"), ("/etoh_fusion", "etoh"), ("/replanner", "control"),
                        ("/pybullet_bridge", "control")):
-        uri = node_uri("control" if host == "etoh" else "etoh", node)  # asked from the other host
+        uri = node_uri("control" if host == "etoh" else "etoh", node, tmp_path)  # asked from the other host
         assert f"http://{HOSTS[host][1]}:" in uri, f"{node} is not on the {host} host: {uri}"
     print(logs["servo_test.log"][-600:])

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """rostest (tests/faults.test): a killed Kinect tracker is respawned and fusion goes on
-meanwhile; stale tf makes the stereo tracker refuse its frames and the Master use EtoH."""
+meanwhile; stale tf makes the stereo tracker refuse its frames and the Master go back from EinH to EtoH."""
 import subprocess
 import threading
 import time
@@ -75,10 +75,13 @@ class RosFaultsTest(unittest.TestCase):
                       fused_meanwhile)
 
     def test_2_stale_tf_is_refused_and_the_master_uses_etoh(self):
-        self._wait(lambda: len(self.times["/einh/target"]) > 3, "stereo estimates")
+        self._wait(lambda: len(self.times["/einh/target"]) > 3 and self.mode == "EinH",
+                   lambda: f"stereo estimates and the Master in EinH (mode {self.mode})")
+        with self.lock:
+            refused_before = int(self.stereo_diag.get("no_detection_no_tf", 0))
         subprocess.run(["rosnode", "kill", "/robot_state_publisher"], check=True, timeout=30, capture_output=True)
         stale = time.monotonic()
-        self._wait(lambda: int(self.stereo_diag.get("no_detection_no_tf", 0)) > 0,
+        self._wait(lambda: int(self.stereo_diag.get("no_detection_no_tf", 0)) > refused_before,
                    lambda: f"the stereo tracker to refuse frames for want of tf (diagnostics {self.stereo_diag})")
         time.sleep(2.0)
         quiet_from = time.monotonic()

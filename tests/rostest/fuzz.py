@@ -38,10 +38,11 @@ def trajectory(rng: np.random.Generator, kind: str, names, q_now, lower, upper, 
     elif kind == "size_mismatch":
         positions[-1] = positions[-1][: n - 1]
     elif kind == "time_order":
-        times = times[::-1] if k > 1 else np.array([1.0])
         if k == 1:
             positions = positions + positions
             times = np.array([1.0, 0.5])
+        else:
+            times = times[::-1]
     elif kind == "negative_time":
         times = times - times[-1] - 0.1
     elif kind == "beyond_limit":

@@ -45,7 +45,7 @@ RATES = {  # topic: (type, expected Hz of sim time); each must reach half of it
     "/stereo/left/camera_info": (CameraInfo, SIM["stereo"]["rate"]),
     "/stereo/disparity": (DisparityImage, SIM["stereo"]["rate"]),
     "/etoh/target": (PointStamped, SIM["kinect"]["rate"]),
-    "/master/target": (PointStamped, SIM["kinect"]["rate"]),
+    "/master/target": (PointStamped, MASTER["rate_hz"]),  # one per decision while there is a target
     "/hybrid_vs/markers": (MarkerArray, 1.0),
     "/diagnostics": (DiagnosticArray, 1.0),
 }
@@ -58,7 +58,7 @@ DIAGNOSED = {  # node: a key its status must carry
     "master": "targets_hz", "replanner": "segments_hz", "calibration_publisher": "calibration_file",
     **{f"{k}_tracker": "frames_hz" for k in KINECT_NAMES}}
 FRAMES = ["tip", "stereo_optical_frame", "target"] + [f"{k}_rgb_optical_frame" for k in KINECT_NAMES]
-RATE_WINDOW_S = 4.0   # sim s over which the rates are counted
+COUNT_WINDOW_S = 4.0  # sim s over which the rates are counted
 
 
 class IntegrationTest(unittest.TestCase):
@@ -121,7 +121,7 @@ class IntegrationTest(unittest.TestCase):
         for node in NODES:
             self.assertIn(node, names, f"{node} is not up")
         start = rospy.get_time()
-        self._wait(lambda: rospy.get_time() > start + RATE_WINDOW_S, f"{RATE_WINDOW_S} s of sim time")
+        self._wait(lambda: rospy.get_time() > start + COUNT_WINDOW_S, f"{COUNT_WINDOW_S} s of sim time")
         end = rospy.get_time()
         with self.lock:
             counts = {topic: sum(start <= t <= end for t in times) for topic, times in self.arrivals.items()}

@@ -101,13 +101,16 @@ class SafetyTest(unittest.TestCase):
     def test_2_fuzzed_trajectories_never_reach_the_driver_unsafe(self):
         rng = np.random.default_rng(5)
         before = self.count(self.forwarded)
+        self.wait(lambda: "refused_trajectory_commands" in self.diag, "the safety node's diagnostics")
+        with self.lock:
+            handled0 = int(self.diag["refused_trajectory_commands"]) + int(self.diag["forwarded_trajectory_commands"])
         for i in range(FUZZ_MESSAGES):
             kind = rng.choice([k for k in fuzz.KINDS if k != "valid_small"])
             self.traj_pub.publish(fuzz.trajectory(rng, kind, NAMES, HOME, LIMITS.lower, LIMITS.upper, LIMITS.velocity,
                                                    OUTSIDE))
             time.sleep(0.01)  # the node checks each in a few ms (long moves: tens); its queue holds 100
         self.wait(lambda: int(self.diag.get("refused_trajectory_commands", 0))
-                  + int(self.diag.get("forwarded_trajectory_commands", 0)) >= FUZZ_MESSAGES + 1,
+                  + int(self.diag.get("forwarded_trajectory_commands", 0)) >= handled0 + FUZZ_MESSAGES,
                   "every fuzzed trajectory to be handled", timeout_s=60.0)
         with self.lock:
             forwarded = self.forwarded[before:]
@@ -124,6 +127,10 @@ class SafetyTest(unittest.TestCase):
         self.send_safe()
         time.sleep(1.0)
         self.assertEqual(self.count(self.forwarded), before, "forwarded a trajectory on a stale joint state")
+        velocities = self.count(self.velocities)
+        self.vel_pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, 0.1]))
+        time.sleep(1.0)
+        self.assertEqual(self.count(self.velocities), velocities, "forwarded a velocity on a stale joint state")
 
 
 if __name__ == "__main__":

@@ -85,6 +85,7 @@ def test_servoing_stops_and_goes_on_under_the_fault(tmp_path, fault):
     success = [r.split(",")[1] == "1" for r in rows]
     if fault == "target_gone":
         assert success == [True], rows
-        assert float(rows[0].split(",")[2]) > 3.0, "it converged while the ball was gone"
+        # The trial starts at 1 s; the ball is gone from 2 s to 5 s: no convergence before it is back.
+        assert float(rows[0].split(",")[2]) > 4.0, "it converged while the ball was gone"
     else:
         assert success[2] is False and success[3] is True, rows

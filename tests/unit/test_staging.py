@@ -35,7 +35,7 @@ def test_every_scenario_of_table_one_has_a_stage_and_others_are_refused():
 
 def test_a_static_trial_moves_the_arm_to_its_start_pose_then_places_the_target(bullseye):
     stage = make_stage(bullseye)
-    trial = 5  # the second start pose at the first location, its second repeat... cycling: 5 % 4 = 1
+    trial = 5  # location 0 (4 start poses x 2 repeats per location), start pose 5 % 4 = 1
     stage.begin(trial)
     took = run(bullseye, stage)
     tip = bullseye.tip_position(bullseye.controller.q)
@@ -81,5 +81,20 @@ def test_the_hand_stage_picks_the_cube_and_a_release_off_the_palm_fails():
         run(sim, stage)
         ok, why = stage.outcome()
         assert not ok and "from the palm" in why
+    finally:
+        sim.close()
+
+
+def test_a_resumed_ball_run_starts_from_the_previous_waypoint():
+    sim = Simulation("ball", 0.25, seed=1, enable_cameras=False)
+    try:
+        stage = make_stage(sim)
+        waypoints = np.asarray(sim.demonstrator.waypoints)
+        stage.start_at(3)
+        assert np.allclose(sim.demonstrator.position(sim.time), waypoints[2]) and stage.arrived()
+        stage.begin(3)
+        run(sim, stage)
+        assert sim.time >= 1.0 - 1e-9, "the trackers get their settling time first"
+        assert sim.demonstrator.index == 3 and not stage.arrived(), "not carrying the ball to waypoint 3"
     finally:
         sim.close()

@@ -72,6 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.fault != "none" and args.scenario not in STAGES:
         parser.error(f"--fault {args.fault}: faults apply to the servoing scenarios ({', '.join(STAGES)})")
     fault = make_fault(args.fault, args.seed) if args.fault != "none" else None
+    if fault is not None and fault.scenarios and args.scenario not in fault.scenarios:
+        parser.error(f"--fault {args.fault} applies to {', '.join(fault.scenarios)}, not {args.scenario}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     run = {"runner": "inprocess", "scenario": args.scenario, "mode": args.mode, "seed": args.seed,

@@ -34,6 +34,7 @@ class Fault:
     before each simulator step, ``frames`` on each step's frames (returns what the trackers get)."""
 
     name = "none"
+    scenarios: tuple = ()  # the scenarios it applies to (empty: all)
 
     def __init__(self, spec: dict, seed: int) -> None:
         self.spec = spec
@@ -134,6 +135,7 @@ class StereoLost(Fault):
 
 class TargetGone(Fault):
     name = "target_gone"
+    scenarios = ("ball", "hand")  # a target that the demonstrator holds
 
     def __init__(self, spec, seed):
         super().__init__(spec, seed)
@@ -149,6 +151,7 @@ class TargetGone(Fault):
 
 class Unreachable(Fault):
     name = "unreachable"
+    scenarios = ("ball", "hand")  # a target carried through waypoints
 
     def prepare(self, sim):
         waypoints = np.array(sim.demonstrator.waypoints, dtype=float)

@@ -69,7 +69,8 @@ def write_trials(path: Path, trials: Sequence[TrialResult]) -> None:
 
 def read_trials(path: Path) -> list[TrialResult]:
     """The trials of a DIR/trials.csv written by :func:`write_trials` (ValueError if malformed)."""
-    rows = list(csv.DictReader(Path(path).open(encoding="utf-8")))
+    with Path(path).open(encoding="utf-8") as stream:
+        rows = list(csv.DictReader(stream))
     trials = []
     for i, row in enumerate(rows):
         if set(TRIAL_FIELDS) - set(row):

@@ -30,7 +30,6 @@ COLOURS = {
     "path": (1.0, 0.6, 0.0, 0.9),
     "goal": (1.0, 0.2, 0.8, 1.0),
     "bounds": (0.85, 0.85, 0.85, 0.6),
-    "text": (1.0, 1.0, 1.0, 1.0),
 }
 ESTIMATE_DIAMETER_M = 0.02
 TARGET_DIAMETER_M = 0.03

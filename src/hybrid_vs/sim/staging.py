@@ -82,6 +82,11 @@ class Stage:
         """What the truth says after :meth:`end` is done: (nothing went wrong, why if it did)."""
         return True, ""
 
+    def abort(self) -> None:
+        """Drop what is queued or going on (a set-up that failed)."""
+        self._queue.clear()
+        self._waiting = None
+
     @property
     def busy(self) -> bool:
         return self._waiting is not None or bool(self._queue)
@@ -133,8 +138,9 @@ class Stage:
         return q
 
 
-class BallStage(Stage):
-    """The ball: the gated demonstrator carries it from waypoint to waypoint."""
+class CarriedTargetStage(Stage):
+    """A target that the demonstrator carries to waypoint k for trial k (cycling), and holds
+    there until the next trial (a GatedDemonstrator)."""
 
     moving_target = True
 
@@ -149,11 +155,19 @@ class BallStage(Stage):
         if trial > 0:
             self.sim.demonstrator.jump_to(trial - 1)
 
+    def carry_on(self, trial: int) -> None:
+        """Queue the demonstrator's leg to trial's waypoint (none for trial 0: it is there)."""
+        if trial > 0:
+            self._do(lambda: self.sim.demonstrator.release(self.sim.time, trial))
+
+
+class BallStage(CarriedTargetStage):
+    """The ball: the gated demonstrator carries it from waypoint to waypoint."""
+
     def begin(self, trial: int) -> None:
         if trial == self.first_trial:
             self._wait_until(lambda: max(self.sim.time, SETTLE_START_S))
-        if trial > 0:
-            self._do(lambda: self.sim.demonstrator.release(self.sim.time, trial))
+        self.carry_on(trial)
 
 
 class StaticStage(Stage):
@@ -232,11 +246,10 @@ class StrawStage(StaticStage):
         return True, ""
 
 
-class HandStage(Stage):
+class HandStage(CarriedTargetStage):
     """Item to hand: pick the cube, let the demonstrator carry the hand on, release after."""
 
     pauses_servo = True
-    moving_target = True
     success_on_convergence = True
 
     def __init__(self, sim: Simulation) -> None:
@@ -245,9 +258,6 @@ class HandStage(Stage):
         self.pick = scenario["pick"]
         self.cube_at = np.asarray(self.pick["cube"], dtype=float)
         self.rest_s = float(scenario.get("rest_s", 1.5))
-        demo = sim.demonstrator
-        sim.demonstrator = GatedDemonstrator(np.asarray(demo.waypoints, dtype=float), float(demo.speed_mps),
-                                             loop=True)
         down = goal_pose(np.zeros(3), np.array([0.0, 0.0, -1.0]))[:3, :3]
         self.q_above = self._ik(make_transform(down, self.cube_at + [0.0, 0.0, float(self.pick["above"])]))
         self.q_grasp = self._ik(make_transform(down, self.cube_at), self.q_above)
@@ -270,13 +280,7 @@ class HandStage(Stage):
         self._move(self.q_grasp)
         self._do(close)
         self._move(self.q_above)
-        if trial > 0:
-            self._do(lambda: sim.demonstrator.release(sim.time, trial))
-
-    def start_at(self, trial: int) -> None:
-        super().start_at(trial)
-        if trial > 0:
-            self.sim.demonstrator.jump_to(trial - 1)
+        self.carry_on(trial)
 
     def end(self, trial: int) -> None:
         def let_go():

@@ -1,0 +1,164 @@
+#!/usr/bin/env python3
+"""Soak benchmark: the whole workcell (workcell.launch, ball scenario: the demonstrator carries
+the ball through its 22 waypoints again and again) for --sim-minutes of simulated time. Every
+--sample-s of sim time it records each node's resident memory (RSS, from /proc) and the message
+rate of the main topics; at the end it prints one JSON object: per node the RSS at the first and
+last sample, its peak and its slope (MiB per simulated minute, least squares over the second half),
+and per topic the rate in the first and the last window, so that growth shows.
+
+    python bench/soak.py --sim-minutes 30 --json bench/soak.json
+
+Run it alone: it starts its own roscore on --port. A benchmark, not a test.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import xmlrpc.client
+from pathlib import Path
+
+import numpy as np
+
+TOPICS = ["/joint_states", "/kinect1/target", "/etoh/target", "/einh/target", "/master/target",
+          "/scaled_pos_joint_traj_controller/command", "/hybrid_vs/markers", "/diagnostics"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rss_mib(pid: int) -> float:
+    """Resident memory of a process and its children (render workers), MiB."""
+    total = 0.0
+    pids = [pid]
+    try:
+        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+        pids += [int(c) for c in children]
+    except OSError:
+        pass
+    for p in pids:
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1]) / 1024.0
+        except OSError:
+            continue
+    return total
+
+
+def node_pids(master) -> dict:
+    import rosnode
+    pids = {}
+    for node in rosnode.get_node_names():
+        if node.startswith("/soak"):
+            continue
+        uri = rosnode.get_api_uri(master, node, skip_cache=True)
+        if not uri:
+            continue
+        try:
+            code, _msg, pid = xmlrpc.client.ServerProxy(uri).getPid("/soak")
+        except OSError:
+            continue
+        if code == 1:
+            pids[node] = int(pid)
+    return pids
+
+
+def slope_per_minute(times_s, values) -> float:
+    t, v = np.asarray(times_s, dtype=float), np.asarray(values, dtype=float)
+    half = len(t) // 2
+    if len(t) - half < 2:
+        return 0.0
+    return float(np.polyfit(t[half:] / 60.0, v[half:], 1)[0])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim-minutes", type=float, default=30.0)
+    parser.add_argument("--sample-s", type=float, default=30.0, help="sim s between samples")
+    parser.add_argument("--port", type=int, default=11391)
+    parser.add_argument("--json", help="also write the figures here")
+    parser.add_argument("--wall-timeout", type=float, default=4 * 3600.0)
+    args = parser.parse_args()
+    if args.sim_minutes <= 0 or args.sample_s <= 0:
+        parser.error("--sim-minutes and --sample-s must be positive")
+    os.environ["ROS_MASTER_URI"] = f"http://localhost:{args.port}"
+    launch = subprocess.Popen(["roslaunch", "-p", str(args.port), "hybrid_vs", "workcell.launch", "scenario:=ball",
+                               "real_time_factor:=0"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        return soak(args)
+    finally:
+        os.killpg(launch.pid, signal.SIGINT)
+        try:
+            launch.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(launch.pid, signal.SIGKILL)
+
+
+def soak(args) -> int:
+    import rosgraph
+    import rospy
+    wall0 = time.monotonic()
+    while not rosgraph.is_master_online():
+        if time.monotonic() - wall0 > 60:
+            print("soak: no ROS master", file=sys.stderr)
+            return 1
+        time.sleep(0.5)
+    rospy.init_node("soak", disable_signals=True)
+    lock = threading.Lock()
+    counts = {t: 0 for t in TOPICS}
+
+    def count(_msg, topic):
+        with lock:
+            counts[topic] += 1
+
+    for topic in TOPICS:
+        rospy.Subscriber(topic, rospy.AnyMsg, count, callback_args=topic, queue_size=100)
+    while rospy.get_time() < 5.0:  # the graph is up and the sim runs
+        if time.monotonic() - wall0 > 300:
+            print("soak: the simulation did not start", file=sys.stderr)
+            return 1
+        time.sleep(0.5)
+    master = rosgraph.Master("/soak")
+    samples = []   # (sim s, {node: MiB}, {topic: Hz})
+    pids = node_pids(master)
+    end = args.sim_minutes * 60.0
+    last_t, last_counts = rospy.get_time(), dict(counts)
+    while rospy.get_time() < end and time.monotonic() - wall0 < args.wall_timeout:
+        target = last_t + args.sample_s
+        while rospy.get_time() < target and time.monotonic() - wall0 < args.wall_timeout:
+            time.sleep(0.5)
+        now = rospy.get_time()
+        with lock:
+            snapshot = dict(counts)
+        rates = {t: (snapshot[t] - last_counts[t]) / max(now - last_t, 1e-9) for t in TOPICS}
+        pids.update({n: p for n, p in node_pids(master).items() if n not in pids})
+        samples.append((now, {n: rss_mib(p) for n, p in pids.items()}, rates))
+        last_t, last_counts = now, snapshot
+    if len(samples) < 2:
+        print("soak: fewer than two samples", file=sys.stderr)
+        return 1
+    times = [s[0] for s in samples]
+    nodes = {}
+    for node in sorted(pids):
+        series = [s[1].get(node, 0.0) for s in samples]
+        nodes[node] = {"rss_first_mib": round(series[0], 1), "rss_last_mib": round(series[-1], 1),
+                       "rss_peak_mib": round(max(series), 1),
+                       "rss_slope_mib_per_sim_min": round(slope_per_minute(times, series), 3)}
+    topics = {t: {"hz_first": round(samples[0][2][t], 2), "hz_last": round(samples[-1][2][t], 2)} for t in TOPICS}
+    figures = {"sim_minutes": round(times[-1] / 60.0, 2), "wall_minutes": round((time.monotonic() - wall0) / 60.0, 2),
+               "samples": len(samples), "nodes": nodes, "topics": topics}
+    text = json.dumps(figures, indent=2)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    rospy.signal_shutdown("soak done")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
