@@ -29,3 +29,9 @@ unreachable:
   doc: every `every`-th waypoint is replaced by one out of the arm's reach (beyond the workcell bounds, m in world)
   every: 3
   waypoint: [1.30, 0.0, 0.45]
+occlusion:
+  doc: a person's body (a torso-sized box) stands between the target and the Kinect nearest to it, `fraction` of the way to the camera, for on_s of every period_s from first_s
+  fraction: 0.35
+  on_s: 4.0
+  period_s: 8.0
+  first_s: 1.5

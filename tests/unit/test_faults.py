@@ -13,6 +13,9 @@ from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.sim.rendering import Frame
 
 
+MIN_SUCCESS = {"depth_holes": 0.5}  # holes over a third of an image can hide the ball from every camera
+
+
 def kinect(camera, t):
     return Frame(camera, t, np.zeros((4, 4, 3), np.uint8), depth_mm=np.full((40, 50), 900, np.uint16))
 
@@ -67,6 +70,31 @@ def test_the_stereo_goes_dark_on_the_final_approach_only():
     assert fault.frames([stereo(1.0), kinect("kinect1", 1.0)], 1.0, near)[0].camera == "kinect1"
     assert fault.frames([stereo(3.9)], 3.9, SimpleNamespace(**{**vars(near), "mode": ETOH})) == []
     assert len(fault.frames([stereo(4.1)], 4.1, far)) == 1
+
+
+@pytest.mark.parametrize("fault", ["kinect_down", "drop_half", "freeze", "depth_holes", "stereo_lost", "occlusion"])
+def test_the_servo_still_touches_the_ball_under_the_fault(tmp_path, fault, capsys):
+    """Two ball trials under each sensor fault: the servo still touches the ball (the figures are
+    printed)."""
+    waypoints = tmp_path / "waypoints.yaml"
+    waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n")
+    out = tmp_path / fault
+    assert cli.main(["--scenario", "ball", "--trials", "2", "--seed", "3", "--out", str(out),
+                     "--waypoints", str(waypoints), "--workers", "0", "--fault", fault]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    with capsys.disabled():
+        print(f"\n{fault}: success {summary['success_rate']:.2f}, time to goal {summary['median_time_to_goal_s']} s, "
+              f"{summary['fault_events']} fault events")
+    assert summary["fault_events"] > 0, "the fault never acted"
+    rows = (out / "trials.csv").read_text().strip().splitlines()[1:]
+    if fault == "stereo_lost":
+        # Back to EtoH on the final approach (a second switch), and the servo still converges,
+        # on the EtoH estimate: within the Kinects' error of the ball, not always within 5 mm.
+        assert all(int(r.split(",")[7]) >= 2 for r in rows), rows
+        assert all(r.split(",")[2] != "" for r in rows), rows
+        assert all(float(r.split(",")[4]) < 25.0 for r in rows), rows
+    else:
+        assert summary["success_rate"] >= MIN_SUCCESS.get(fault, 1.0), rows
 
 
 @pytest.mark.parametrize("fault", ["target_gone", "unreachable"])

@@ -89,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--resume: {out} already holds {len(done)} trials of the {args.trials} asked")
     wall0 = time.perf_counter()
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, waypoints=waypoints,
-                     render_workers=args.workers)
+                     render_workers=args.workers, extra_props=fault.props if fault is not None else ())
     try:
         with tqdm(total=args.trials, initial=len(done), desc=f"{args.scenario} trials", unit="trial") as bar:
             def progress(so_far):

@@ -14,6 +14,7 @@ before the perception pipeline sees them, or to the simulated world.
   arm stops and waits, and servoing resumes when it is back.
 - ``unreachable``: some waypoints are out of the arm's reach: the arm holds there, the replanner
   says why, and the next reachable waypoint is servoed to.
+- ``occlusion``: a person's body passes between the target and the Kinect nearest to it.
 
 ROS-free. Faults that live in ROS itself (a node killed, stale tf) are tested by rostests.
 """
@@ -27,6 +28,8 @@ import numpy as np
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.master import EINH
 from hybrid_vs.sim.rendering import Frame
+from hybrid_vs.sim.world import quat_of
+from hybrid_vs.transforms import rot_z
 
 
 class Fault:
@@ -35,6 +38,7 @@ class Fault:
 
     name = "none"
     scenarios: tuple = ()  # the scenarios it applies to (empty: all)
+    props: tuple = ()      # props the simulation needs for it (Simulation(extra_props=...))
 
     def __init__(self, spec: dict, seed: int) -> None:
         self.spec = spec
@@ -161,7 +165,39 @@ class Unreachable(Fault):
         self.events = len(waypoints[every - 1::every])
 
 
-FAULTS = {cls.name: cls for cls in (KinectDown, DropFrames, Freeze, DepthHoles, StereoLost, TargetGone, Unreachable)}
+class Occlusion(Fault):
+    """A person's body passes between the target and the Kinect nearest to it (the one fusion
+    would pick first): a torso-sized box, ``fraction`` of the way from the target to that
+    camera, for ``on_s`` of every ``period_s``."""
+
+    name = "occlusion"
+    scenarios = ("ball", "hand")
+    props = ("occluder",)
+
+    def __init__(self, spec, seed):
+        super().__init__(spec, seed)
+        self.placed = False
+
+    def before_step(self, loop):
+        sim = loop.sim
+        t = sim.time - float(self.spec["first_s"])
+        on = t >= 0.0 and (t % float(self.spec["period_s"])) < float(self.spec["on_s"])
+        if on:
+            target = sim.world.prop_pose(sim.target)[:3, 3]
+            cameras = [sim.world.kinect_pose(c.name)[:3, 3] for c in sim.cameras if c.kind == "kinect"]
+            nearest = min(cameras, key=lambda c: float(np.linalg.norm(c - target)))
+            where = target + float(self.spec["fraction"]) * (nearest - target)
+            yaw = float(np.arctan2(nearest[1] - target[1], nearest[0] - target[0]))
+            sim.world.place("occluder", where, quat_of(rot_z(yaw)))
+            self.events += int(not self.placed)
+            self.placed = True
+        elif self.placed:
+            sim.world.park("occluder")
+            self.placed = False
+
+
+FAULTS = {cls.name: cls for cls in (KinectDown, DropFrames, Freeze, DepthHoles, StereoLost, TargetGone, Unreachable,
+                                    Occlusion)}
 
 
 def make_fault(name: str, seed: int, spec: Optional[dict] = None) -> Fault:

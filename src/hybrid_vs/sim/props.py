@@ -132,6 +132,19 @@ def make_pedestal(client: int) -> Prop:
     return Prop("pedestal", body)
 
 
+OCCLUDER_M = (0.25, 0.45, 1.0)  # a person's torso passing through the cell: depth, width, height
+
+
+def make_occluder(client: int) -> Prop:
+    """A torso-sized dark box with no collision (it passes through the arm), parked until a fault
+    moves it between a camera and the target; its origin is its centre."""
+    x, y, z = OCCLUDER_M
+    visual = _visual(client, pb.GEOM_BOX, (0.25, 0.25, 0.3, 1.0), halfExtents=[x / 2, y / 2, z / 2])
+    body = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
+                              basePosition=(0, 0, -5), physicsClientId=client)
+    return Prop("occluder", body)
+
+
 def make_smiley_box(client: int, box_size: float = SMILEY_BOX_M, face_width: float = 0.20) -> Prop:
     """A cardboard box with a 20 cm smiley face printed on its +x side; dynamic (it can be pushed)."""
     h = box_size / 2

@@ -114,7 +114,8 @@ class Simulation:
     def __init__(self, scenario: str, tcp_speed_limit: float, seed: Optional[int] = None,
                  sim_cfg: Optional[dict] = None, waypoints: Optional[Sequence[Sequence[float]]] = None,
                  render_workers: Optional[int] = None, enable_cameras: bool = True, gui: bool = False,
-                 ur_model: Optional[URModel] = None) -> None:
+                 ur_model: Optional[URModel] = None, extra_props: Sequence[str] = ()) -> None:
+        """``extra_props``: props beyond the scenario's (parked until used, e.g. a fault's occluder)."""
         self.sim_cfg = validate_sim_config(dict(sim_cfg if sim_cfg is not None else load_config("sim")))
         cell = load_config("workcell")
         scen_all = load_config("scenarios")
@@ -129,7 +130,7 @@ class Simulation:
         self.target = self.scenario["target"]
         self.urdf = UrdfModel.from_string(workcell_urdf(self.tool))
         self.tip_solver = IKSolver(self.urdf, "world", "tip")
-        world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=list(self.scenario["props"]),
+        world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=list(self.scenario["props"]) + [p for p in extra_props if p not in self.scenario["props"]],
                             mount_error=self.sim_cfg["mount_error"], seed=self.seed, physics_dt=self.dt,
                             floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui)
         self.world = SimWorld(**world_kwargs)

@@ -27,6 +27,7 @@ PROP_BUILDERS = {
     "pedestal": props_mod.make_pedestal,
     "hand": props_mod.make_hand,
     "cube": props_mod.make_cube,
+    "occluder": props_mod.make_occluder,
     "marker": calibration_props.make_marker,
     "aprilgrid": calibration_props.make_aprilgrid,
 }
