@@ -9,9 +9,9 @@ catkin_package()
 
 # Preloaded by env.sh while ROS stays on loopback: binds to "any address" go to loopback
 # (roscpp's XML-RPC server ignores ROS_HOSTNAME).
-add_library(hybrid_vs_loopback SHARED src/native/loopback_bind.c)
-target_link_libraries(hybrid_vs_loopback ${CMAKE_DL_LIBS})
-install(TARGETS hybrid_vs_loopback LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+add_library(${PROJECT_NAME}_loopback SHARED src/native/loopback_bind.c)
+target_link_libraries(${PROJECT_NAME}_loopback ${CMAKE_DL_LIBS})
+install(TARGETS ${PROJECT_NAME}_loopback LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 
 # Every Python executable in scripts/ (tests/unit/test_package.py checks the list is complete).
 catkin_install_python(PROGRAMS
