@@ -28,6 +28,11 @@ ENCODINGS = {  # encoding -> (numpy dtype, channels)
 }
 
 
+# No sensor in the cell sees farther than this (Kinect v2: 4.5 m); a point farther from the
+# frame's origin is a corrupt value, not a measurement.
+MAX_POINT_RANGE_M = 10.0
+
+
 class MessageError(ValueError):
     """A message is malformed: wrong frame, size, encoding, non-finite or out-of-range value."""
 
@@ -94,6 +99,21 @@ def intrinsics_from_camera_info(info: CameraInfo) -> tuple[int, int, float, floa
     return info.width, info.height, fx, fy, cx, cy
 
 
+def check_frame(msg_header: Header, expect_frame: str, what: str) -> None:
+    """MessageError if a message's frame is not ``expect_frame``."""
+    if msg_header.frame_id != expect_frame:
+        raise MessageError(f"{what} in frame {msg_header.frame_id!r}, expected {expect_frame!r}")
+
+
+def check_disparity(msg: DisparityImage) -> None:
+    """MessageError unless a DisparityImage's f, T and disparity range make sense."""
+    values = (msg.f, msg.T, msg.min_disparity, msg.max_disparity)
+    if not (all(math.isfinite(v) for v in values) and msg.f > 0.0 and msg.T > 0.0
+            and msg.max_disparity > msg.min_disparity):
+        raise MessageError(f"disparity image has f={msg.f}, T={msg.T}, "
+                           f"range [{msg.min_disparity}, {msg.max_disparity}]")
+
+
 def disparity_msg(disparity: np.ndarray, f_px: float, baseline_m: float, min_disparity: float,
                   max_disparity: float, delta_d: float, stamp_s: float, frame_id: str) -> DisparityImage:
     """stereo_msgs/DisparityImage; invalid pixels hold 0 (below min_disparity)."""
@@ -154,9 +174,12 @@ def joint_trajectory_msg(traj: Trajectory, joint_names: Sequence[str], stamp_s: 
     return msg
 
 
-def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str]) -> np.ndarray:
+def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str],
+                             lower_rad: Optional[Sequence[float]] = None, upper_rad: Optional[Sequence[float]] = None,
+                             margin_rad: float = 0.05) -> np.ndarray:
     """The positions (rad) of ``joint_names`` from a JointState, in that order (MessageError if
-    one is missing, the sizes differ or a value is not finite)."""
+    one is missing, the sizes differ, a value is not finite or, given the limits, more than
+    ``margin_rad`` beyond them: no arm reports a position it cannot reach)."""
     if len(msg.position) != len(msg.name):
         raise MessageError(f"joint state has {len(msg.name)} names and {len(msg.position)} positions")
     index = {n: i for i, n in enumerate(msg.name)}
@@ -166,6 +189,11 @@ def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str]) -> np.
     q = np.array([msg.position[index[n]] for n in joint_names], dtype=float)
     if not np.all(np.isfinite(q)):
         raise MessageError(f"joint state has a non-finite position {q.tolist()}")
+    if lower_rad is not None and upper_rad is not None:
+        lower, upper = np.asarray(lower_rad, dtype=float), np.asarray(upper_rad, dtype=float)
+        beyond = [n for n, v, lo, hi in zip(joint_names, q, lower, upper) if not lo - margin_rad <= v <= hi + margin_rad]
+        if beyond:
+            raise MessageError(f"joint state puts {beyond} beyond the joint limits ({q.round(3).tolist()} rad)")
     return q
 
 
@@ -200,13 +228,18 @@ def point_stamped_msg(point: Sequence[float], stamp_s: float, frame_id: str) -> 
     return PointStamped(header=header(stamp_s, frame_id), point=Point(*[float(v) for v in point]))
 
 
-def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None) -> np.ndarray:
-    """The point (3,) in m, checked for frame and finiteness."""
+def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None,
+                   max_range_m: float = MAX_POINT_RANGE_M) -> np.ndarray:
+    """The point (3,) in m, checked for frame, finiteness and range (at most ``max_range_m``
+    from the frame's origin)."""
     if expect_frame is not None and msg.header.frame_id != expect_frame:
         raise MessageError(f"point in frame {msg.header.frame_id!r}, expected {expect_frame!r}")
     values = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
     if not np.all(np.isfinite(values)):
         raise MessageError(f"point has a non-finite value {values.tolist()}")
+    if float(np.linalg.norm(values)) > max_range_m:
+        raise MessageError(f"point {values.round(3).tolist()} is {np.linalg.norm(values):.1f} m from "
+                           f"{msg.header.frame_id!r}'s origin, beyond {max_range_m:g} m")
     return values
 
 

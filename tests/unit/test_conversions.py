@@ -121,3 +121,32 @@ def test_joint_positions_are_reordered_and_checked():
                 JointState(name=["a", "b"], position=[1.0, float("nan")])):
         with pytest.raises(conv.MessageError):
             conv.joint_positions_from_msg(bad, ["a", "b"])
+
+
+def test_points_beyond_any_sensor_range_are_refused():
+    far = conv.point_stamped_msg([0.0, 0.0, conv.MAX_POINT_RANGE_M + 1.0], 1.0, "world")
+    with pytest.raises(conv.MessageError, match="beyond"):
+        conv.point_from_msg(far, expect_frame="world")
+    near = conv.point_stamped_msg([0.3, -0.2, 0.5], 1.0, "world")
+    assert conv.point_from_msg(near, expect_frame="world").tolist() == [0.3, -0.2, 0.5]
+
+
+def test_joint_states_beyond_the_limits_are_refused_only_when_limits_are_given():
+    names = ["a", "b"]
+    msg = conv.joint_state_msg(1.0, names, [0.1, 7.0], [0.0, 0.0])
+    assert conv.joint_positions_from_msg(msg, names).tolist() == [0.1, 7.0]
+    with pytest.raises(conv.MessageError, match=r"\['b'\] beyond the joint limits"):
+        conv.joint_positions_from_msg(msg, names, [-6.28, -6.28], [6.28, 6.28])
+    inside = conv.joint_state_msg(1.0, names, [0.1, 6.30], [0.0, 0.0])  # within the margin
+    assert conv.joint_positions_from_msg(inside, names, [-6.28, -6.28], [6.28, 6.28])[1] == pytest.approx(6.30)
+
+
+def test_frame_and_disparity_checks():
+    msg = conv.disparity_msg(np.zeros((4, 5), np.float32), 500.0, 0.06, 1.0, 64.0, 0.1, 1.0, "stereo_optical_frame")
+    conv.check_frame(msg.header, "stereo_optical_frame", "disparity")
+    conv.check_disparity(msg)
+    with pytest.raises(conv.MessageError, match="in frame 'tool0', expected 'stereo_optical_frame'"):
+        conv.check_frame(conv.header(1.0, "tool0"), "stereo_optical_frame", "disparity")
+    msg.f = float("nan")
+    with pytest.raises(conv.MessageError, match="f=nan"):
+        conv.check_disparity(msg)

@@ -1,8 +1,9 @@
-"""Small pieces the nodes share: the scenario's target profiles, tf look-ups with a timeout and
-a node status for diagnostics."""
+"""Small pieces the nodes share: the scenario's target profiles, tf look-ups with a timeout, a
+node status for diagnostics and the refusal of malformed input."""
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Optional
@@ -99,3 +100,36 @@ class NodeStatus:
         if lat:
             stat.add("latency_median_ms", "%.1f" % (1000.0 * float(np.median(lat))))
         return stat
+
+
+REFUSAL_LOG_PERIOD_S = 5.0  # wall s between two log lines about the same topic
+
+
+class InputRefusals:
+    """The refusal of malformed messages by a node. The first refusal on each topic is logged at
+    once, then at most one line per topic every ``period_s`` (wall) with the number refused
+    meanwhile, so that a flood of bad input is neither silent nor a log storm. Each refusal is
+    counted in ``status`` under ``counter`` (default ``refused_input``)."""
+
+    def __init__(self, node: str, status: Optional[NodeStatus] = None,
+                 period_s: float = REFUSAL_LOG_PERIOD_S) -> None:
+        self.node = node
+        self.status = status
+        self.period_s = period_s
+        self._logged: dict[str, tuple[float, int]] = {}  # topic -> (wall s of its last line, refused since)
+        self._lock = threading.Lock()
+
+    def refuse(self, topic: str, error: object, counter: str = "refused_input") -> None:
+        """Log and count the refusal of a message on ``topic`` because of ``error``."""
+        if self.status is not None:
+            self.status.count(counter)
+            self.status.set_problem(f"{topic}: {error}")
+        now = time.monotonic()
+        with self._lock:
+            last, since = self._logged.get(topic, (-np.inf, 0))
+            if now - last < self.period_s:
+                self._logged[topic] = (last, since + 1)
+                return
+            self._logged[topic] = (now, 0)
+        more = f" ({since} more refused on it in the last {now - last:.0f} s)" if since else ""
+        rospy.logwarn(f"{self.node}: refused a message on {topic}: {error}{more}")

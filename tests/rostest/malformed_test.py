@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""rostest (tests/malformed.test): malformed messages (a wrong frame, a wrong size or encoding,
+NaN, a value out of range) on every topic that the package's nodes subscribe to, during an
+experiment. Each is refused with a log line from the subscribing node that names the topic; no
+callback raises (no traceback on /rosout); no node dies or restarts; the servo goes on and the
+experiment's results are all written.
+
+The Bool topics (/master/target_lost, /replanner/enable, /replanner/enabled) are left out: a Bool
+has no malformed value."""
+import csv
+import math
+import threading
+import time
+import unittest
+import xmlrpc.client
+from pathlib import Path
+
+import rosgraph
+import rospy
+import rostest
+from geometry_msgs.msg import PointStamped
+from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray, Header, Int32, String
+from stereo_msgs.msg import DisparityImage
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+          "wrist_3_joint"]
+NAN = math.nan
+KINECTS = ["kinect1", "kinect2", "kinect3", "kinect4"]
+
+
+def header(frame, stamp=None):
+    return Header(stamp=stamp if stamp is not None else rospy.Time.now(), frame_id=frame)
+
+
+def point(frame, xyz):
+    msg = PointStamped(header=header(frame))
+    msg.point.x, msg.point.y, msg.point.z = xyz
+    return msg
+
+
+def image(frame, encoding, width, height, channels_bytes, data_bytes=None):
+    step = width * channels_bytes
+    size = step * height if data_bytes is None else data_bytes
+    return Image(header=header(frame), height=height, width=width, encoding=encoding, is_bigendian=0, step=step,
+                 data=bytes(size))
+
+
+def info(frame, fx, width=512, height=424):
+    return CameraInfo(header=header(frame), width=width, height=height,
+                      K=[fx, 0.0, width / 2.0, 0.0, fx, height / 2.0, 0.0, 0.0, 1.0])
+
+
+def disparity(frame, f, encoding="32FC1", width=640, height=480):
+    msg = DisparityImage(header=header(frame), f=f, T=0.06, min_disparity=1.0, max_disparity=128.0, delta_d=0.1)
+    msg.image = image(frame, encoding, width, height, 4 if encoding == "32FC1" else 2)
+    return msg
+
+
+def joints(names, positions, stamp_s=0.5):
+    # An old stamp, so that robot_state_publisher's tf from it falls outside every tf cache.
+    return JointState(header=header("", rospy.Time.from_sec(stamp_s)), name=list(names), position=list(positions),
+                      velocity=[0.0] * len(positions))
+
+
+def trajectory(names, positions):
+    msg = JointTrajectory(joint_names=list(names))
+    msg.points = [JointTrajectoryPoint(positions=list(positions), time_from_start=rospy.Duration(1.0))]
+    return msg
+
+
+POINT_CASES = [("a wrong frame", lambda: point("base_link", (0.3, 0.0, 0.5))),
+               ("NaN", lambda: point("world", (NAN, 0.0, 0.5))),
+               ("out of range", lambda: point("world", (0.3, 250.0, 0.5)))]
+
+
+def cases():
+    """(topic, message class, [(what, message factory)], the nodes that must refuse it)."""
+    out = []
+    for cam in KINECTS:
+        out.append((f"/{cam}/target", PointStamped, POINT_CASES, ["/etoh_fusion", "/master"]))
+    for topic in ("/etoh/target", "/einh/target"):
+        out.append((topic, PointStamped, POINT_CASES, ["/master"]))
+    out.append(("/einh/target_optical", PointStamped,
+                [("a wrong frame", lambda: point("world", (0.0, 0.0, 0.3))),
+                 ("NaN", lambda: point("stereo_optical_frame", (0.0, NAN, 0.3))),
+                 ("out of range", lambda: point("stereo_optical_frame", (0.0, 0.0, -40.0)))], ["/master"]))
+    out.append(("/master/target", PointStamped, POINT_CASES, ["/replanner", "/experiment_runner"]))
+    out.append(("/sim/goal_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
+    out.append(("/sim/demonstrator/arrived", PointStamped, POINT_CASES, ["/experiment_runner"]))
+    k1 = "kinect1_rgb_optical_frame"
+    out.append(("/kinect1/sd/image_color_rect", Image,
+                [("a wrong frame", lambda: image("kinect2_rgb_optical_frame", "bgr8", 512, 424, 3)),
+                 ("a wrong encoding", lambda: image(k1, "mono8", 512, 424, 1)),
+                 ("a wrong size", lambda: image(k1, "bgr8", 64, 48, 3)),
+                 ("truncated data", lambda: image(k1, "bgr8", 512, 424, 3, data_bytes=100))],
+                ["/kinect1_tracker"]))
+    out.append(("/kinect1/sd/image_depth_rect", Image,
+                [("a wrong frame", lambda: image("world", "16UC1", 512, 424, 2)),
+                 ("a wrong encoding", lambda: image(k1, "32FC1", 512, 424, 4)),
+                 ("a wrong size", lambda: image(k1, "16UC1", 100, 10, 2))], ["/kinect1_tracker"]))
+    out.append(("/kinect1/sd/camera_info", CameraInfo,
+                [("a wrong frame", lambda: info("kinect3_rgb_optical_frame", 365.0)),
+                 ("NaN", lambda: info(k1, NAN)), ("out of range", lambda: info(k1, -365.0)),
+                 ("a wrong size", lambda: info(k1, 365.0, width=0))], ["/kinect1_tracker"]))
+    st = "stereo_optical_frame"
+    out.append(("/stereo/left/image_rect_color", Image,
+                [("a wrong frame", lambda: image("tool0", "bgr8", 640, 480, 3)),
+                 ("a wrong size", lambda: image(st, "bgr8", 320, 240, 3)),
+                 ("truncated data", lambda: image(st, "bgr8", 640, 480, 3, data_bytes=7))], ["/stereo_tracker"]))
+    out.append(("/stereo/disparity", DisparityImage,
+                [("a wrong frame", lambda: disparity("tool0", 500.0)), ("NaN", lambda: disparity(st, NAN)),
+                 ("a wrong encoding", lambda: disparity(st, 500.0, "16UC1")),
+                 ("a wrong size", lambda: disparity(st, 500.0, width=32, height=24))], ["/stereo_tracker"]))
+    out.append(("/stereo/left/camera_info", CameraInfo,
+                [("a wrong frame", lambda: info("tool0", 500.0, 640, 480)), ("NaN", lambda: info(st, NAN, 640, 480)),
+                 ("out of range", lambda: info(st, 0.0, 640, 480))], ["/stereo_tracker", "/master"]))
+    out.append(("/master/etoh_cameras", String,
+                [("an unknown camera", lambda: String(data="kinect1,kinect9")), ("empty", lambda: String(data=""))],
+                ["/etoh_fusion"]))
+    out.append(("/master/mode", String, [("an unknown mode", lambda: String(data="EyeToNowhere"))],
+                ["/replanner", "/experiment_runner"]))
+    out.append(("/sim/trial/outcome", String,
+                [("not JSON", lambda: String(data="{trial: one")),
+                 ("a wrong field", lambda: String(data='{"trial": "x", "ok": true, "why": ""}'))],
+                ["/experiment_runner"]))
+    out.append(("/sim/trial/ready", Int32, [("out of range", lambda: Int32(data=-3))], ["/experiment_runner"]))
+    for topic in ("/sim/trial/begin", "/sim/trial/end"):
+        out.append((topic, Int32, [("out of range", lambda: Int32(data=-1))], ["/pybullet_bridge"]))
+    out.append(("/scaled_pos_joint_traj_controller/command", JointTrajectory,
+                [("NaN", lambda: trajectory(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
+                 ("a wrong size", lambda: trajectory(JOINTS[:5], [0.0, -1.5, 1.5, -1.5, 1.57])),
+                 ("an unknown joint", lambda: trajectory(JOINTS[:5] + ["wrist_4_joint"], [0.0] * 6))],
+                ["/pybullet_bridge", "/experiment_runner", "/safety"]))
+    out.append(("/joint_group_vel_controller/command", Float64MultiArray,
+                [("a wrong size", lambda: Float64MultiArray(data=[0.01] * 3)),
+                 ("NaN", lambda: Float64MultiArray(data=[0.0, 0.0, NAN, 0.0, 0.0, 0.0])),
+                 ("out of range", lambda: Float64MultiArray(data=[9.0] * 6))], ["/pybullet_bridge", "/safety"]))
+    out.append(("/joint_states", JointState,
+                [("NaN", lambda: joints(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
+                 ("a wrong size", lambda: joints(JOINTS, [0.0] * 5)),
+                 ("a missing joint", lambda: joints(JOINTS[:5], [0.0] * 5)),
+                 ("out of range", lambda: joints(JOINTS, [0.0, -1.5, 40.0, -1.5, 1.57, 0.0]))],
+                ["/replanner", "/safety"]))
+    return out
+
+
+class MalformedInputTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("malformed_test")
+        cls.wall_timeout = float(rospy.get_param("~wall_timeout", 120.0))
+        cls.results_dir = Path(rospy.get_param("~results_dir"))
+        cls.trials = int(rospy.get_param("~trials"))
+        cls.lock = threading.Lock()
+        cls.logs = []  # (node, level, text)
+        cls.targets = []  # wall s of each /master/target
+        rospy.Subscriber("/rosout", Log, cls._on_log, queue_size=2000)
+        rospy.Subscriber("/master/target", PointStamped, cls._on_target, queue_size=20)
+        cls.master = rosgraph.Master("/malformed_test")
+
+    @classmethod
+    def _on_log(cls, msg):
+        with cls.lock:
+            cls.logs.append((msg.name, msg.level, msg.msg))
+
+    @classmethod
+    def _on_target(cls, _msg):
+        with cls.lock:
+            cls.targets.append(time.monotonic())
+
+    def _wait(self, predicate, what, timeout_s=None):
+        deadline = time.monotonic() + (timeout_s or self.wall_timeout)
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            if predicate():
+                return
+            time.sleep(0.1)
+        self.fail(f"timed out waiting for {what() if callable(what) else what}")
+
+    def _subscribers(self):
+        _pubs, subs, _srvs = self.master.getSystemState()
+        return {topic: set(nodes) for topic, nodes in subs}
+
+    def _pids(self, nodes):
+        pids = {}
+        for node in nodes:
+            uri = self.master.lookupNode(node)
+            _code, _text, pid = xmlrpc.client.ServerProxy(uri).getPid("/malformed_test")
+            pids[node] = pid
+        return pids
+
+    def _refused(self, node, topic):
+        with self.lock:
+            return any(name == node and level >= Log.WARN and "refused" in text and topic in text
+                       for name, level, text in self.logs)
+
+    def test_malformed_input_is_refused_on_every_subscribed_topic(self):
+        all_cases = cases()
+        # Fuzz while the experiment runs: wait until every subscriber is up.
+        need = {topic: set(nodes) for topic, _cls, _msgs, nodes in all_cases}
+        self._wait(lambda: all(nodes <= self._subscribers().get(topic, set()) for topic, nodes in need.items()),
+                   lambda: "the subscribers: missing " + str({t: sorted(n - self._subscribers().get(t, set()))
+                                                               for t, n in need.items()
+                                                               if not n <= self._subscribers().get(t, set())}))
+        nodes = sorted(set().union(*need.values()) | {"/kinect2_tracker", "/kinect3_tracker", "/kinect4_tracker"})
+        pids_before = self._pids(nodes)
+        publishers = {topic: rospy.Publisher(topic, cls, queue_size=50) for topic, cls, _msgs, _n in all_cases}
+        self._wait(lambda: all(publishers[t].get_num_connections() >= len(n) for t, n in need.items()),
+                   "the test's publishers to connect", timeout_s=30.0)
+        sent = 0
+        for topic, _cls, msgs, _nodes in all_cases:
+            for _repeat in range(2):
+                for _what, make in msgs:
+                    publishers[topic].publish(make())
+                    sent += 1
+                    time.sleep(0.02)
+        rospy.loginfo("malformed_test: sent %d malformed messages on %d topics", sent, len(all_cases))
+        missing = lambda: sorted((n, t) for t, n_all in need.items() for n in n_all if not self._refused(n, t))
+        self._wait(lambda: not missing(), lambda: f"a refusal line from each subscriber; none yet from {missing()}",
+                   timeout_s=60.0)
+        with self.lock:
+            tracebacks = [(n, t[:300]) for n, _l, t in self.logs if "Traceback" in t or "bad callback" in t]
+            refusal_lines = sum("refused" in t for _n, _l, t in self.logs)
+        self.assertEqual(tracebacks, [], "a callback raised on malformed input")
+        self.assertLessEqual(refusal_lines, 2 * sent, "more refusal lines than malformed messages: a log loop")
+        # No node died or restarted (respawn would give a new pid), and the servo goes on.
+        self.assertEqual(self._pids(nodes), pids_before, "a node restarted during the malformed input")
+        since = time.monotonic()
+        self._wait(lambda: sum(t > since for t in self.targets) >= 5, "/master/target after the malformed input",
+                   timeout_s=60.0)
+        # Nothing lost: the runner writes every trial's row.
+        trials_csv = self.results_dir / "trials.csv"
+
+        def rows():
+            if not trials_csv.exists():
+                return 0
+            with trials_csv.open() as stream:
+                return len(list(csv.DictReader(stream)))
+        self._wait(lambda: rows() == self.trials, lambda: f"{self.trials} rows in {trials_csv} (have {rows()})")
+        rospy.loginfo("malformed_test: %d refusal lines for %d malformed messages; every node kept its pid",
+                      refusal_lines, sent)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hybrid_vs", "malformed_test", MalformedInputTest)
