@@ -9,8 +9,10 @@ import pytest
 from hybrid_vs.config import ConfigError
 from hybrid_vs.experiments import cli
 from hybrid_vs.experiments.faults import FAULTS, make_fault
+from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.sim.rendering import Frame
+from hybrid_vs.sim.simulation import Simulation
 
 
 MIN_SUCCESS = {"depth_holes": 0.5}  # holes over a third of an image can hide the ball from every camera
@@ -117,3 +119,51 @@ def test_servoing_stops_and_goes_on_under_the_fault(tmp_path, fault):
         assert float(rows[0].split(",")[2]) > 4.0, "it converged while the ball was gone"
     else:
         assert success[2] is False and success[3] is True, rows
+
+
+def _perceive_ball(ball_world, pan_rad, seconds=1.5):
+    """The ball held still at ``ball_world`` (m) with the arm at its home pose turned by
+    ``pan_rad`` about the shoulder: detections per Kinect, and the fused estimates' errors (mm)
+    and camera sets."""
+    sim = Simulation("ball", 0.25, seed=3, waypoints=[list(ball_world)], render_workers=0)
+    try:
+        q = sim.controller.q.copy()
+        q[0] += pan_rad
+        sim.controller.q = q
+        sim.world.set_arm(q)
+        pipe = PerceptionPipeline(sim)
+        detections, fused = {}, []
+        while sim.time < seconds:
+            for est in pipe.feed(sim.step()):
+                detections[est.source] = detections.get(est.source, 0) + 1
+                if est.source == "etoh":
+                    truth = sim.world.prop_pose(sim.target)[:3, 3]
+                    fused.append((1000.0 * float(np.linalg.norm(est.position_world - truth)), tuple(est.cameras)))
+        return detections, fused
+    finally:
+        sim.close()
+
+
+def test_the_arm_hides_the_ball_from_two_kinects_and_fusion_uses_the_other_two(capsys):
+    """The ball held 12 cm behind the wrist as kinect1 sees it: the arm's wrist and tool hide it
+    from kinect1 and kinect2, and fusion goes on with kinect3 and kinect4. Swinging the arm
+    aside (the same ball) gives kinect1 its view back, so the arm was what hid it."""
+    probe = Simulation("ball", 0.25, seed=3, enable_cameras=False)
+    try:
+        wrist = probe.world.link_pose("tool0")[:3, 3]
+        camera = probe.world.kinect_pose("kinect1")[:3, 3]
+    finally:
+        probe.close()
+    ball = wrist + 0.12 * (wrist - camera) / np.linalg.norm(wrist - camera)
+    hidden, fused = _perceive_ball(ball, 0.0)
+    clear, fused_clear = _perceive_ball(ball, 0.8)
+    errors = [e for e, _cams in fused]
+    with capsys.disabled():
+        print(f"\narm occlusion: detections {hidden} (arm aside: {clear}); fused error median "
+              f"{np.median(errors):.1f} mm from {sorted(set(c for _e, c in fused))} "
+              f"(arm aside: {np.median([e for e, _c in fused_clear]):.1f} mm)")
+    assert hidden.get("kinect1", 0) == 0 and hidden.get("kinect2", 0) == 0, hidden
+    assert clear.get("kinect1", 0) >= 4, clear
+    assert len(fused) >= 10, "fusion stopped while the arm hid the ball from two Kinects"
+    assert all(set(cams) <= {"kinect3", "kinect4"} for _e, cams in fused), fused
+    assert np.median(errors) < 30.0, errors
