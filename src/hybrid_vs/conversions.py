@@ -31,6 +31,9 @@ ENCODINGS = {  # encoding -> (numpy dtype, channels)
 # No sensor in the cell sees farther than this (Kinect v2: 4.5 m); a point farther from the
 # frame's origin is a corrupt value, not a measurement.
 MAX_POINT_RANGE_M = 10.0
+# A stamp this far (s) ahead of the receiver's clock is corrupt: measurements are stamped when
+# they were taken. The margin covers clock skew between hosts and a lagging /clock.
+MAX_STAMP_AHEAD_S = 2.0
 
 
 class MessageError(ValueError):
@@ -91,11 +94,13 @@ def camera_info_msg(width: int, height: int, k: np.ndarray, stamp_s: float, fram
 
 
 def intrinsics_from_camera_info(info: CameraInfo) -> tuple[int, int, float, float, float, float]:
-    """(width, height, fx, fy, cx, cy) of a camera_info, checked."""
+    """(width, height, fx, fy, cx, cy) of a camera_info, checked: a size, positive focal
+    lengths and the principal point inside the image."""
     fx, fy, cx, cy = info.K[0], info.K[4], info.K[2], info.K[5]
     if info.width == 0 or info.height == 0 or not all(math.isfinite(v) for v in (fx, fy, cx, cy)) \
-            or fx <= 0.0 or fy <= 0.0:
-        raise MessageError(f"camera_info of {info.header.frame_id!r} has no valid intrinsics (K={list(info.K)})")
+            or fx <= 0.0 or fy <= 0.0 or not (0.0 <= cx < info.width and 0.0 <= cy < info.height):
+        raise MessageError(f"camera_info of {info.header.frame_id!r} ({info.width}x{info.height}) has no valid "
+                           f"intrinsics (K={list(info.K)})")
     return info.width, info.height, fx, fy, cx, cy
 
 
@@ -105,11 +110,18 @@ def check_frame(msg_header: Header, expect_frame: str, what: str) -> None:
         raise MessageError(f"{what} in frame {msg_header.frame_id!r}, expected {expect_frame!r}")
 
 
+def check_stamp(msg_header: Header, now_s: float, what: str, max_ahead_s: float = MAX_STAMP_AHEAD_S) -> None:
+    """MessageError if a message is stamped more than ``max_ahead_s`` after ``now_s`` (s)."""
+    ahead = msg_header.stamp.to_sec() - now_s
+    if ahead > max_ahead_s:
+        raise MessageError(f"{what} stamped {ahead:.1f} s in the future (at most {max_ahead_s:g} s)")
+
+
 def check_disparity(msg: DisparityImage) -> None:
     """MessageError unless a DisparityImage's f, T and disparity range make sense."""
     values = (msg.f, msg.T, msg.min_disparity, msg.max_disparity)
     if not (all(math.isfinite(v) for v in values) and msg.f > 0.0 and msg.T > 0.0
-            and msg.max_disparity > msg.min_disparity):
+            and 0.0 < msg.min_disparity < msg.max_disparity):
         raise MessageError(f"disparity image has f={msg.f}, T={msg.T}, "
                            f"range [{msg.min_disparity}, {msg.max_disparity}]")
 
@@ -176,12 +188,21 @@ def joint_trajectory_msg(traj: Trajectory, joint_names: Sequence[str], stamp_s: 
 
 def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str],
                              lower_rad: Optional[Sequence[float]] = None, upper_rad: Optional[Sequence[float]] = None,
-                             margin_rad: float = 0.05) -> np.ndarray:
+                             margin_rad: float = 0.05, now_s: Optional[float] = None) -> np.ndarray:
     """The positions (rad) of ``joint_names`` from a JointState, in that order (MessageError if
-    one is missing, the sizes differ, a value is not finite or, given the limits, more than
-    ``margin_rad`` beyond them: no arm reports a position it cannot reach)."""
+    one is missing or named twice, the sizes differ, a position or velocity is not finite or,
+    given the limits, a position is more than ``margin_rad`` beyond them: no arm reports a
+    position it cannot reach) or, given the receiver's clock ``now_s`` (s), it is stamped in the
+    future."""
+    if now_s is not None:
+        check_stamp(msg.header, now_s, "joint state")
     if len(msg.position) != len(msg.name):
         raise MessageError(f"joint state has {len(msg.name)} names and {len(msg.position)} positions")
+    if len(set(msg.name)) != len(msg.name):
+        raise MessageError(f"joint state names a joint twice ({list(msg.name)})")
+    if msg.velocity and (len(msg.velocity) != len(msg.name) or not all(math.isfinite(v) for v in msg.velocity)):
+        raise MessageError(f"joint state has {len(msg.velocity)} velocities for {len(msg.name)} names, or a "
+                           f"non-finite one")
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in joint_names if n not in index]
     if missing:
@@ -229,11 +250,13 @@ def point_stamped_msg(point: Sequence[float], stamp_s: float, frame_id: str) -> 
 
 
 def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None,
-                   max_range_m: float = MAX_POINT_RANGE_M) -> np.ndarray:
-    """The point (3,) in m, checked for frame, finiteness and range (at most ``max_range_m``
-    from the frame's origin)."""
+                   max_range_m: float = MAX_POINT_RANGE_M, now_s: Optional[float] = None) -> np.ndarray:
+    """The point (3,) in m, checked for frame, finiteness, range (at most ``max_range_m`` from
+    the frame's origin) and, given the receiver's clock ``now_s`` (s), its stamp."""
     if expect_frame is not None and msg.header.frame_id != expect_frame:
         raise MessageError(f"point in frame {msg.header.frame_id!r}, expected {expect_frame!r}")
+    if now_s is not None:
+        check_stamp(msg.header, now_s, "point")
     values = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
     if not np.all(np.isfinite(values)):
         raise MessageError(f"point has a non-finite value {values.tolist()}")

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """rostest (tests/malformed.test): malformed messages (a wrong frame, a wrong size or encoding,
-NaN, a value out of range) on every topic that the package's nodes subscribe to, during an
-experiment. Each is refused with a log line from the subscribing node that names the topic; no
-callback raises (no traceback on /rosout); no node dies or restarts; the servo goes on and the
-experiment's results are all written.
+NaN, a value out of range, a stamp in the future) on every topic that the package's nodes
+subscribe to, during an experiment. Every one is refused and counted on /diagnostics by each
+subscriber, which logs a line that names the topic; no callback raises (no traceback on
+/rosout); no node dies or restarts; the servo goes on, and every trial is written and touches
+the ball.
 
 The Bool topics (/master/target_lost, /replanner/enable, /replanner/enabled) are left out: a Bool
 has no malformed value."""
@@ -18,6 +19,7 @@ from pathlib import Path
 import rosgraph
 import rospy
 import rostest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -31,36 +33,42 @@ NAN = math.nan
 KINECTS = ["kinect1", "kinect2", "kinect3", "kinect4"]
 
 
+FUTURE_S = 100.0  # the stamp of the "in the future" cases, s ahead of now
+
+
 def header(frame, stamp=None):
     return Header(stamp=stamp if stamp is not None else rospy.Time.now(), frame_id=frame)
 
 
-def point(frame, xyz):
-    msg = PointStamped(header=header(frame))
+def point(frame, xyz, ahead_s=0.0):
+    msg = PointStamped(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)))
     msg.point.x, msg.point.y, msg.point.z = xyz
     return msg
 
 
-def image(frame, encoding, width, height, channels_bytes, data_bytes=None):
+def image(frame, encoding, width, height, channels_bytes, data_bytes=None, ahead_s=0.0):
     step = width * channels_bytes
     size = step * height if data_bytes is None else data_bytes
-    return Image(header=header(frame), height=height, width=width, encoding=encoding, is_bigendian=0, step=step,
+    return Image(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)), height=height, width=width, encoding=encoding, is_bigendian=0, step=step,
                  data=bytes(size))
 
 
-def info(frame, fx, width=512, height=424):
+def info(frame, fx, width=512, height=424, cx=None):
+    cx = width / 2.0 if cx is None else cx
     return CameraInfo(header=header(frame), width=width, height=height,
-                      K=[fx, 0.0, width / 2.0, 0.0, fx, height / 2.0, 0.0, 0.0, 1.0])
+                      K=[fx, 0.0, cx, 0.0, fx, height / 2.0, 0.0, 0.0, 1.0])
 
 
-def disparity(frame, f, encoding="32FC1", width=640, height=480):
+def disparity(frame, f, encoding="32FC1", width=720, height=480):
     msg = DisparityImage(header=header(frame), f=f, T=0.06, min_disparity=1.0, max_disparity=128.0, delta_d=0.1)
     msg.image = image(frame, encoding, width, height, 4 if encoding == "32FC1" else 2)
     return msg
 
 
 def joints(names, positions, stamp_s=0.5):
-    # An old stamp, so that robot_state_publisher's tf from it falls outside every tf cache.
+    # An old stamp, so that robot_state_publisher's tf from it falls outside every tf cache. (No
+    # case here is stamped in the future: robot_state_publisher, not ours, would put the arm's tf
+    # there; tests/unit/test_conversions.py covers the nodes' check.)
     return JointState(header=header("", rospy.Time.from_sec(stamp_s)), name=list(names), position=list(positions),
                       velocity=[0.0] * len(positions))
 
@@ -73,7 +81,8 @@ def trajectory(names, positions):
 
 POINT_CASES = [("a wrong frame", lambda: point("base_link", (0.3, 0.0, 0.5))),
                ("NaN", lambda: point("world", (NAN, 0.0, 0.5))),
-               ("out of range", lambda: point("world", (0.3, 250.0, 0.5)))]
+               ("out of range", lambda: point("world", (0.3, 250.0, 0.5))),
+               ("a stamp in the future", lambda: point("world", (0.3, 0.0, 0.5), FUTURE_S))]
 
 
 def cases():
@@ -95,7 +104,8 @@ def cases():
                 [("a wrong frame", lambda: image("kinect2_rgb_optical_frame", "bgr8", 512, 424, 3)),
                  ("a wrong encoding", lambda: image(k1, "mono8", 512, 424, 1)),
                  ("a wrong size", lambda: image(k1, "bgr8", 64, 48, 3)),
-                 ("truncated data", lambda: image(k1, "bgr8", 512, 424, 3, data_bytes=100))],
+                 ("truncated data", lambda: image(k1, "bgr8", 512, 424, 3, data_bytes=100)),
+                 ("a stamp in the future", lambda: image(k1, "bgr8", 512, 424, 3, ahead_s=FUTURE_S))],
                 ["/kinect1_tracker"]))
     out.append(("/kinect1/sd/image_depth_rect", Image,
                 [("a wrong frame", lambda: image("world", "16UC1", 512, 424, 2)),
@@ -104,19 +114,22 @@ def cases():
     out.append(("/kinect1/sd/camera_info", CameraInfo,
                 [("a wrong frame", lambda: info("kinect3_rgb_optical_frame", 365.0)),
                  ("NaN", lambda: info(k1, NAN)), ("out of range", lambda: info(k1, -365.0)),
-                 ("a wrong size", lambda: info(k1, 365.0, width=0))], ["/kinect1_tracker"]))
+                 ("a wrong size", lambda: info(k1, 365.0, width=0)),
+                 ("the principal point outside", lambda: info(k1, 365.0, cx=900.0)),
+                 ("another size than the sensor's", lambda: info(k1, 365.0, width=640, height=480))],
+                ["/kinect1_tracker"]))
     st = "stereo_optical_frame"
     out.append(("/stereo/left/image_rect_color", Image,
-                [("a wrong frame", lambda: image("tool0", "bgr8", 640, 480, 3)),
+                [("a wrong frame", lambda: image("tool0", "bgr8", 720, 480, 3)),
                  ("a wrong size", lambda: image(st, "bgr8", 320, 240, 3)),
-                 ("truncated data", lambda: image(st, "bgr8", 640, 480, 3, data_bytes=7))], ["/stereo_tracker"]))
+                 ("truncated data", lambda: image(st, "bgr8", 720, 480, 3, data_bytes=7))], ["/stereo_tracker"]))
     out.append(("/stereo/disparity", DisparityImage,
                 [("a wrong frame", lambda: disparity("tool0", 500.0)), ("NaN", lambda: disparity(st, NAN)),
                  ("a wrong encoding", lambda: disparity(st, 500.0, "16UC1")),
                  ("a wrong size", lambda: disparity(st, 500.0, width=32, height=24))], ["/stereo_tracker"]))
     out.append(("/stereo/left/camera_info", CameraInfo,
-                [("a wrong frame", lambda: info("tool0", 500.0, 640, 480)), ("NaN", lambda: info(st, NAN, 640, 480)),
-                 ("out of range", lambda: info(st, 0.0, 640, 480))], ["/stereo_tracker", "/master"]))
+                [("a wrong frame", lambda: info("tool0", 500.0, 720, 480)), ("NaN", lambda: info(st, NAN, 720, 480)),
+                 ("out of range", lambda: info(st, 0.0, 720, 480))], ["/stereo_tracker", "/master"]))
     out.append(("/master/etoh_cameras", String,
                 [("an unknown camera", lambda: String(data="kinect1,kinect9")), ("empty", lambda: String(data=""))],
                 ["/etoh_fusion"]))
@@ -142,6 +155,7 @@ def cases():
                 [("NaN", lambda: joints(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
                  ("a wrong size", lambda: joints(JOINTS, [0.0] * 5)),
                  ("a missing joint", lambda: joints(JOINTS[:5], [0.0] * 5)),
+                 ("a joint named twice", lambda: joints(JOINTS + JOINTS[:1], [0.0, -1.5, 1.5, -1.5, 1.57, 0.0, 0.0])),
                  ("out of range", lambda: joints(JOINTS, [0.0, -1.5, 40.0, -1.5, 1.57, 0.0]))],
                 ["/replanner", "/safety"]))
     return out
@@ -157,7 +171,9 @@ class MalformedInputTest(unittest.TestCase):
         cls.lock = threading.Lock()
         cls.logs = []  # (node, level, text)
         cls.targets = []  # wall s of each /master/target
+        cls.refused = {}  # diagnostic status name -> the sum of its refused_* values
         rospy.Subscriber("/rosout", Log, cls._on_log, queue_size=2000)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls._on_diagnostics, queue_size=50)
         rospy.Subscriber("/master/target", PointStamped, cls._on_target, queue_size=20)
         cls.master = rosgraph.Master("/malformed_test")
 
@@ -165,6 +181,17 @@ class MalformedInputTest(unittest.TestCase):
     def _on_log(cls, msg):
         with cls.lock:
             cls.logs.append((msg.name, msg.level, msg.msg))
+
+    @classmethod
+    def _on_diagnostics(cls, msg):
+        with cls.lock:
+            for status in msg.status:
+                cls.refused[status.name] = sum(int(kv.value) for kv in status.values if kv.key.startswith("refused_"))
+
+    def refused_by(self, node):
+        """The refusals a node reports on /diagnostics (its statuses are named "node: task")."""
+        with self.lock:
+            return sum(n for name, n in self.refused.items() if name.startswith(node[1:] + ":"))
 
     @classmethod
     def _on_target(cls, _msg):
@@ -197,7 +224,9 @@ class MalformedInputTest(unittest.TestCase):
                        for name, level, text in self.logs)
 
     def test_malformed_input_is_refused_on_every_subscribed_topic(self):
-        all_cases = cases()
+        # The runner's topics first: it ends with the experiment, and its count must reach
+        # /diagnostics (once a second) before it does.
+        all_cases = sorted(cases(), key=lambda case: "/experiment_runner" not in case[3])
         # Fuzz while the experiment runs: wait until every subscriber is up.
         need = {topic: set(nodes) for topic, _cls, _msgs, nodes in all_cases}
         self._wait(lambda: all(nodes <= self._subscribers().get(topic, set()) for topic, nodes in need.items()),
@@ -206,20 +235,33 @@ class MalformedInputTest(unittest.TestCase):
                                                                if not n <= self._subscribers().get(t, set())}))
         nodes = sorted(set().union(*need.values()) | {"/kinect2_tracker", "/kinect3_tracker", "/kinect4_tracker"})
         pids_before = self._pids(nodes)
+        subscribers = sorted(set().union(*need.values()))
+        self._wait(lambda: all(any(name.startswith(n[1:] + ":") for name in self.refused) for n in subscribers),
+                   "every subscriber's diagnostics", timeout_s=30.0)
+        refused_before = {n: self.refused_by(n) for n in subscribers}
+        expected = {n: 0 for n in subscribers}
         publishers = {topic: rospy.Publisher(topic, cls, queue_size=50) for topic, cls, _msgs, _n in all_cases}
         self._wait(lambda: all(publishers[t].get_num_connections() >= len(n) for t, n in need.items()),
                    "the test's publishers to connect", timeout_s=30.0)
         sent = 0
-        for topic, _cls, msgs, _nodes in all_cases:
+        for topic, cls, msgs, topic_nodes in all_cases:
             for _repeat in range(2):
                 for _what, make in msgs:
                     publishers[topic].publish(make())
                     sent += 1
-                    time.sleep(0.02)
+                    for n in topic_nodes:
+                        expected[n] += 1
+                    # Well apart: the subscribers keep short queues (images: 2 of about 1 MB).
+                    time.sleep(0.3 if cls in (Image, DisparityImage) else 0.1)
         rospy.loginfo("malformed_test: sent %d malformed messages on %d topics", sent, len(all_cases))
         missing = lambda: sorted((n, t) for t, n_all in need.items() for n in n_all if not self._refused(n, t))
         self._wait(lambda: not missing(), lambda: f"a refusal line from each subscriber; none yet from {missing()}",
                    timeout_s=60.0)
+        # Every malformed message was refused, not just the first on each topic: the counts.
+        short = lambda: {n: (self.refused_by(n) - refused_before[n], expected[n]) for n in subscribers
+                         if self.refused_by(n) - refused_before[n] < expected[n]}
+        self._wait(lambda: not short(), lambda: f"the refusals on /diagnostics (counted, sent): {short()}",
+                   timeout_s=30.0)
         with self.lock:
             tracebacks = [(n, t[:300]) for n, _l, t in self.logs if "Traceback" in t or "bad callback" in t]
             refusal_lines = sum("refused" in t for _n, _l, t in self.logs)
@@ -235,12 +277,14 @@ class MalformedInputTest(unittest.TestCase):
 
         def rows():
             if not trials_csv.exists():
-                return 0
+                return []
             with trials_csv.open() as stream:
-                return len(list(csv.DictReader(stream)))
-        self._wait(lambda: rows() == self.trials, lambda: f"{self.trials} rows in {trials_csv} (have {rows()})")
-        rospy.loginfo("malformed_test: %d refusal lines for %d malformed messages; every node kept its pid",
-                      refusal_lines, sent)
+                return list(csv.DictReader(stream))
+        self._wait(lambda: len(rows()) == self.trials, lambda: f"{self.trials} rows in {trials_csv} (have {rows()})")
+        self.assertEqual([r["success"] for r in rows()], ["1"] * self.trials, rows())
+        rospy.loginfo("malformed_test: %d malformed messages, refused as counted on /diagnostics %s; %d refusal "
+                      "lines; every node kept its pid", sent,
+                      {n: self.refused_by(n) - refused_before[n] for n in subscribers}, refusal_lines)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ in results_dir, and `resume:=true` with the same seed runs only the rest. The te
 launches itself, on rostest's master."""
 import csv
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -37,31 +38,42 @@ class RosResumeTest(unittest.TestCase):
         args = ["roslaunch", "hybrid_vs", "experiment.launch", "scenario:=ball", f"trials:={self.trials}", "seed:=7",
                 f"results_dir:={self.out}", f"waypoints:={WAYPOINTS}", f"wall_timeout:={self.wall_timeout:.0f}",
                 *extra]
-        log = (self.out.parent / f"{self.out.name}_{log_name}.log").open("w")
-        return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True), log
+        with (self.out.parent / f"{self.out.name}_{log_name}.log").open("w") as log:
+            proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.addCleanup(self.stop, proc)
+        return proc
+
+    @staticmethod
+    def stop(proc):
+        """End a launch that is still up (a failed assertion or a timeout), all of its session."""
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
 
     def test_an_interrupted_experiment_keeps_its_trials_and_resumes(self):
         shutil.rmtree(self.out, ignore_errors=True)
         self.out.mkdir(parents=True)
         trials_csv = self.out / "trials.csv"
-        first, log = self.launch(log_name="first")
+        first = self.launch(log_name="first")
         deadline = time.monotonic() + self.wall_timeout
         while not rows(trials_csv) and first.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
         self.assertIsNone(first.poll(), "the first launch ended before its first trial was written")
         self.assertTrue(rows(trials_csv), f"no trial written within {self.wall_timeout:.0f} s")
-        first.send_signal(signal.SIGINT)  # as Ctrl-C in the terminal
+        os.killpg(first.pid, signal.SIGINT)  # as Ctrl-C in the terminal
         first.wait(timeout=60)
-        log.close()
         kept = rows(trials_csv)
         self.assertGreaterEqual(len(kept), 1)
         self.assertLess(len(kept), self.trials, "the interruption came too late to leave trials to resume")
         run = json.loads((self.out / "run.json").read_text())
         self.assertEqual((run["scenario"], run["seed"]), ("ball", 7))
 
-        second, log = self.launch("resume:=true", log_name="resumed")
-        second.wait(timeout=self.wall_timeout + 60)
-        log.close()
+        second = self.launch("resume:=true", log_name="resumed")
+        self.assertEqual(second.wait(timeout=self.wall_timeout + 60), 0, "the resumed launch failed")
         after = rows(trials_csv)
         self.assertEqual(len(after), self.trials, f"the resumed run wrote {len(after)} of {self.trials} trials")
         self.assertEqual(after[:len(kept)], kept, "the resumed run changed the finished trials")

@@ -150,3 +150,47 @@ def test_frame_and_disparity_checks():
     msg.f = float("nan")
     with pytest.raises(conv.MessageError, match="f=nan"):
         conv.check_disparity(msg)
+
+
+def test_stamps_far_in_the_future_are_refused():
+    ahead = conv.point_stamped_msg([0.3, 0.0, 0.5], 100.0 + conv.MAX_STAMP_AHEAD_S + 1.0, "world")
+    with pytest.raises(conv.MessageError, match="in the future"):
+        conv.point_from_msg(ahead, expect_frame="world", now_s=100.0)
+    conv.point_from_msg(ahead, expect_frame="world")  # no clock given: no stamp check
+    late = conv.joint_state_msg(500.0, ["a"], [0.0], [0.0])
+    with pytest.raises(conv.MessageError, match="joint state stamped"):
+        conv.joint_positions_from_msg(late, ["a"], now_s=10.0)
+
+
+def test_joint_states_naming_a_joint_twice_or_with_bad_velocities_are_refused():
+    twice = conv.joint_state_msg(1.0, ["a", "a"], [0.1, 0.2], [0.0, 0.0])
+    with pytest.raises(conv.MessageError, match="twice"):
+        conv.joint_positions_from_msg(twice, ["a"])
+    nan_velocity = conv.joint_state_msg(1.0, ["a", "b"], [0.1, 0.2], [0.0, math.nan])
+    with pytest.raises(conv.MessageError, match="velocities"):
+        conv.joint_positions_from_msg(nan_velocity, ["a", "b"])
+
+
+def test_camera_info_needs_its_principal_point_inside_the_image_and_disparity_a_positive_minimum():
+    k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
+    assert conv.intrinsics_from_camera_info(conv.camera_info_msg(512, 424, k, 1.0, "cam"))[:2] == (512, 424)
+    with pytest.raises(conv.MessageError, match="no valid intrinsics"):
+        conv.intrinsics_from_camera_info(conv.camera_info_msg(128, 100, k, 1.0, "cam"))  # cx beyond the width
+    msg = conv.disparity_msg(np.zeros((4, 5), np.float32), 500.0, 0.06, 0.0, 64.0, 0.1, 1.0, "stereo_optical_frame")
+    with pytest.raises(conv.MessageError, match="range"):
+        conv.check_disparity(msg)
+
+
+def test_input_refusals_log_the_first_on_each_topic_then_throttle_and_count(monkeypatch):
+    from hybrid_vs.ros import common
+    lines = []
+    monkeypatch.setattr(common.rospy, "logwarn", lines.append)
+    refusals = common.InputRefusals("node", period_s=60.0)
+    for _ in range(3):
+        refusals.refuse("/a", "NaN")
+    refusals.refuse("/b", "wrong frame")
+    assert refusals.total == 4
+    assert lines == ["node: refused a message on /a: NaN", "node: refused a message on /b: wrong frame"]
+    refusals.period_s = 0.0
+    refusals.refuse("/a", "NaN")
+    assert lines[-1].startswith("node: refused a message on /a: NaN (2 more refused on it")

@@ -109,7 +109,8 @@ class InputRefusals:
     """The refusal of malformed messages by a node. The first refusal on each topic is logged at
     once, then at most one line per topic every ``period_s`` (wall) with the number refused
     meanwhile, so that a flood of bad input is neither silent nor a log storm. Each refusal is
-    counted in ``status`` under ``counter`` (default ``refused_input``)."""
+    counted in :attr:`total` and in ``status`` (if given) under ``counter`` (default
+    ``refused_input``)."""
 
     def __init__(self, node: str, status: Optional[NodeStatus] = None,
                  period_s: float = REFUSAL_LOG_PERIOD_S) -> None:
@@ -118,6 +119,7 @@ class InputRefusals:
         self.period_s = period_s
         self._logged: dict[str, tuple[float, int]] = {}  # topic -> (wall s of its last line, refused since)
         self._lock = threading.Lock()
+        self.total = 0
 
     def refuse(self, topic: str, error: object, counter: str = "refused_input") -> None:
         """Log and count the refusal of a message on ``topic`` because of ``error``."""
@@ -126,6 +128,7 @@ class InputRefusals:
             self.status.set_problem(f"{topic}: {error}")
         now = time.monotonic()
         with self._lock:
+            self.total += 1
             last, since = self._logged.get(topic, (-np.inf, 0))
             if now - last < self.period_s:
                 self._logged[topic] = (last, since + 1)
