@@ -3,8 +3,10 @@
 the ball through its 22 waypoints again and again) for --sim-minutes of simulated time. Every
 --sample-s of sim time it records each node's resident memory (RSS, from /proc) and the message
 rate of the main topics; at the end it prints one JSON object: per node the RSS at the first and
-last sample, its peak and its slope (MiB per simulated minute, least squares over the second half),
-and per topic the rate in the first and the last window, so that growth shows.
+last sample, its peak, its median over each half of the run and its slope (MiB per simulated
+minute, least squares over the second half), and per topic the rate in the first and the last
+window, its median over each half and its range, so that growth shows. The --json file also
+holds every sample.
 
     python bench/soak.py --sim-minutes 30 --json bench/soak.json
 
@@ -73,6 +75,12 @@ def slope_per_minute(times_s, values) -> float:
     if len(t) - half < 2:
         return 0.0
     return float(np.polyfit(t[half:] / 60.0, v[half:], 1)[0])
+
+
+def halves_median(values) -> tuple:
+    """The medians of the first and the second half of ``values``."""
+    half = len(values) // 2
+    return float(np.median(values[:max(half, 1)])), float(np.median(values[half:]))
 
 
 def main() -> int:
@@ -146,16 +154,26 @@ def soak(args) -> int:
     nodes = {}
     for node in sorted(pids):
         series = [s[1].get(node, 0.0) for s in samples]
+        first_half, second_half = halves_median(series)
         nodes[node] = {"rss_first_mib": round(series[0], 1), "rss_last_mib": round(series[-1], 1),
-                       "rss_peak_mib": round(max(series), 1),
+                       "rss_peak_mib": round(max(series), 1), "rss_median_first_half_mib": round(first_half, 1),
+                       "rss_median_second_half_mib": round(second_half, 1),
                        "rss_slope_mib_per_sim_min": round(slope_per_minute(times, series), 3)}
-    topics = {t: {"hz_first": round(samples[0][2][t], 2), "hz_last": round(samples[-1][2][t], 2)} for t in TOPICS}
+    topics = {}
+    for t in TOPICS:
+        series = [s[2][t] for s in samples]
+        first_half, second_half = halves_median(series)
+        topics[t] = {"hz_first": round(series[0], 2), "hz_last": round(series[-1], 2),
+                     "hz_median_first_half": round(first_half, 2), "hz_median_second_half": round(second_half, 2),
+                     "hz_min": round(min(series), 2), "hz_max": round(max(series), 2)}
     figures = {"sim_minutes": round(times[-1] / 60.0, 2), "wall_minutes": round((time.monotonic() - wall0) / 60.0, 2),
-               "samples": len(samples), "nodes": nodes, "topics": topics}
+               "samples": len(samples), "sample_s": args.sample_s, "nodes": nodes, "topics": topics}
     text = json.dumps(figures, indent=2)
     print(text)
     if args.json:
-        Path(args.json).write_text(text + "\n")
+        series = [{"sim_s": round(t, 1), "rss_mib": {n: round(v, 1) for n, v in rss.items()},
+                   "hz": {k: round(v, 2) for k, v in hz.items()}} for t, rss, hz in samples]
+        Path(args.json).write_text(json.dumps({**figures, "series": series}, indent=2) + "\n")
     rospy.signal_shutdown("soak done")
     return 0
 
