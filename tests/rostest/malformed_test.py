@@ -267,8 +267,11 @@ class MalformedInputTest(unittest.TestCase):
             refusal_lines = sum("refused" in t for _n, _l, t in self.logs)
         self.assertEqual(tracebacks, [], "a callback raised on malformed input")
         self.assertLessEqual(refusal_lines, 2 * sent, "more refusal lines than malformed messages: a log loop")
-        # No node died or restarted (respawn would give a new pid), and the servo goes on.
-        self.assertEqual(self._pids(nodes), pids_before, "a node restarted during the malformed input")
+        # No node died or restarted (respawn would give a new pid), and the servo goes on. The
+        # runner ends with the experiment: its rows below show that it lived to the end.
+        lasting = [n for n in nodes if n != "/experiment_runner"]
+        self.assertEqual(self._pids(lasting), {n: pids_before[n] for n in lasting},
+                         "a node restarted during the malformed input")
         since = time.monotonic()
         self._wait(lambda: sum(t > since for t in self.targets) >= 5, "/master/target after the malformed input",
                    timeout_s=60.0)
@@ -282,8 +285,10 @@ class MalformedInputTest(unittest.TestCase):
                 return list(csv.DictReader(stream))
         self._wait(lambda: len(rows()) == self.trials, lambda: f"{self.trials} rows in {trials_csv} (have {rows()})")
         self.assertEqual([r["success"] for r in rows()], ["1"] * self.trials, rows())
+        summary = self.results_dir / "summary.json"
+        self._wait(lambda: summary.exists(), f"the runner's {summary}", timeout_s=60.0)
         rospy.loginfo("malformed_test: %d malformed messages, refused as counted on /diagnostics %s; %d refusal "
-                      "lines; every node kept its pid", sent,
+                      "lines; every node but the runner (which ended with the experiment) kept its pid", sent,
                       {n: self.refused_by(n) - refused_before[n] for n in subscribers}, refusal_lines)
 
 
