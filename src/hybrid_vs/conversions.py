@@ -253,8 +253,8 @@ def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None,
                    max_range_m: float = MAX_POINT_RANGE_M, now_s: Optional[float] = None) -> np.ndarray:
     """The point (3,) in m, checked for frame, finiteness, range (at most ``max_range_m`` from
     the frame's origin) and, given the receiver's clock ``now_s`` (s), its stamp."""
-    if expect_frame is not None and msg.header.frame_id != expect_frame:
-        raise MessageError(f"point in frame {msg.header.frame_id!r}, expected {expect_frame!r}")
+    if expect_frame is not None:
+        check_frame(msg.header, expect_frame, "point")
     if now_s is not None:
         check_stamp(msg.header, now_s, "point")
     values = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
