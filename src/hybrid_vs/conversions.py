@@ -104,6 +104,25 @@ def intrinsics_from_camera_info(info: CameraInfo) -> tuple[int, int, float, floa
     return info.width, info.height, fx, fy, cx, cy
 
 
+def check_camera_info(info: CameraInfo, expect_frame: str,
+                      sensor: Optional[CameraInfo] = None) -> tuple[int, int, float, float, float, float]:
+    """The intrinsics of a camera_info in ``expect_frame`` (as :func:`intrinsics_from_camera_info`);
+    MessageError also if its size is not that of ``sensor``, the camera_info accepted before (a
+    sensor's resolution does not change while it runs)."""
+    check_frame(info.header, expect_frame, "camera_info")
+    intrinsics = intrinsics_from_camera_info(info)
+    if sensor is not None and (info.width, info.height) != (sensor.width, sensor.height):
+        raise MessageError(f"camera_info of {info.width}x{info.height}; this sensor's is {sensor.width}x{sensor.height}")
+    return intrinsics
+
+
+def check_image_size(image: np.ndarray, info: Optional[CameraInfo], what: str = "image") -> None:
+    """MessageError unless ``image`` (H, W[, C]) has the size that camera_info ``info`` gives
+    (no check without one)."""
+    if info is not None and image.shape[:2] != (info.height, info.width):
+        raise MessageError(f"{what} of {image.shape[1]}x{image.shape[0]}, camera_info says {info.width}x{info.height}")
+
+
 def check_frame(msg_header: Header, expect_frame: str, what: str) -> None:
     """MessageError if a message's frame is not ``expect_frame``."""
     if msg_header.frame_id != expect_frame:

@@ -194,3 +194,19 @@ def test_input_refusals_log_the_first_on_each_topic_then_throttle_and_count(monk
     refusals.period_s = 0.0
     refusals.refuse("/a", "NaN")
     assert lines[-1].startswith("node: refused a message on /a: NaN (2 more refused on it")
+
+
+def test_camera_info_and_image_size_checks_against_the_sensor():
+    k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
+    first = conv.camera_info_msg(512, 424, k, 1.0, "kinect1_rgb_optical_frame")
+    assert conv.check_camera_info(first, "kinect1_rgb_optical_frame")[:2] == (512, 424)
+    with pytest.raises(conv.MessageError, match="in frame 'kinect1_rgb_optical_frame', expected 'kinect2_rgb_optical_frame'"):
+        conv.check_camera_info(first, "kinect2_rgb_optical_frame")
+    other = conv.camera_info_msg(640, 480, k, 2.0, "kinect1_rgb_optical_frame")
+    conv.check_camera_info(other, "kinect1_rgb_optical_frame")  # no sensor size known yet
+    with pytest.raises(conv.MessageError, match="this sensor's is 512x424"):
+        conv.check_camera_info(other, "kinect1_rgb_optical_frame", first)
+    conv.check_image_size(np.zeros((424, 512, 3), np.uint8), first)
+    conv.check_image_size(np.zeros((10, 10), np.uint16), None)
+    with pytest.raises(conv.MessageError, match="depth image of 64x48, camera_info says 512x424"):
+        conv.check_image_size(np.zeros((48, 64), np.uint16), first, "depth image")
