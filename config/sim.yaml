@@ -6,6 +6,7 @@ truth_rate: 50.0               # /sim/target_truth
 velocity_timeout: 0.1          # a velocity command older than this stops the arm (as the UR driver)
 real_time_factor: 1.0          # sim s per wall s; 0 runs as fast as it can
 render_workers: 2              # processes that render the cameras in parallel
+renderer: gl                   # gl: OpenGL on the CPU (Mesa llvmpipe); tinyrenderer: pybullet's, the reference
 seed: 7                        # every noise draw of a run (the cell as built has its own seed)
 kinect:
   rate: 5.0                    # Hz: the paper's EtoH detection rate

@@ -1,12 +1,18 @@
 """Rendering the simulated sensors, inline or in worker processes.
 
 Each camera is always rendered by the same worker with its own noise generator seeded from
-(seed, camera index), so frames are the same for a seed whatever the timing. Rendering dominates
-the simulator's cost (about 30 ms a Kinect frame, 50 ms a stereo frame on one core), so with
+(seed, camera index), so frames are the same for a seed whatever the timing. With
 ``workers >= 1`` the frames are rendered in other processes while the physics runs on.
+
+Two renderers draw the same meshes (TinyRenderer's own tessellation, see
+:mod:`hybrid_vs.sim.scene_mesh`): ``gl`` rasterises them with OpenGL on the CPU
+(:mod:`hybrid_vs.sim.gl_render`), ``tinyrenderer`` asks pybullet's TinyRenderer (the reference,
+about 4x slower). A world that holds a mesh file or a texture (the calibration targets) is drawn
+by TinyRenderer whichever is chosen.
 """
 from __future__ import annotations
 
+import logging
 import socket
 import subprocess
 import sys
@@ -19,7 +25,11 @@ import cv2
 import numpy as np
 
 from hybrid_vs.sim import camera_models as cm
+from hybrid_vs.sim import scene_mesh
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
+
+RENDERERS = ("gl", "tinyrenderer")
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -59,6 +69,57 @@ class WorldSpec:
         return SimWorld(**{**self.kwargs, "layer": layer})
 
 
+class WorldDrawer:
+    """Draws pybullet worlds with one renderer (``gl`` or ``tinyrenderer``): ``(bgr, z_m, seg)``
+    as :func:`hybrid_vs.sim.camera_models.render` returns them. The GL meshes of a world are
+    built on its first frame and again whenever its number of bodies changes."""
+
+    def __init__(self, renderer: str = "gl", gl_threads: int = 0) -> None:
+        if renderer not in RENDERERS:
+            raise ValueError(f"renderer: {renderer!r} is not one of {', '.join(RENDERERS)}")
+        self.renderer = renderer
+        self.gl_threads = int(gl_threads)
+        self._gl: dict[int, tuple[int, Any]] = {}   # client -> (number of bodies, GLRenderer or None)
+
+    def _gl_for(self, client: int) -> Any:
+        import pybullet as pb
+        bodies = pb.getNumBodies(physicsClientId=client)
+        cached = self._gl.get(client)
+        if cached is not None and cached[0] == bodies:
+            return cached[1]
+        if cached is not None and cached[1] is not None:
+            cached[1].release()
+        try:
+            shapes = scene_mesh.scene_shapes(client)
+        except scene_mesh.UnsupportedScene as err:
+            _log.info("pybullet client %d is drawn by TinyRenderer: %s", client, err)
+            self._gl[client] = (bodies, None)
+            return None
+        from hybrid_vs.sim.gl_render import GLRenderer
+        gl = GLRenderer(shapes, threads=self.gl_threads)
+        self._gl[client] = (bodies, gl)
+        return gl
+
+    def draw(self, client: int, intr: cm.PinholeIntrinsics, world_T_optical: np.ndarray, near_m: float,
+             far_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The perfect image of pybullet client ``client`` seen from ``world_T_optical`` (4x4)."""
+        gl = self._gl_for(client) if self.renderer == "gl" else None
+        if gl is None:
+            bgr, z_m, seg = cm.render(client, intr, world_T_optical, near_m, far_m, need_segmentation=True)
+            return bgr, z_m, seg
+        return gl.render(scene_mesh.link_frames(client, gl.shapes), intr, world_T_optical, near_m, far_m)
+
+    def forget(self, client: int) -> None:
+        """Release what was built for ``client`` (before it disconnects)."""
+        cached = self._gl.pop(client, None)
+        if cached is not None and cached[1] is not None:
+            cached[1].release()
+
+    def close(self) -> None:
+        for client in list(self._gl):
+            self.forget(client)
+
+
 def stereo_params(spec: CameraSpec) -> "cm.StereoParams":
     """The stereo model's parameters of a camera spec (its focal length from the intrinsics)."""
     return cm.StereoParams.from_dict({"f_px": spec.intrinsics.fx, **spec.noise})
@@ -74,8 +135,9 @@ class CameraRenderer:
     """
 
     def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
-                 world: SimWorld | None = None) -> None:
+                 world: SimWorld | None = None, renderer: str = "gl", gl_threads: int = 0) -> None:
         self.world_spec = world_spec
+        self.drawer = WorldDrawer(renderer, gl_threads)
         build_seed = world.build_seed if world is not None else int(world_spec.kwargs["mount_error"]["seed"])
         self.cameras = {c.name: c for c in cameras}
         self._inline = world is not None
@@ -112,8 +174,9 @@ class CameraRenderer:
     def _background(self, spec: CameraSpec, world_T_optical: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if spec.name not in self._backgrounds:
             static = self.world_spec.build(layer="static")
-            self._backgrounds[spec.name] = cm.render(static.client, spec.intrinsics, world_T_optical, spec.near_m,
-                                                     spec.far_m, need_segmentation=True)
+            self._backgrounds[spec.name] = self.drawer.draw(static.client, spec.intrinsics, world_T_optical,
+                                                            spec.near_m, spec.far_m)
+            self.drawer.forget(static.client)
             static.close()
         return self._backgrounds[spec.name]
 
@@ -122,14 +185,17 @@ class CameraRenderer:
         world = self._world_for(spec)
         if snapshot is not None and not self._inline:
             world.apply_snapshot(snapshot)
-        bgr, z_m, seg = cm.render(world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m,
-                                  need_segmentation=True)
+        bgr, z_m, seg = self.drawer.draw(world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m)
         if self._inline or spec.kind == "stereo":
             return bgr, z_m, seg
         bg_bgr, bg_z, bg_seg = self._background(spec, world_T_optical)
-        front = z_m < bg_z
-        return (np.where(front[..., None], bgr, bg_bgr), np.where(front, z_m, bg_z),
-                np.where(front, seg, -1))
+        front = cv2.compare(z_m, bg_z, cv2.CMP_LT)
+        out_bgr, out_z = bg_bgr.copy(), bg_z.copy()
+        out_seg = np.full(seg.shape, -1, dtype=seg.dtype)
+        cv2.copyTo(bgr, front, out_bgr)
+        cv2.copyTo(z_m, front, out_z)
+        cv2.copyTo(seg, front, out_seg)
+        return out_bgr, out_z, out_seg
 
     def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
                capture_time: float) -> Frame:
@@ -138,7 +204,12 @@ class CameraRenderer:
         started = time.perf_counter()
         spec = self.cameras[camera]
         bgr, z_m, seg = self._draw(spec, world_T_optical, snapshot)
-        glossy = np.isin(seg & 0xFFFFFF, self.glossy_ids) & (seg >= 0) if self.glossy_ids.size else None
+        glossy = None
+        for body in self.glossy_ids:
+            hit = (seg & 0xFFFFFF) == body
+            glossy = hit if glossy is None else glossy | hit
+        if glossy is not None:
+            glossy &= seg >= 0
         rng = self.rngs[camera]
         if spec.kind == "kinect":
             frame = Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng),
@@ -150,6 +221,7 @@ class CameraRenderer:
         return frame
 
     def close(self) -> None:
+        self.drawer.close()
         if not self._inline:
             for world in self.worlds.values():
                 world.close()
@@ -159,8 +231,9 @@ class CameraRenderer:
 def worker_loop(conn: Connection) -> None:
     """A render worker: receives (world spec, cameras, seed), then render jobs, until None."""
     cv2.setNumThreads(1)  # one worker, one core: the workers run side by side
-    world_spec, cameras, seed = conn.recv()
-    renderer = CameraRenderer(world_spec, cameras, seed)
+    world_spec, cameras, seed, which = conn.recv()
+    # one worker per core: llvmpipe rasterises on this worker's thread alone
+    renderer = CameraRenderer(world_spec, cameras, seed, renderer=which, gl_threads=1)
     conn.send(("ready", None))
     try:
         while True:
@@ -176,14 +249,15 @@ def worker_loop(conn: Connection) -> None:
         conn.close()
 
 
-def _start_worker(world_spec: WorldSpec, cameras: list[CameraSpec], seed: int) -> tuple[Connection, subprocess.Popen]:
+def _start_worker(world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
+                  renderer: str) -> tuple[Connection, subprocess.Popen]:
     """Start a worker in a fresh interpreter, connected by a socket pair."""
     ours, theirs = socket.socketpair()
     proc = subprocess.Popen([sys.executable, "-m", "hybrid_vs.sim.render_worker", "--fd", str(theirs.fileno())],
                             pass_fds=[theirs.fileno()], stdout=subprocess.DEVNULL)
     theirs.close()
     conn = Connection(ours.detach())
-    conn.send((world_spec, cameras, seed))
+    conn.send((world_spec, cameras, seed, renderer))
     return conn, proc
 
 
@@ -191,10 +265,14 @@ class RenderPool:
     """Cameras rendered asynchronously: ``submit`` returns a ticket, ``result`` waits for it.
 
     With ``workers == 0`` everything renders inline, in the simulation's own world.
+    ``renderer`` is one of :data:`RENDERERS`.
     """
 
     def __init__(self, world_spec: WorldSpec, cameras: list[CameraSpec], seed: int, workers: int,
-                 inline_world: SimWorld | None = None, start_timeout_s: float = 60.0) -> None:
+                 inline_world: SimWorld | None = None, start_timeout_s: float = 60.0,
+                 renderer: str = "gl") -> None:
+        if renderer not in RENDERERS:
+            raise ValueError(f"renderer: {renderer!r} is not one of {', '.join(RENDERERS)}")
         self.cameras = cameras
         self.workers = workers
         self._inline: CameraRenderer | None = None
@@ -205,11 +283,11 @@ class RenderPool:
         self._pending: dict[int, int] = {}
         self._next = 0
         if workers <= 0:
-            self._inline = CameraRenderer(world_spec, cameras, seed, world=inline_world)
+            self._inline = CameraRenderer(world_spec, cameras, seed, world=inline_world, renderer=renderer)
             return
         groups = _balance(cameras, workers)
         for w, group in enumerate(groups):
-            conn, proc = _start_worker(world_spec, group, seed)
+            conn, proc = _start_worker(world_spec, group, seed, renderer)
             self._conns.append(conn)
             self._procs.append(proc)
             for c in group:

@@ -21,13 +21,13 @@ from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
-from hybrid_vs.sim.rendering import CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
+from hybrid_vs.sim.rendering import RENDERERS, CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
 from hybrid_vs.sim.world import PARKED_POSITION, SimWorld, quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
-            "render_workers", "seed", "kinect", "stereo", "mount_error", "person"}
+            "render_workers", "renderer", "seed", "kinect", "stereo", "mount_error", "person"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
                "baseline_error"}
 STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
@@ -101,6 +101,8 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     as_float(sim_cfg["velocity_timeout"], "sim.velocity_timeout", 0.0, 10.0)
     as_float(sim_cfg["real_time_factor"], "sim.real_time_factor", 0.0, 100.0)
     as_float(sim_cfg["render_workers"], "sim.render_workers", 0, 16)
+    if sim_cfg.get("renderer", "gl") not in RENDERERS:
+        raise ConfigError(f"sim.renderer: {sim_cfg['renderer']!r} is not one of {', '.join(RENDERERS)}")
     for cam in ("kinect", "stereo"):
         reject_unknown(sim_cfg[cam], CAMERA_KEYS, f"sim.{cam}")
         as_float(sim_cfg[cam]["rate"], f"sim.{cam}.rate", 0.1, 60.0)
@@ -172,7 +174,8 @@ class Simulation:
         self._rest_hand = np.array([stand[0] - 0.1, stand[1] - 0.3, 0.2])  # the arm hanging down
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
         self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
-                               inline_world=self.world) if self.cameras else None
+                               inline_world=self.world, renderer=str(self.sim_cfg.get("renderer", "gl"))
+                               ) if self.cameras else None
         self._place_target()
 
     def stereo_model(self) -> "cm.StereoDisparityModel":
