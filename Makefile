@@ -10,7 +10,8 @@ WS := $(ROOT)/.ws
 STAMPS := $(ROOT)/.stamps
 SYSTEM_PYTHON := /usr/bin/python3
 
-# Debian's own ROS 1 packages and the tools the tests use (Xvfb, xwd, ImageMagick, ss, ip).
+# Debian's own ROS 1 packages, Mesa's OpenGL on the CPU through EGL (the simulator's renderer)
+# and the tools the tests use (Xvfb, xwd, ImageMagick, ss, ip).
 APT_PACKAGES := \
 	ros-core catkin catkin-lint rosbash \
 	python3-rospy python3-roslaunch python3-rostest librostest-dev python3-rosunit \
@@ -20,6 +21,7 @@ APT_PACKAGES := \
 	python3-diagnostic-msgs python3-diagnostic-updater \
 	python3-tf2-ros python3-tf2-geometry-msgs python3-pykdl python3-yaml python3-venv \
 	ros-robot-state-publisher rviz \
+	libegl1 libegl-mesa0 libgl1-mesa-dri \
 	xvfb x11-apps imagemagick iproute2 cmake g++ make
 
 .PHONY: help setup apt venv workspace demo test unit-tests ros-tests e2e-tests bench lint clean

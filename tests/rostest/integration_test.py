@@ -38,7 +38,7 @@ MASTER = load_config("master")
 NODES = (["/pybullet_bridge", "/robot_state_publisher", "/calibration_publisher", "/etoh_fusion", "/stereo_tracker",
           "/master", "/replanner"] + [f"/{k}_tracker" for k in KINECT_NAMES])
 RATES = {  # topic: (type, expected Hz of sim time); each must reach half of it
-    "/clock": (Clock, 1.0 / SIM["physics_dt"]),
+    "/clock": (Clock, SIM["clock_rate"]),
     "/joint_states": (JointState, SIM["joint_state_rate"]),
     "/sim/target_truth": (PoseStamped, SIM["truth_rate"]),
     "/stereo/left/image_rect_color": (Image, SIM["stereo"]["rate"]),

@@ -27,7 +27,7 @@ from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
-            "render_workers", "renderer", "seed", "kinect", "stereo", "mount_error", "person"}
+            "render_workers", "renderer", "clock_rate", "seed", "kinect", "stereo", "mount_error", "person"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
                "baseline_error"}
 STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
@@ -96,7 +96,7 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     """Check config/sim.yaml's structure and ranges; ConfigError names the bad key and value."""
     reject_unknown(sim_cfg, SIM_KEYS, "sim")
     as_float(sim_cfg["physics_dt"], "sim.physics_dt", 1e-4, 0.05)
-    for key in ("joint_state_rate", "truth_rate"):
+    for key in ("joint_state_rate", "truth_rate", "clock_rate"):
         as_float(sim_cfg[key], f"sim.{key}", 1.0, 1000.0)
     as_float(sim_cfg["velocity_timeout"], "sim.velocity_timeout", 0.0, 10.0)
     as_float(sim_cfg["real_time_factor"], "sim.real_time_factor", 0.0, 100.0)

@@ -109,8 +109,8 @@ class SimWorld:
     def set_arm(self, q: Sequence[float], qd: Sequence[float] | None = None) -> None:
         """Put the arm at joint positions ``q`` (rad) moving at ``qd`` (rad/s)."""
         qd = [0.0] * len(q) if qd is None else qd
-        for j, qj, vj in zip(self.arm_joints, q, qd):
-            pb.resetJointState(self.robot, j, float(qj), float(vj), physicsClientId=self.client)
+        pb.resetJointStatesMultiDof(self.robot, self.arm_joints, targetValues=[[float(x)] for x in q],
+                                    targetVelocities=[[float(v)] for v in qd], physicsClientId=self.client)
 
     def set_fingers(self, positions: Sequence[float]) -> None:
         """Finger joint positions (m from open)."""
