@@ -15,7 +15,7 @@ from hybrid_vs.perception.points import (
     robust_centroid,
     target_centroid,
 )
-from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from synthetic import pixel_grid, sphere_depth_m
 
 INTR = PinholeIntrinsics(160, 120, 150.0, 140.0, 77.3, 61.8)   # off-centre, non-square pixels

@@ -19,7 +19,7 @@ from hybrid_vs.perception.trackers import (
     TrackerParams,
     load_tracker_params,
 )
-from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.transforms import make_transform, rpy_to_matrix, transform_points
 from synthetic import sphere_depth_m
 

@@ -9,13 +9,12 @@ image's.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Optional
+from typing import Optional
 
 import cv2
 import numpy as np
 
-if TYPE_CHECKING:  # only its attributes are read: no pybullet import at run time
-    from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from hybrid_vs.perception.camera import PinholeIntrinsics
 
 __all__ = [
     "M_PER_MM",

@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Union
+from typing import Any, Callable, Mapping, Optional, Union
 
 import numpy as np
 
@@ -32,8 +32,7 @@ from hybrid_vs.perception.points import (
 )
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
 
-if TYPE_CHECKING:  # only its attributes are read: no pybullet import at run time
-    from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from hybrid_vs.perception.camera import PinholeIntrinsics
 
 __all__ = [
     "NO_DETECTION_REASONS",

@@ -23,7 +23,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.sim.camera_models import PinholeIntrinsics
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.sim.scene_mesh import Shape
 
 # TinyRenderer's defaults (pybullet's TinyRendererVisualShapeConverter, z up): the light comes
