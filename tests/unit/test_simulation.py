@@ -141,3 +141,15 @@ def test_a_grasped_prop_follows_the_tip_and_falls_when_released():
         assert sim.world.prop_pose("cube")[2, 3] < held[2] - 0.05  # it falls
     finally:
         sim.close()
+
+
+def test_closing_with_frames_in_flight_lets_the_workers_end_by_themselves():
+    """A worker blocked sending a frame nobody reads ends when the simulation closes: exit code 0,
+    not the SIGTERM of the join's timeout."""
+    sim = Simulation("ball", tcp_speed_limit=0.25, render_workers=2)
+    procs = list(sim.pool._procs)
+    while sim.time < 2.05:        # frames are in flight at every instant after the first
+        sim.step()
+    assert sim._in_flight
+    sim.close()
+    assert [p.returncode for p in procs] == [0, 0]

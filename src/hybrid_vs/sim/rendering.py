@@ -242,7 +242,7 @@ def worker_loop(conn: Connection) -> None:
                 break
             ticket, camera, pose, snapshot, capture_time = message
             conn.send((ticket, renderer.render(camera, pose, snapshot, capture_time)))
-    except EOFError:  # the simulation has gone
+    except (EOFError, OSError):  # the simulation has gone (or closed the socket while we sent)
         pass
     finally:
         renderer.close()
@@ -322,7 +322,9 @@ class RenderPool:
         return self._done.pop(ticket)
 
     def close(self) -> None:
-        """Stop the workers (each by its own pipe; joined with a timeout)."""
+        """Stop the workers (each by its own pipe; joined with a timeout). Our end of each socket
+        is closed before the wait: a worker blocked sending a frame nobody will read then fails
+        its send and ends at once."""
         if self._inline is not None:
             self._inline.close()
             self._inline = None
@@ -331,14 +333,13 @@ class RenderPool:
                 conn.send(None)
             except (BrokenPipeError, OSError):
                 pass
+            conn.close()
         for proc in self._procs:
             try:
                 proc.wait(timeout=5.0)
             except subprocess.TimeoutExpired:
                 proc.terminate()
                 proc.wait(timeout=2.0)
-        for conn in self._conns:
-            conn.close()
         self._conns, self._procs = [], []
 
 
