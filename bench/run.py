@@ -12,13 +12,20 @@ Figures (medians over repeats; machines are noisy, so compare ratios within one 
   trackers' cores on a rendered frame (bench/bench_perception.py).
 - planner_segment_ms_median (and p90): one replanning segment, eq. 1 + eq. 2 + time
   parametrisation, through the ball scenario's 22 waypoints (bench/bench_planner.py).
+- render_kinect_ms_median, render_stereo_ms_median (OpenGL) beside render_kinect_ms_tinyrenderer,
+  render_stereo_ms_tinyrenderer: render plus sensor model of one frame, as a render worker does,
+  on the same recorded frames (bench/bench_render.py), with Embree's ray casting for comparison.
+- graph_rtf: the whole workcell.launch on the ball, simulated / wall s with real_time_factor 0,
+  over a 60-simulated-second soak (bench/soak.py), with the frames each tracker dropped.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -32,6 +39,7 @@ from hybrid_vs.urdf_chain import UrdfModel
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_perception  # noqa: E402  (bench/ is not a package)
 import bench_planner  # noqa: E402
+import bench_render  # noqa: E402
 
 
 def bench_ik(n: int, seed: int) -> dict:
@@ -69,12 +77,27 @@ def bench_sim(scenario: str, sim_seconds: float, workers: int | None) -> dict:
     }
 
 
+def bench_graph(sim_minutes: float) -> dict:
+    """graph_rtf and the dropped frames from bench/soak.py (it starts its own roscore)."""
+    with tempfile.TemporaryDirectory(prefix="hybrid_vs_graph_") as tmp:
+        out = Path(tmp) / "soak.json"
+        subprocess.run([sys.executable, str(Path(__file__).resolve().parent / "soak.py"), "--sim-minutes",
+                        str(sim_minutes), "--sample-s", "10", "--json", str(out)], check=True,
+                       stdout=subprocess.DEVNULL, timeout=3600)
+        soak = json.loads(out.read_text(encoding="utf-8"))
+    dropped = [d["dropped_fraction"] for d in soak["dropped"].values() if d["dropped_fraction"] is not None]
+    return {"graph_rtf": soak["graph_rtf"], "graph_sim_minutes": soak["sim_minutes"],
+            "graph_dropped_fraction_max": max(dropped) if dropped else None, "graph_dropped": soak["dropped"],
+            "graph_topics_hz": {t: v["hz_median_second_half"] for t, v in soak["topics"].items()}}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="also write the figures to this file")
     parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     parser.add_argument("--scenario", default="idle", help="scenario for sim_rtf (default: %(default)s)")
     parser.add_argument("--workers", type=int, default=None, help="render workers (default: config/sim.yaml)")
+    parser.add_argument("--no-graph", action="store_true", help="leave out graph_rtf (the ROS soak)")
     args = parser.parse_args(argv)
 
     figures: dict = {"machine": platform.node(), "python": platform.python_version()}
@@ -84,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     figures["kinect_tracker_ms_median"] = bench_perception.kinect_tracker_ms_median(reps)
     figures["stereo_tracker_ms_median"] = bench_perception.stereo_tracker_ms_median(reps)
     figures.update(bench_planner.planner_figures(1 if args.quick else 3))
+    figures.update(bench_render.render_figures(2.0 if args.quick else 6.0))
+    if not args.no_graph:
+        figures.update(bench_graph(0.5 if args.quick else 1.0))
     text = json.dumps(figures, indent=2, sort_keys=True)
     print(text)
     if args.json:

@@ -9,6 +9,7 @@ window, its median over each half and its range, so that growth shows. The --jso
 holds every sample.
 
     python bench/soak.py --sim-minutes 30 --json bench/soak.json
+    python bench/soak.py --sim-minutes 1 --sample-s 10     # graph_rtf, as bench/run.py measures it
 
 Run it alone: it starts its own roscore on --port. A benchmark, not a test.
 """
@@ -29,6 +30,8 @@ import numpy as np
 
 TOPICS = ["/joint_states", "/kinect1/target", "/etoh/target", "/einh/target", "/master/target",
           "/scaled_pos_joint_traj_controller/command", "/hybrid_vs/markers", "/diagnostics"]
+CAMERAS = ["kinect1", "kinect2", "kinect3", "kinect4", "stereo"]
+INFO_TOPICS = {c: (f"/{c}/sd/camera_info" if c != "stereo" else "/stereo/left/camera_info") for c in CAMERAS}
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -90,12 +93,14 @@ def main() -> int:
     parser.add_argument("--port", type=int, default=11391)
     parser.add_argument("--json", help="also write the figures here")
     parser.add_argument("--wall-timeout", type=float, default=4 * 3600.0)
+    parser.add_argument("--real-time-factor", type=float, default=0.0,
+                        help="the bridge's real_time_factor (default 0: as fast as the graph can)")
     args = parser.parse_args()
     if args.sim_minutes <= 0 or args.sample_s <= 0:
         parser.error("--sim-minutes and --sample-s must be positive")
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{args.port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(args.port), "hybrid_vs", "workcell.launch", "scenario:=ball",
-                               "real_time_factor:=0"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                               f"real_time_factor:={args.real_time_factor}"], cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         return soak(args)
@@ -117,15 +122,29 @@ def soak(args) -> int:
             return 1
         time.sleep(0.5)
     rospy.init_node("soak", disable_signals=True)
+    from diagnostic_msgs.msg import DiagnosticArray
     lock = threading.Lock()
-    counts = {t: 0 for t in TOPICS}
+    counts = {t: 0 for t in TOPICS + list(INFO_TOPICS.values())}
+    taken = {}   # camera -> (frames its tracker took (diagnostics key "frames"), frames published then)
 
     def count(_msg, topic):
         with lock:
             counts[topic] += 1
 
-    for topic in TOPICS:
-        rospy.Subscriber(topic, rospy.AnyMsg, count, callback_args=topic, queue_size=100)
+    def on_diagnostics(msg):
+        count(msg, "/diagnostics")
+        for status in msg.status:
+            name = status.name.split(":")[0].strip().lstrip("/")
+            camera = name[:-len("_tracker")] if name.endswith("_tracker") else None
+            values = {kv.key: kv.value for kv in status.values}
+            if camera in INFO_TOPICS and "frames" in values:
+                with lock:   # with the frames published so far: the pair is read at one instant
+                    taken[camera] = (int(values["frames"]), counts[INFO_TOPICS[camera]])
+
+    for topic in counts:   # /diagnostics is counted by on_diagnostics: one type per topic in a node
+        if topic != "/diagnostics":
+            rospy.Subscriber(topic, rospy.AnyMsg, count, callback_args=topic, queue_size=100)
+    rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=50)
     while rospy.get_time() < 5.0:  # the graph is up and the sim runs
         if time.monotonic() - wall0 > 300:
             print("soak: the simulation did not start", file=sys.stderr)
@@ -136,6 +155,9 @@ def soak(args) -> int:
     pids = node_pids(master)
     end = args.sim_minutes * 60.0
     last_t, last_counts = rospy.get_time(), dict(counts)
+    with lock:
+        start_taken = dict(taken)
+    start_sim, start_wall = last_t, time.monotonic()
     while rospy.get_time() < end and time.monotonic() - wall0 < args.wall_timeout:
         target = last_t + args.sample_s
         while rospy.get_time() < target and time.monotonic() - wall0 < args.wall_timeout:
@@ -150,6 +172,16 @@ def soak(args) -> int:
     if len(samples) < 2:
         print("soak: fewer than two samples", file=sys.stderr)
         return 1
+    graph_rtf = (samples[-1][0] - start_sim) / max(time.monotonic() - start_wall, 1e-9)
+    with lock:
+        end_taken = dict(taken)
+    dropped = {}
+    for camera in INFO_TOPICS:
+        took0, pub0 = start_taken.get(camera, (0, 0))
+        took1, pub1 = end_taken.get(camera, (0, 0))
+        published, took = pub1 - pub0, took1 - took0
+        dropped[camera] = {"published": published, "taken": took,
+                           "dropped_fraction": round(max(0.0, 1.0 - took / published), 4) if published else None}
     times = [s[0] for s in samples]
     nodes = {}
     for node in sorted(pids):
@@ -167,6 +199,7 @@ def soak(args) -> int:
                      "hz_median_first_half": round(first_half, 2), "hz_median_second_half": round(second_half, 2),
                      "hz_min": round(min(series), 2), "hz_max": round(max(series), 2)}
     figures = {"sim_minutes": round(times[-1] / 60.0, 2), "wall_minutes": round((time.monotonic() - wall0) / 60.0, 2),
+               "graph_rtf": round(graph_rtf, 3), "real_time_factor": args.real_time_factor, "dropped": dropped,
                "samples": len(samples), "sample_s": args.sample_s, "nodes": nodes, "topics": topics}
     text = json.dumps(figures, indent=2)
     print(text)

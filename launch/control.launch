@@ -8,6 +8,7 @@
   <arg name="sim" default="true" doc="true: start the pybullet bridge; false: expect the real UR driver and sensor drivers"/>
   <arg name="gui" default="false" doc="show the pybullet GUI"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
+  <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
   <arg name="perception" default="true" doc="start the stereo tracker (false: the bridge and the robot model only)"/>
@@ -25,6 +26,7 @@
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="renderer" value="$(arg renderer)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>

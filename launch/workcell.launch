@@ -13,6 +13,7 @@
   <arg name="control_machine" default="localhost" doc="host of the Master, replanner, stereo tracker and driver/bridge (the second workstation)"/>
   <arg name="gui" default="false" doc="show the pybullet GUI (needs a display)"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s; 0 runs the simulator as fast as it can"/>
+  <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
@@ -22,6 +23,7 @@
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
   <arg name="_check_mode" value="$(eval mode if mode in ('hybrid', 'kinect_only') else int('invalid value for arg mode: ' + mode))"/>
   <arg name="_check_tcp_speed_limit" value="$(eval tcp_speed_limit if 0.0 &lt; float(tcp_speed_limit) &lt;= 1.0 else int('invalid value for arg tcp_speed_limit (0 to 1 m/s): ' + str(tcp_speed_limit)))"/>
+  <arg name="_check_renderer" value="$(eval renderer if renderer in ('gl', 'tinyrenderer') else int('invalid value for arg renderer: ' + renderer))"/>
   <arg name="_check_sim" value="$(eval str(sim).lower() if str(sim).lower() in ('true', 'false') else int('invalid value for arg sim: ' + str(sim)))"/>
 
   <param name="/use_sim_time" value="$(arg sim)"/>
@@ -41,6 +43,7 @@
     <arg name="sim" value="$(arg sim)"/>
     <arg name="gui" value="$(arg gui)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="renderer" value="$(arg renderer)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="mode" value="$(arg mode)"/>

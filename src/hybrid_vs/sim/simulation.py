@@ -173,7 +173,8 @@ class Simulation:
         stand = person.get("standing", [1.15, 0.0])
         self._rest_hand = np.array([stand[0] - 0.1, stand[1] - 0.3, 0.2])  # the arm hanging down
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
-        self.pool = RenderPool(WorldSpec({**world_kwargs, "gui": False}), self.cameras, self.seed, workers,
+        self.world_spec = WorldSpec({**world_kwargs, "gui": False})  # what builds this world again
+        self.pool = RenderPool(self.world_spec, self.cameras, self.seed, workers,
                                inline_world=self.world, renderer=str(self.sim_cfg.get("renderer", "gl"))
                                ) if self.cameras else None
         self._place_target()

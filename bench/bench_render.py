@@ -1,0 +1,137 @@
+"""Render plus sensor model per camera frame, both renderers side by side (not a test).
+
+    python bench/bench_render.py [--sim-seconds S] [--json FILE]
+
+A ball run of the simulator (no cameras) records, at each camera's rate, the scene and the
+camera's true pose. Then each renderer (``gl`` and ``tinyrenderer``) renders every recorded frame
+through hybrid_vs.sim.rendering.CameraRenderer as a render worker does (its own worlds, the
+Kinects' static background drawn once, one thread): the drawing, the colour noise and the
+Kinect depth or stereo disparity model. Medians in ms, per camera kind and renderer, and the
+drawing alone (``draw``). For the choice of renderer, Embree's ray casting (embreex) of the same
+meshes is timed too: the intersections alone, before any shading or sensor model, for the
+Kinects' moving layer and the stereo's whole scene.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_vs.sim import scene_mesh
+from hybrid_vs.sim.rendering import RENDERERS, CameraRenderer
+from hybrid_vs.sim.simulation import Simulation, camera_specs
+
+SEED = 7
+
+
+def record(sim_seconds: float) -> tuple[Simulation, list]:
+    """(the simulation, [(camera, world_T_optical, snapshot)]) of a ball run, cameras at their rates."""
+    sim = Simulation("ball", tcp_speed_limit=0.25, enable_cameras=False)
+    specs = camera_specs(sim.sim_cfg)
+    period = {s.name: 1.0 / float(sim.sim_cfg[s.kind]["rate"]) for s in specs}
+    due = {s.name: 1.0 for s in specs}     # after the first simulated second
+    shots = []
+    while sim.time < sim_seconds:
+        sim.step()
+        for s in specs:
+            if sim.time + 1e-9 >= due[s.name]:
+                due[s.name] += period[s.name]
+                pose = sim.world.stereo_pose() if s.kind == "stereo" else sim.world.kinect_pose(s.name)
+                shots.append((s.name, pose, sim.world.snapshot()))
+    return sim, shots
+
+
+def time_renderer(sim: Simulation, shots: list, renderer: str) -> dict:
+    specs = camera_specs(sim.sim_cfg)
+    kinds = {s.name: s.kind for s in specs}
+    r = CameraRenderer(sim.world_spec, specs, SEED, renderer=renderer, gl_threads=1)
+    try:
+        for s in specs:                      # warm-up: contexts, meshes, the Kinects' backgrounds
+            first = next(shot for shot in shots if shot[0] == s.name)
+            r.render(s.name, first[1], first[2], 0.0)
+        full = {"kinect": [], "stereo": []}
+        draw = {"kinect": [], "stereo": []}
+        for camera, pose, snapshot in shots:
+            spec = r.cameras[camera]
+            started = time.perf_counter()
+            r.render(camera, pose, snapshot, 0.0)
+            full[kinds[camera]].append(time.perf_counter() - started)
+            started = time.perf_counter()
+            r._draw(spec, pose, snapshot)
+            draw[kinds[camera]].append(time.perf_counter() - started)
+    finally:
+        r.close()
+    out = {}
+    for kind in ("kinect", "stereo"):
+        out[f"render_{kind}_ms"] = round(1e3 * float(np.median(full[kind])), 2)
+        out[f"render_{kind}_draw_ms"] = round(1e3 * float(np.median(draw[kind])), 2)
+    return out
+
+
+def time_embree(sim: Simulation, shots: list) -> dict:
+    """Embree's intersections of every pixel's ray (rtcIntersect1 per ray, as embreex runs them)."""
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
+    from hybrid_vs.sim.world import SimWorld
+    specs = {s.name: s for s in camera_specs(sim.sim_cfg)}
+    worlds = {"kinect": sim.world_spec.build(layer="dynamic"), "stereo": sim.world_spec.build()}
+    shapes = {k: scene_mesh.scene_shapes(w.client) for k, w in worlds.items()}
+    times = {"kinect": [], "stereo": []}
+    try:
+        for camera, pose, snapshot in shots[: 60]:
+            kind = specs[camera].kind
+            world: SimWorld = worlds[kind]
+            world.apply_snapshot(snapshot)
+            started = time.perf_counter()
+            frames = scene_mesh.link_frames(world.client, shapes[kind])
+            tris = np.concatenate([(s.vertices[s.triangles] @ f[:3, :3].T + f[:3, 3])
+                                   for s, f in zip(shapes[kind], frames)]).astype(np.float32)
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(scene, tris)
+            intr = specs[camera].intrinsics
+            rx, ry = intr.ray_grid()
+            rays = np.stack([rx, ry, np.ones_like(rx)], axis=-1).reshape(-1, 3) @ pose[:3, :3].T
+            origins = np.broadcast_to(pose[:3, 3], rays.shape).astype(np.float32)
+            scene.run(np.ascontiguousarray(origins), np.ascontiguousarray(rays, dtype=np.float32), output=1)
+            times[kind].append(time.perf_counter() - started)
+    finally:
+        for w in worlds.values():
+            w.close()
+    return {f"raycast_{k}_ms_embree": round(1e3 * float(np.median(v)), 2) for k, v in times.items() if v}
+
+
+def render_figures(sim_seconds: float = 6.0) -> dict:
+    sim, shots = record(sim_seconds)
+    try:
+        figures: dict = {"render_frames": len(shots)}
+        for renderer in RENDERERS:
+            for key, value in time_renderer(sim, shots, renderer).items():
+                figures[key if renderer == "gl" else key.replace("_ms", "_ms_tinyrenderer")] = value
+        figures.update(time_embree(sim, shots))
+    finally:
+        sim.close()
+    for kind in ("kinect", "stereo"):
+        figures[f"render_{kind}_ms_median"] = figures.pop(f"render_{kind}_ms")
+        figures[f"render_{kind}_speedup"] = round(figures[f"render_{kind}_ms_tinyrenderer"]
+                                                  / figures[f"render_{kind}_ms_median"], 2)
+    return figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim-seconds", type=float, default=6.0)
+    parser.add_argument("--json", help="also write the figures here")
+    args = parser.parse_args(argv)
+    text = json.dumps(render_figures(args.sim_seconds), indent=2, sort_keys=True)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(text + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
