@@ -93,6 +93,7 @@ def main() -> int:
     parser.add_argument("--port", type=int, default=11391)
     parser.add_argument("--json", help="also write the figures here")
     parser.add_argument("--wall-timeout", type=float, default=4 * 3600.0)
+    parser.add_argument("--renderer", default="gl", choices=["gl", "tinyrenderer"], help="the cameras' renderer")
     parser.add_argument("--real-time-factor", type=float, default=0.0,
                         help="the bridge's real_time_factor (default 0: as fast as the graph can)")
     args = parser.parse_args()
@@ -100,7 +101,7 @@ def main() -> int:
         parser.error("--sim-minutes and --sample-s must be positive")
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{args.port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(args.port), "hybrid_vs", "workcell.launch", "scenario:=ball",
-                               f"real_time_factor:={args.real_time_factor}"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                               f"real_time_factor:={args.real_time_factor}", f"renderer:={args.renderer}"], cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         return soak(args)
@@ -199,7 +200,8 @@ def soak(args) -> int:
                      "hz_median_first_half": round(first_half, 2), "hz_median_second_half": round(second_half, 2),
                      "hz_min": round(min(series), 2), "hz_max": round(max(series), 2)}
     figures = {"sim_minutes": round(times[-1] / 60.0, 2), "wall_minutes": round((time.monotonic() - wall0) / 60.0, 2),
-               "graph_rtf": round(graph_rtf, 3), "real_time_factor": args.real_time_factor, "dropped": dropped,
+               "graph_rtf": round(graph_rtf, 3), "real_time_factor": args.real_time_factor,
+               "renderer": args.renderer, "dropped": dropped,
                "samples": len(samples), "sample_s": args.sample_s, "nodes": nodes, "topics": topics}
     text = json.dumps(figures, indent=2)
     print(text)

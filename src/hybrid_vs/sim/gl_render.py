@@ -123,17 +123,20 @@ class GLRenderer:
         self.prog["light"].value = tuple(float(x) for x in self.light)
         self.prog["shading"].value = (AMBIENT, DIFFUSE, SPECULAR, SHININESS)
         self.prog["poses"].value = 0
-        rows = []
-        for index, s in enumerate(self.shapes):
-            tri = s.triangles.reshape(-1)
-            n = len(tri)
-            rows.append(np.hstack([s.vertices[tri], s.normals[tri], np.full((n, 1), index),
+        rows, indices, base = [], [], 0
+        for index, s in enumerate(self.shapes):   # indexed: each vertex shaded once per frame
+            n = len(s.vertices)
+            rows.append(np.hstack([s.vertices, s.normals, np.full((n, 1), index),
                                    np.tile(np.asarray(s.rgba), (n, 1)), np.full((n, 1), s.body)]))
+            indices.append(s.triangles.reshape(-1) + base)
+            base += n
         data = np.vstack(rows).astype(np.float32) if rows else np.zeros((0, 12), np.float32)
         self.vertex_count = len(data)
         self._vbo = self.ctx.buffer(data.tobytes()) if len(data) else None
+        self._ibo = self.ctx.buffer(np.concatenate(indices).astype(np.uint32).tobytes()) if len(data) else None
         self._vao = (self.ctx.vertex_array(self.prog, [(self._vbo, "3f 3f 1f 4f 1f", "in_pos", "in_normal", "in_shape",
-                                                         "in_rgba", "in_body")]) if self._vbo is not None else None)
+                                                         "in_rgba", "in_body")], index_buffer=self._ibo,
+                                           index_element_size=4) if self._vbo is not None else None)
         self._poses = self.ctx.texture((4, max(1, len(self.shapes))), 4, dtype="f4")
         self._poses.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self._targets: dict[tuple[int, int], tuple] = {}
@@ -185,8 +188,8 @@ class GLRenderer:
         for fbo, _ in self._targets.values():
             fbo.release()
         self._targets = {}
-        for obj in (self._vao, self._vbo, self._poses, self.prog):
+        for obj in (self._vao, self._vbo, self._ibo, self._poses, self.prog):
             if obj is not None:
                 obj.release()
-        self._vao = self._vbo = None
+        self._vao = self._vbo = self._ibo = None
 

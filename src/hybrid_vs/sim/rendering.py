@@ -26,6 +26,7 @@ import numpy as np
 
 from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim import scene_mesh
+from hybrid_vs.sim.frame_slots import SLOTS, FrameHeader, FrameSlots
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
 
 RENDERERS = ("gl", "tinyrenderer")
@@ -231,9 +232,10 @@ class CameraRenderer:
 def worker_loop(conn: Connection) -> None:
     """A render worker: receives (world spec, cameras, seed), then render jobs, until None."""
     cv2.setNumThreads(1)  # one worker, one core: the workers run side by side
-    world_spec, cameras, seed, which = conn.recv()
+    world_spec, cameras, seed, which, slots_name, slot_bytes = conn.recv()
     # one worker per core: llvmpipe rasterises on this worker's thread alone
     renderer = CameraRenderer(world_spec, cameras, seed, renderer=which, gl_threads=1)
+    slots = FrameSlots(slot_bytes, SLOTS, name=slots_name)
     conn.send(("ready", None))
     try:
         while True:
@@ -241,23 +243,33 @@ def worker_loop(conn: Connection) -> None:
             if message is None:
                 break
             ticket, camera, pose, snapshot, capture_time = message
-            conn.send((ticket, renderer.render(camera, pose, snapshot, capture_time)))
+            frame = renderer.render(camera, pose, snapshot, capture_time)
+            arrays = {k: v for k, v in (("bgr", frame.bgr), ("depth_mm", frame.depth_mm),
+                                        ("disparity", frame.disparity)) if v is not None}
+            conn.send((ticket, slots.write(frame.camera, frame.capture_time, frame.render_s, arrays)))
     except (EOFError, OSError):  # the simulation has gone (or closed the socket while we sent)
         pass
     finally:
         renderer.close()
+        slots.close()
         conn.close()
 
 
-def _start_worker(world_spec: WorldSpec, cameras: list[CameraSpec], seed: int,
-                  renderer: str) -> tuple[Connection, subprocess.Popen]:
+def frame_bytes(camera: CameraSpec) -> int:
+    """The bytes of one frame of ``camera``: bgr8 and uint16 depth, or bgr8 and float32 disparity."""
+    pixels = camera.intrinsics.width * camera.intrinsics.height
+    return pixels * (3 + (2 if camera.kind == "kinect" else 4))
+
+
+def _start_worker(world_spec: WorldSpec, cameras: list[CameraSpec], seed: int, renderer: str,
+                  slots: FrameSlots) -> tuple[Connection, subprocess.Popen]:
     """Start a worker in a fresh interpreter, connected by a socket pair."""
     ours, theirs = socket.socketpair()
     proc = subprocess.Popen([sys.executable, "-m", "hybrid_vs.sim.render_worker", "--fd", str(theirs.fileno())],
                             pass_fds=[theirs.fileno()], stdout=subprocess.DEVNULL)
     theirs.close()
     conn = Connection(ours.detach())
-    conn.send((world_spec, cameras, seed, renderer))
+    conn.send((world_spec, cameras, seed, renderer, slots.name, slots.slot_bytes))
     return conn, proc
 
 
@@ -277,6 +289,7 @@ class RenderPool:
         self.workers = workers
         self._inline: CameraRenderer | None = None
         self._conns: list[Connection] = []
+        self._slots: list[FrameSlots] = []
         self._procs: list[subprocess.Popen] = []
         self._assign: dict[str, int] = {}
         self._done: dict[int, Frame] = {}
@@ -287,7 +300,9 @@ class RenderPool:
             return
         groups = _balance(cameras, workers)
         for w, group in enumerate(groups):
-            conn, proc = _start_worker(world_spec, group, seed, renderer)
+            slots = FrameSlots(max(frame_bytes(c) for c in group), SLOTS)
+            self._slots.append(slots)
+            conn, proc = _start_worker(world_spec, group, seed, renderer, slots)
             self._conns.append(conn)
             self._procs.append(proc)
             for c in group:
@@ -316,10 +331,14 @@ class RenderPool:
             w = self._pending[ticket]
             if not self._conns[w].poll(timeout_s):
                 raise TimeoutError(f"render worker {w} gave no frame within {timeout_s} s")
-            got, frame = self._conns[w].recv()
+            got, header = self._conns[w].recv()
             self._pending.pop(got, None)
-            self._done[got] = frame
+            self._done[got] = self._frame(w, header)
         return self._done.pop(ticket)
+
+    def _frame(self, worker: int, header: FrameHeader) -> Frame:
+        return Frame(header.camera, header.capture_time, render_s=header.render_s,
+                     **self._slots[worker].read(header))
 
     def close(self) -> None:
         """Stop the workers (each by its own pipe; joined with a timeout). Our end of each socket
@@ -340,7 +359,9 @@ class RenderPool:
             except subprocess.TimeoutExpired:
                 proc.terminate()
                 proc.wait(timeout=2.0)
-        self._conns, self._procs = [], []
+        for slots in self._slots:
+            slots.close()
+        self._conns, self._procs, self._slots = [], [], []
 
 
 def _balance(cameras: list[CameraSpec], workers: int) -> list[list[CameraSpec]]:
