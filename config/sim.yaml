@@ -2,8 +2,8 @@
 # Times in s (simulated unless said), rates in Hz, lengths in m, angles in rad.
 physics_dt: 0.004              # 250 Hz physics step
 joint_state_rate: 125.0        # the CB3's control loop
-clock_rate: 125.0              # /clock (Hz of sim time): every node's sim-time resolution; each rospy
-                               # node decodes every tick, so 250 Hz costs a tenth of the 2 cores
+clock_rate: 250.0              # /clock (Hz of sim time), every physics step: each node's sim-time
+                               # resolution (the runner's and the bag's 50 Hz sampling rest on it)
 truth_rate: 50.0               # /sim/target_truth
 velocity_timeout: 0.1          # a velocity command older than this stops the arm (as the UR driver)
 real_time_factor: 1.0          # sim s per wall s; 0 runs as fast as it can
