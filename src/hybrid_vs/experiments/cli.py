@@ -18,6 +18,7 @@ from hybrid_vs.experiments.results import resume_trials, summarise, write_summar
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
+from hybrid_vs.sim.rendering import RENDERERS
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.sim.staging import STAGES
 
@@ -48,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the finished trials in --out (same scenario, mode, seed) and run the rest")
+    parser.add_argument("--renderer", default=None, choices=RENDERERS,
+                        help="the simulated cameras' renderer (default: config/sim.yaml's)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
                         help="inject a fault (config/faults.yaml; default: %(default)s)")
     return parser
@@ -88,7 +91,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(done) >= args.trials:
         parser.error(f"--resume: {out} already holds {len(done)} trials of the {args.trials} asked")
     wall0 = time.perf_counter()
-    sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, waypoints=waypoints,
+    sim_cfg = dict(load_config("sim"))
+    if args.renderer is not None:
+        sim_cfg["renderer"] = args.renderer
+    sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg, waypoints=waypoints,
                      render_workers=args.workers, extra_props=fault.props if fault is not None else ())
     try:
         with tqdm(total=args.trials, initial=len(done), desc=f"{args.scenario} trials", unit="trial") as bar:
