@@ -7,7 +7,7 @@ Each camera is always rendered by the same worker with its own noise generator s
 Two renderers draw the same meshes (TinyRenderer's own tessellation, see
 :mod:`hybrid_vs.sim.scene_mesh`): ``gl`` rasterises them with OpenGL on the CPU
 (:mod:`hybrid_vs.sim.gl_render`), ``tinyrenderer`` asks pybullet's TinyRenderer (the reference,
-about 4x slower). A world that holds a mesh file or a texture (the calibration targets) is drawn
+slower: bench/bench_render.py). A world that holds a mesh file or a texture (the calibration targets) is drawn
 by TinyRenderer whichever is chosen.
 """
 from __future__ import annotations
@@ -23,6 +23,7 @@ from typing import Any, Optional
 
 import cv2
 import numpy as np
+import pybullet as pb
 
 from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim import scene_mesh
@@ -83,7 +84,6 @@ class WorldDrawer:
         self._gl: dict[int, tuple[int, Any]] = {}   # client -> (number of bodies, GLRenderer or None)
 
     def _gl_for(self, client: int) -> Any:
-        import pybullet as pb
         bodies = pb.getNumBodies(physicsClientId=client)
         cached = self._gl.get(client)
         if cached is not None and cached[0] == bodies:
@@ -106,8 +106,7 @@ class WorldDrawer:
         """The perfect image of pybullet client ``client`` seen from ``world_T_optical`` (4x4)."""
         gl = self._gl_for(client) if self.renderer == "gl" else None
         if gl is None:
-            bgr, z_m, seg = cm.render(client, intr, world_T_optical, near_m, far_m, need_segmentation=True)
-            return bgr, z_m, seg
+            return cm.render(client, intr, world_T_optical, near_m, far_m, need_segmentation=True)
         return gl.render(scene_mesh.link_frames(client, gl.shapes), intr, world_T_optical, near_m, far_m)
 
     def forget(self, client: int) -> None:
