@@ -155,8 +155,9 @@ def analyse(bag: Path, out: Path) -> dict:
     info, results = replay(series)
     out.mkdir(parents=True, exist_ok=True)
     sim_span = series["/joint_states"].times[-1] - series["/joint_states"].times[0]
+    rules = TrialRules.of(load_config("scenarios")["scenarios"][info["scenario"]])
     summary = summarise(info["scenario"], info["mode"], "ros", int(info["seed"]), results, sim_span,
-                        time.perf_counter() - wall0, extra={"source": str(bag)})
+                        time.perf_counter() - wall0, extra={"source": str(bag)}, timeout_s=rules.timeout_s)
     write_trials(out / "trials.csv", results)
     write_summary(out / "summary.json", summary)
     histories = [r.history for r in results if r.history]

@@ -27,6 +27,19 @@ def test_summary_schema_and_medians(tmp_path):
     assert not list(tmp_path.glob(".*tmp*"))  # atomic writes leave no temporary file
 
 
+def test_servoing_medians_count_a_failed_trial_at_the_timeout():
+    """As the paper scores them: the failed trial's time is the 20 s timeout, its iterations the
+    segments it sent; the successes' medians stand beside them."""
+    trials = [TrialResult(0, True, 9.0, 11, 4.0), TrialResult(1, False, None, 40, 30.0),
+              TrialResult(2, True, 7.0, 9, 2.0), TrialResult(3, False, 6.0, 8, 12.0)]  # converged, box pushed
+    summary = summarise("straw", "hybrid", "inprocess", 3, trials, 100.0, 50.0, timeout_s=20.0)
+    assert summary["median_time_to_goal_s"] == pytest.approx(14.5)       # median of 9, 20, 7, 20
+    assert summary["median_iterations"] == pytest.approx(10.0)           # median of 11, 40, 9, 8
+    assert summary["median_time_to_goal_s_successes"] == pytest.approx(8.0)
+    assert summary["median_iterations_successes"] == pytest.approx(10.0)
+    assert summary["trial_timeout_s"] == 20.0
+
+
 @pytest.mark.parametrize("scenario, trials, limit_mm", [("tracking_einh", 2, 18.0), ("tracking_etoh", 1, 38.0)])
 def test_tracking_experiment_beats_the_paper(tmp_path, scenario, trials, limit_mm):
     assert cli.main(["--scenario", scenario, "--trials", str(trials), "--seed", "1", "--out", str(tmp_path),

@@ -16,7 +16,7 @@ from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import run_trials
+from hybrid_vs.experiments.servoing import TrialRules, run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
 from hybrid_vs.sim.rendering import RENDERERS
 from hybrid_vs.sim.simulation import Simulation
@@ -106,8 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 results = run_tracking(sim, args.trials, progress=progress)
         extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
+        timeout_s = TrialRules.of(sim.scenario).timeout_s if args.scenario in STAGES else None
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
-                            time.perf_counter() - wall0, extra=extra)
+                            time.perf_counter() - wall0, extra=extra, timeout_s=timeout_s)
         write_summary(out / "summary.json", summary)
         write_plots(out, summary, results, sim)
     finally:

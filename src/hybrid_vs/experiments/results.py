@@ -109,21 +109,33 @@ def _median(values) -> Optional[float]:
 
 
 def summarise(scenario: str, mode: str, runner: str, seed: int, trials: Sequence[TrialResult], sim_time_s: float,
-              wall_time_s: float, extra: Optional[dict] = None) -> dict:
+              wall_time_s: float, extra: Optional[dict] = None, timeout_s: Optional[float] = None) -> dict:
     """The summary.json dict (CONTRACT.md): success rate and medians over the trials.
 
     ``median_error_mm`` is over every error sample when trials carry samples (tracking), else
-    over the trials' errors; time to goal and iterations are over successful trials."""
+    over the trials' errors. With the trials' ``timeout_s`` (the servoing experiments), time to
+    goal and iterations are medians over all trials, as the paper scores them: a failed trial
+    counts at the timeout (and with the segments it had sent by its end); the medians over the
+    successful trials alone stand beside them as ``median_time_to_goal_s_successes`` and
+    ``median_iterations_successes``. Without it (tracking), both are over the successful trials."""
     samples = [s for t in trials for s in t.error_samples_mm]
     ok = [t for t in trials if t.success]
+    times_ok = _median(t.time_to_goal_s for t in ok)
+    iterations_ok = _median(t.iterations for t in ok)
     out = {
         "scenario": scenario, "mode": mode, "runner": runner, "trials": len(trials), "seed": seed,
         "success_rate": (len(ok) / len(trials)) if trials else None,
-        "median_time_to_goal_s": _median(t.time_to_goal_s for t in ok),
-        "median_iterations": _median(t.iterations for t in ok),
+        "median_time_to_goal_s": times_ok,
+        "median_iterations": iterations_ok,
         "median_error_mm": _median(samples) if samples else _median(t.error_mm for t in trials),
         "sim_time_s": sim_time_s, "wall_time_s": wall_time_s,
     }
+    if timeout_s is not None:
+        out["median_time_to_goal_s"] = _median(t.time_to_goal_s if t.success else timeout_s for t in trials)
+        out["median_iterations"] = _median(t.iterations for t in trials)
+        out["median_time_to_goal_s_successes"] = times_ok
+        out["median_iterations_successes"] = iterations_ok
+        out["trial_timeout_s"] = float(timeout_s)
     if extra:
         out.update(extra)
     return out
