@@ -12,6 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid_vs.config import ConfigError, load_config, load_yaml
+from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
@@ -49,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the finished trials in --out (same scenario, mode, seed) and run the rest")
+    parser.add_argument("--build", type=int, default=None,
+                        help="the cell as built (mount_error.seed): calibrate it (cached) and run on that "
+                             "calibration (default: the shipped build and config/calibration.yaml)")
     parser.add_argument("--renderer", default=None, choices=RENDERERS,
                         help="the simulated cameras' renderer (default: config/sim.yaml's)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
@@ -77,10 +81,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     fault = make_fault(args.fault, args.seed) if args.fault != "none" else None
     if fault is not None and fault.scenarios and args.scenario not in fault.scenarios:
         parser.error(f"--fault {args.fault} applies to {', '.join(fault.scenarios)}, not {args.scenario}")
+    if args.build is not None and args.build < 0:
+        parser.error("--build must be a non-negative integer")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     run = {"runner": "inprocess", "scenario": args.scenario, "mode": args.mode, "seed": args.seed,
            "trials": args.trials, "waypoints": waypoints, "fault": args.fault}
+    if args.build is not None:
+        run["build"] = args.build
     if not args.resume:
         for stale in ("run.json", "trials.csv", "summary.json"):
             (out / stale).unlink(missing_ok=True)
@@ -94,6 +102,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim_cfg = dict(load_config("sim"))
     if args.renderer is not None:
         sim_cfg["renderer"] = args.renderer
+    calibration, calibration_file = None, None
+    if args.build is not None:
+        sim_cfg = build_sim_config(args.build, sim_cfg)
+        calibration, calibration_file = calibration_for_build(args.build, sim_cfg)
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg, waypoints=waypoints,
                      render_workers=args.workers, extra_props=fault.props if fault is not None else ())
     try:
@@ -102,10 +114,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 write_trials(out / "trials.csv", so_far)  # every finished trial is kept
                 bar.update(1)
             if args.scenario in STAGES:
-                results = run_trials(sim, args.mode, args.trials, progress=progress, fault=fault, done=done)
+                results = run_trials(sim, args.mode, args.trials, progress=progress, fault=fault, done=done,
+                                     calibration=calibration)
             else:
-                results = run_tracking(sim, args.trials, progress=progress)
+                results = run_tracking(sim, args.trials, progress=progress, calibration=calibration)
         extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
+        extra["build"] = int(sim_cfg["mount_error"]["seed"])
+        if calibration_file is not None:
+            extra["calibration_file"] = str(calibration_file)
         timeout_s = TrialRules.of(sim.scenario).timeout_s if args.scenario in STAGES else None
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
                             time.perf_counter() - wall0, extra=extra, timeout_s=timeout_s)

@@ -23,7 +23,9 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from hybrid_vs.calibration_io import Calibration
 from hybrid_vs.experiments.faults import Fault
+from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
@@ -57,15 +59,17 @@ def with_outcome(result: TrialResult, ok: bool, why: str) -> TrialResult:
 
 def run_trials(sim: Simulation, mode: str, trials: int,
                progress: Optional[Callable[[list], None]] = None, fault: Optional[Fault] = None,
-               done: Sequence[TrialResult] = ()) -> list[TrialResult]:
+               done: Sequence[TrialResult] = (), calibration: Optional[Calibration] = None) -> list[TrialResult]:
     """Run ``trials`` trials of the simulation's scenario (ball, bullseye, straw or hand) in ``mode``,
     with ``fault`` injected if given (hybrid_vs.experiments.faults). ``done``: the finished trials
-    of an interrupted run, which this one resumes after (the results include them)."""
+    of an interrupted run, which this one resumes after (the results include them).
+    ``calibration``: the sensors' extrinsics (default config/calibration.yaml)."""
     if fault is not None:
         fault.prepare(sim)
     stage = make_stage(sim)
     rules = TrialRules.of(sim.scenario)
-    loop = ServoLoop(sim, mode, fault=fault)
+    loop = ServoLoop(sim, mode, fault=fault,
+                     pipeline=PerceptionPipeline(sim, calibration) if calibration is not None else None)
     planner = loop.scheduler.planner
     results: list[TrialResult] = list(done)
     stage.start_at(len(results))

@@ -16,7 +16,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.calibration_io import Calibration, load_calibration
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
@@ -72,11 +72,14 @@ def _move_line(sim: Simulation, tip: IKSolver, orientation: np.ndarray, start: n
     return float(times[-1])
 
 
-def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResult]:
+def run_tracking(sim: Simulation, trials: int, progress=None,
+                 calibration: Optional[Calibration] = None) -> list[TrialResult]:
     """Run ``trials`` tracking trials of sim's scenario; returns their results. ``progress``
-    (if given) is called with the results so far after each trial."""
+    (if given) is called with the results so far after each trial. ``calibration``: the
+    sensors' extrinsics (default config/calibration.yaml)."""
     name = sim.scenario_name
-    pipe = PerceptionPipeline(sim, load_calibration())
+    calibration = calibration if calibration is not None else load_calibration()
+    pipe = PerceptionPipeline(sim, calibration)
     truth = TimeSeries()
     tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")
     tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
@@ -117,7 +120,7 @@ def run_tracking(sim: Simulation, trials: int, progress=None) -> list[TrialResul
                 progress(results)
     else:
         world_T_target = sim.fixed_target_pose
-        nominal = load_calibration().frame("stereo_optical_frame").parent_T_child
+        nominal = calibration.frame("stereo_optical_frame").parent_T_child
         viewpoints = sim.scenario["viewpoints"]
         hold = float(sim.scenario["hold"])
         for k in range(trials):

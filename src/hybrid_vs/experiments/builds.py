@@ -1,0 +1,105 @@
+"""Builds: one simulated cell as built, and its calibration.
+
+A build is what ``mount_error.seed`` draws (config/sim.yaml): the sensors' mounts and their
+systematic errors. Running on build N means calibrating build N first, with the same procedure a
+user runs on a real cell (hybrid_vs.calibration_run), and servoing on that calibration. The
+calibration is cached per build and per simulator configuration (a hash of both and of the
+procedure's parameters), so it runs once:
+
+    python -m hybrid_vs.experiments.builds --build 31        # calibrate build 31 (or find it cached)
+
+The shipped build (config/sim.yaml's seed, 7) uses config/calibration.yaml. Builds 1-20 are for
+development and tuning; results are reported on other builds, named next to them.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import hashlib
+import json
+import os
+import sys
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+from hybrid_vs.calibration_io import Calibration, load_calibration, save_calibration
+from hybrid_vs.config import ConfigError, load_config
+
+Calibrate = Callable[[dict], Calibration]   # sim config -> the calibration its cell gives
+
+
+def shipped_build() -> int:
+    """The build config/calibration.yaml belongs to (config/sim.yaml's mount_error.seed)."""
+    return int(load_config("sim")["mount_error"]["seed"])
+
+
+def build_sim_config(build: int, base: Optional[dict] = None) -> dict:
+    """config/sim.yaml (or ``base``) with the cell built from ``build``."""
+    if isinstance(build, bool) or not isinstance(build, int) or build < 0:
+        raise ConfigError(f"build: expected a non-negative integer, got {build!r}")
+    cfg = copy.deepcopy(dict(base if base is not None else load_config("sim")))
+    cfg["mount_error"] = {**cfg["mount_error"], "seed": build}
+    return cfg
+
+
+def cache_dir() -> Path:
+    """Where calibrations of builds are kept ($XDG_CACHE_HOME/hybrid_vs/calibration)."""
+    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(root) / "hybrid_vs" / "calibration"
+
+
+def _procedure_params() -> dict:
+    from hybrid_vs.calibration_run import CalibrationParams
+    return asdict(CalibrationParams())
+
+
+def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
+    """12 hex digits of the simulator configuration and the procedure's parameters."""
+    text = json.dumps({"sim": sim_cfg, "procedure": params if params is not None else _procedure_params()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+
+
+def _calibrate_in_sim(sim_cfg: dict) -> Calibration:
+    from hybrid_vs.calibration_run import CalibrationParams, calibrate
+    from hybrid_vs.sim.simulation import Simulation
+    sim = Simulation("idle", tcp_speed_limit=0.25, sim_cfg=sim_cfg, render_workers=0)
+    try:
+        return calibrate(sim, CalibrationParams()).calibration()
+    finally:
+        sim.close()
+
+
+def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate: Calibrate = _calibrate_in_sim,
+                          directory: Optional[Path] = None) -> tuple[Calibration, Path]:
+    """(the calibration of ``build``, the file it is in): config/calibration.yaml for the shipped
+    build on the shipped configuration, else the cached one, calibrating (and caching) it first."""
+    cfg = build_sim_config(build, sim_cfg)
+    if build == shipped_build() and cfg == build_sim_config(build):
+        from hybrid_vs.calibration_io import CALIBRATION_FILE
+        return load_calibration(CALIBRATION_FILE), Path(CALIBRATION_FILE)
+    path = (directory or cache_dir()) / f"build{build}-{cache_key(cfg)}.yaml"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save_calibration(calibrate(cfg), path,
+                         header=f"# Calibration of build {build} (mount_error.seed), measured in the simulated cell\n"
+                                "# by hybrid_vs.calibration_run; cached by hybrid_vs.experiments.builds.\n")
+    return load_calibration(path), path
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.builds",
+                                     description="Calibrate a build (cached) and print where its calibration is.")
+    parser.add_argument("--build", type=int, required=True, help="mount_error.seed of the cell as built")
+    args = parser.parse_args(argv)
+    try:
+        _, path = calibration_for_build(args.build)
+    except ConfigError as err:
+        parser.error(str(err))
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""Builds: a cell per mount_error.seed, calibrated once and cached, and the runner on it."""
+import json
+
+import pytest
+
+from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.config import ConfigError
+from hybrid_vs.experiments import builds, cli
+
+
+def test_a_build_is_the_sim_config_with_its_mount_seed():
+    cfg = builds.build_sim_config(31)
+    assert cfg["mount_error"]["seed"] == 31
+    assert builds.build_sim_config(31, cfg) == cfg
+    assert builds.cache_key(cfg) != builds.cache_key(builds.build_sim_config(32))
+    with pytest.raises(ConfigError):
+        builds.build_sim_config(-1)
+
+
+def test_the_shipped_build_uses_the_shipped_calibration(tmp_path):
+    def never(_cfg):
+        raise AssertionError("the shipped build is not calibrated again")
+    _, path = builds.calibration_for_build(builds.shipped_build(), calibrate=never, directory=tmp_path)
+    assert path.name == "calibration.yaml" and not list(tmp_path.iterdir())
+
+
+def test_another_build_is_calibrated_once_and_cached(tmp_path):
+    calls = []
+
+    def fake(cfg):
+        calls.append(cfg["mount_error"]["seed"])
+        return load_calibration()
+    cal, path = builds.calibration_for_build(31, calibrate=fake, directory=tmp_path)
+    again, same = builds.calibration_for_build(31, calibrate=fake, directory=tmp_path)
+    assert calls == [31] and path == same and path.parent == tmp_path and "build31-" in path.name
+    assert [f.child for f in again.frames] == [f.child for f in cal.frames]
+    builds.calibration_for_build(32, calibrate=fake, directory=tmp_path)
+    assert calls == [31, 32]
+
+
+def test_the_runner_runs_on_a_build_and_says_which(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    _, cached = builds.calibration_for_build(31, calibrate=lambda cfg: load_calibration())
+    out = tmp_path / "out"
+    assert cli.main(["--scenario", "tracking_einh", "--trials", "1", "--seed", "1", "--build", "31",
+                     "--out", str(out), "--workers", "0"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["build"] == 31 and summary["calibration_file"] == str(cached)
+    assert json.loads((out / "run.json").read_text())["build"] == 31
