@@ -11,6 +11,7 @@
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
+  <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="perception" default="true" doc="start the stereo tracker (false: the bridge and the robot model only)"/>
   <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
@@ -28,6 +29,7 @@
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="renderer" value="$(arg renderer)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param name="build" value="$(arg build)"/>
     <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>
@@ -44,6 +46,7 @@
 
   <node name="calibration_publisher" pkg="hybrid_vs" type="calibration_publisher">
     <param name="calibration_file" value="$(arg calibration_file)"/>
+    <param name="build" value="$(arg build)"/>
   </node>
 
   <node if="$(arg perception)" name="stereo_tracker" pkg="hybrid_vs" type="stereo_tracker" respawn="true" respawn_delay="1">

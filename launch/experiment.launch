@@ -7,6 +7,7 @@
   <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
   <arg name="trials" default="22" doc="trials (servoing actions; the scenario says how they cycle through waypoints, locations and start poses)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
+  <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
   <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as the machine allows; results are on sim time)"/>
@@ -24,6 +25,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="build" value="$(arg build)"/>
     <arg name="results_dir" value="$(arg results_dir)"/>
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>

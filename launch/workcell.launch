@@ -16,6 +16,7 @@
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
+  <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
 
@@ -24,6 +25,7 @@
   <arg name="_check_mode" value="$(eval mode if mode in ('hybrid', 'kinect_only') else int('invalid value for arg mode: ' + mode))"/>
   <arg name="_check_tcp_speed_limit" value="$(eval tcp_speed_limit if 0.0 &lt; float(tcp_speed_limit) &lt;= 1.0 else int('invalid value for arg tcp_speed_limit (0 to 1 m/s): ' + str(tcp_speed_limit)))"/>
   <arg name="_check_renderer" value="$(eval renderer if renderer in ('gl', 'tinyrenderer') else int('invalid value for arg renderer: ' + renderer))"/>
+  <arg name="_check_build" value="$(eval build if str(build).lstrip('-').isdigit() and int(build) &gt;= -1 else int('invalid value for arg build (an integer, -1 or more): ' + str(build)))"/>
   <arg name="_check_sim" value="$(eval str(sim).lower() if str(sim).lower() in ('true', 'false') else int('invalid value for arg sim: ' + str(sim)))"/>
 
   <param name="/use_sim_time" value="$(arg sim)"/>
@@ -46,6 +48,7 @@
     <arg name="renderer" value="$(arg renderer)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
+    <arg name="build" value="$(arg build)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="staged" value="$(arg staged)"/>

@@ -14,6 +14,8 @@ pytestmark = pytest.mark.skipif(shutil.which("roslaunch") is None, reason="rosla
     ("workcell.launch", "tcp_speed_limit", "3.0"),
     ("workcell.launch", "sim", "maybe"),
     ("workcell.launch", "renderer", "raytracer"),
+    ("workcell.launch", "build", "x"),
+    ("experiment.launch", "build", "-2"),
     ("experiment.launch", "scenario", "idle"),
 ])
 def test_an_invalid_arg_value_ends_the_launch_naming_it(launch, arg, value):
