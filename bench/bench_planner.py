@@ -1,6 +1,8 @@
 """Replanner benchmark: wall time of one replanning segment (eq. 1, eq. 2, time parametrisation)
 as the servo runs it, through the ball scenario's 22 waypoints in order, each from where the
-previous one converged, with a kinematic arm that ends each segment at its goal."""
+previous one converged, with a kinematic arm that ends each segment at its goal; and of the
+trajectory check that the bridge and the safety node run on every command
+(``check_trajectory``), on those segments (per segment, and per 2 s of trajectory)."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +12,9 @@ from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.replanner import SegmentPlanner
-from hybrid_vs.sim.arm_controller import ArmLimits
+import time
+
+from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
 from hybrid_vs.urdf_chain import UrdfModel
 
 MAX_SEGMENTS_PER_WAYPOINT = 30
@@ -18,13 +22,14 @@ MAX_SEGMENTS_PER_WAYPOINT = 30
 
 def planner_figures(repeats: int = 3) -> dict:
     """{"planner_segment_ms_median", "planner_segment_ms_p90", "planner_segments",
-    "planner_segments_per_waypoint_median"} over ``repeats`` passes of the 22 waypoints."""
+    "planner_segments_per_waypoint_median", "trajectory_check_ms_median",
+    "trajectory_check_ms_per_2s_median"} over ``repeats`` passes of the 22 waypoints."""
     scenarios = load_config("scenarios")
     scenario = scenarios["scenarios"]["ball"]
     limits = ArmLimits.from_config(0.25)
     solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")
     planner = SegmentPlanner(solver, limits, replanner_config(scenario["target"]))
-    times_ms, per_waypoint = [], []
+    times_ms, per_waypoint, checks_ms, check_per_2s_ms = [], [], [], []
     for _ in range(repeats):
         q = np.asarray(scenarios["defaults"]["home_q"], dtype=float)
         for ball in np.asarray(scenario["demonstrator"]["waypoints"], dtype=float):
@@ -34,13 +39,22 @@ def planner_figures(repeats: int = 3) -> dict:
                 if out.status != "planned":
                     break
                 times_ms.append(out.plan_ms)
+                traj = out.segment.trajectory
+                started = time.perf_counter()
+                check_trajectory(traj, limits, lambda qq: solver.fk(qq)[:3, 3])
+                elapsed_ms = 1000.0 * (time.perf_counter() - started)
+                checks_ms.append(elapsed_ms)
+                if traj.duration > 0.0:
+                    check_per_2s_ms.append(elapsed_ms * 2.0 / traj.duration)
                 q = out.segment.q_goal
                 segments += 1
             per_waypoint.append(segments)
     return {"planner_segment_ms_median": float(np.median(times_ms)),
             "planner_segment_ms_p90": float(np.percentile(times_ms, 90)),
             "planner_segments": len(times_ms),
-            "planner_segments_per_waypoint_median": float(np.median(per_waypoint))}
+            "planner_segments_per_waypoint_median": float(np.median(per_waypoint)),
+            "trajectory_check_ms_median": float(np.median(checks_ms)),
+            "trajectory_check_ms_per_2s_median": float(np.median(check_per_2s_ms))}
 
 
 if __name__ == "__main__":

@@ -11,7 +11,9 @@ Figures (medians over repeats; machines are noisy, so compare ratios within one 
 - kinect_tracker_ms_median (one sd frame), stereo_tracker_ms_median (one 720x480 frame): the
   trackers' cores on a rendered frame (bench/bench_perception.py).
 - planner_segment_ms_median (and p90): one replanning segment, eq. 1 + eq. 2 + time
-  parametrisation, through the ball scenario's 22 waypoints (bench/bench_planner.py).
+  parametrisation, through the ball scenario's 22 waypoints (bench/bench_planner.py); and
+  trajectory_check_ms_median (check_trajectory, which the bridge and the safety node run on
+  every command, on those segments; trajectory_check_ms_per_2s_median scaled to 2 s of motion).
 - render_kinect_ms_median, render_stereo_ms_median (OpenGL) beside render_kinect_ms_tinyrenderer,
   render_stereo_ms_tinyrenderer: render plus sensor model of one frame, as a render worker does,
   on the same recorded frames (bench/bench_render.py), with Embree's ray casting for comparison.
