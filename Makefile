@@ -65,9 +65,17 @@ workspace: venv
 # The ball-touching experiment (Table I) in hybrid mode through roslaunch; the runner prints our
 # figures beside the paper's. DEMO_TRIALS=4 make demo for a short one.
 DEMO_TRIALS ?= 22
+# roslaunch exits 0 however its nodes ended: the demo fails unless the runner wrote a summary of
+# every trial during this run.
 demo: setup
+	@mkdir -p $(ROOT)/results/demo && touch $(ROOT)/results/demo/.demo_started
 	. ./env.sh && roslaunch hybrid_vs experiment.launch scenario:=ball mode:=hybrid trials:=$(DEMO_TRIALS) \
 	  results_dir:=$(ROOT)/results/demo
+	@. ./env.sh && python -c 'import json, pathlib, sys; d = pathlib.Path("$(ROOT)/results/demo"); \
+	  s = d / "summary.json"; fresh = s.exists() and s.stat().st_mtime >= (d / ".demo_started").stat().st_mtime; \
+	  n = json.loads(s.read_text())["trials"] if fresh else 0; \
+	  print(f"demo: {n} of $(DEMO_TRIALS) trials in {s}" if fresh else f"demo: no new {s}"); \
+	  sys.exit(0 if n == $(DEMO_TRIALS) else 1)'
 
 unit-tests: setup
 	. ./env.sh && python -m pytest -q tests/unit
