@@ -1,0 +1,166 @@
+"""Sweeps over scenarios, modes, builds and seeds, each run as one task on Ray:
+
+    python -m hybrid_vs.experiments.sweep --scenarios ball bullseye --modes hybrid kinect_only \\
+        --builds 31 32 --seeds 1 2 --trials 22 --out DIR [--address RAY] [--workers N]
+
+Every (scenario, mode, build, seed) is one in-process experiment (``python -m
+hybrid_vs.experiments``, cameras rendered inline) in its own folder DIR/<scenario>_<mode>_b<build>_s<seed>;
+the builds are calibrated first, one task each (cached, hybrid_vs.experiments.builds). Ray runs
+them on a local cluster of ``--workers`` CPUs (default: all) or on the cluster at ``--address``.
+DIR/sweep.json holds, per (scenario, mode), the median over its runs of each figure with a 95 %
+bootstrap confidence interval of that median, and DIR/sweep.png draws them. Each task is
+deterministic for its seed and the bootstrap's generator is fixed, so a sweep's result does not
+depend on the number of workers.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+from tqdm import tqdm
+
+from hybrid_vs.config import load_config
+from hybrid_vs.experiments.results import write_atomic
+
+FIGURES = ("success_rate", "median_time_to_goal_s", "median_error_mm")
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+
+
+def bootstrap_median(values: Sequence[float], resamples: int = BOOTSTRAP_RESAMPLES,
+                     seed: int = BOOTSTRAP_SEED) -> Optional[dict]:
+    """{"median", "ci95": [lo, hi]}: the median of ``values`` and the 2.5/97.5 percentiles of the
+    medians of ``resamples`` resamples with replacement (None when there is no value)."""
+    vals = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if vals.size == 0:
+        return None
+    rng = np.random.default_rng(seed)
+    medians = np.median(vals[rng.integers(0, vals.size, (resamples, vals.size))], axis=1)
+    lo, hi = np.percentile(medians, [2.5, 97.5])
+    return {"median": float(np.median(vals)), "ci95": [float(lo), float(hi)]}
+
+
+def aggregate(tasks: Sequence[dict]) -> list[dict]:
+    """The rows of sweep.json: per (scenario, mode), in the order first met, over its runs."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for task in tasks:
+        groups.setdefault((task["scenario"], task["mode"]), []).append(task["summary"])
+    rows = []
+    for (scenario, mode), summaries in groups.items():
+        row = {"scenario": scenario, "mode": mode, "runs": len(summaries),
+               "builds": sorted({s["build"] for s in summaries}), "seeds": sorted({s["seed"] for s in summaries})}
+        for key in FIGURES:
+            row[key] = bootstrap_median([s.get(key) for s in summaries])
+        rows.append(row)
+    return rows
+
+
+def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int) -> Path:
+    return out / f"{scenario}_{mode}_b{build}_s{seed}"
+
+
+def _experiment(argv: list[str]) -> dict:
+    """One experiment (in a Ray worker): its summary.json."""
+    from hybrid_vs.experiments import cli
+    if cli.main(argv) != 0:
+        raise RuntimeError(f"experiment failed: {' '.join(argv)}")
+    out = Path(argv[argv.index("--out") + 1])
+    return json.loads((out / "summary.json").read_text(encoding="utf-8"))
+
+
+def _calibrate(build: int) -> str:
+    from hybrid_vs.experiments.builds import calibration_for_build
+    return str(calibration_for_build(build)[1])
+
+
+def plot(rows: Sequence[dict], path: Path) -> None:
+    """One panel per figure: each (scenario, mode)'s median with its 95 % interval."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(FIGURES), figsize=(4.5 * len(FIGURES), 3.6))
+    labels = [f"{r['scenario']}\n{r['mode']}" for r in rows]
+    for ax, key in zip(axes, FIGURES):
+        med = [r[key]["median"] if r[key] else np.nan for r in rows]
+        lo = [r[key]["median"] - r[key]["ci95"][0] if r[key] else 0.0 for r in rows]
+        hi = [r[key]["ci95"][1] - r[key]["median"] if r[key] else 0.0 for r in rows]
+        ax.bar(range(len(rows)), med, yerr=[lo, hi], capsize=4, color="#4477aa")
+        ax.set_xticks(range(len(rows)), labels, fontsize=8)
+        ax.set_title(key.replace("_", " "))
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.sweep", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", required=True)
+    parser.add_argument("--modes", nargs="+", default=["hybrid"], choices=["hybrid", "kinect_only"])
+    parser.add_argument("--builds", nargs="+", type=int, default=None,
+                        help="mount_error seeds (default: the shipped build, config/calibration.yaml)")
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0])
+    parser.add_argument("--trials", type=int, default=8)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--address", default=None, help="an existing Ray cluster (default: a local one)")
+    parser.add_argument("--workers", type=int, default=None, help="CPUs of the local cluster (default: all)")
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    known = load_config("scenarios")["scenarios"]
+    for scenario in args.scenarios:
+        if scenario not in known:
+            parser.error(f"--scenarios: {scenario!r} is not one of {', '.join(sorted(known))}")
+    if args.trials < 1 or (args.workers is not None and args.workers < 1):
+        parser.error("--trials and --workers must be at least 1")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")          # nothing leaves the machine
+    os.environ.setdefault("RAY_ACCEL_ENV_VAR_OVERRIDE_ON_ZERO", "0")
+    import ray
+    local = {} if args.address else {"num_cpus": args.workers, "_node_ip_address": "127.0.0.1"}  # loopback only
+    ray.init(address=args.address, include_dashboard=False, log_to_driver=False, configure_logging=False, **local)
+    try:
+        experiment = ray.remote(num_cpus=1)(_experiment)
+        calibrate = ray.remote(num_cpus=1)(_calibrate)
+        builds = args.builds
+        if builds is not None:   # each build calibrated once, before its experiments
+            ray.get([calibrate.remote(b) for b in builds])
+        combos = list(itertools.product(args.scenarios, args.modes, builds or [None], args.seeds))
+        refs, meta = [], {}
+        for scenario, mode, build, seed in combos:
+            folder = task_dir(out, scenario, mode, -1 if build is None else build, seed)
+            task_argv = ["--scenario", scenario, "--mode", mode, "--trials", str(args.trials), "--seed", str(seed),
+                         "--out", str(folder), "--workers", "0"]
+            if build is not None:
+                task_argv += ["--build", str(build)]
+            ref = experiment.remote(task_argv)
+            refs.append(ref)
+            meta[ref] = {"scenario": scenario, "mode": mode, "seed": seed, "out": str(folder)}
+        results = {}
+        pending = list(refs)
+        with tqdm(total=len(refs), desc="sweep tasks", unit="task") as bar:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                results[done[0]] = ray.get(done[0])
+                bar.update(1)
+    finally:
+        ray.shutdown()
+    tasks = [{**meta[r], "summary": results[r]} for r in refs]   # in the combos' order
+    rows = aggregate(tasks)
+    write_atomic(out / "sweep.json", json.dumps({"rows": rows, "tasks": tasks}, indent=2) + "\n")
+    plot(rows, out / "sweep.png")
+    print(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

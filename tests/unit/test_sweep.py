@@ -1,0 +1,35 @@
+"""Sweeps on Ray: the rows' medians and bootstrap intervals, and a result that does not depend on
+the number of workers."""
+import json
+
+import numpy as np
+
+from hybrid_vs.experiments import sweep
+
+
+def test_bootstrap_median_and_interval():
+    row = sweep.bootstrap_median([1.0, 2.0, 3.0, 4.0, 100.0])
+    assert row["median"] == 3.0
+    lo, hi = row["ci95"]
+    assert 1.0 <= lo <= 3.0 <= hi <= 100.0
+    assert sweep.bootstrap_median([5.0]) == {"median": 5.0, "ci95": [5.0, 5.0]}
+    assert sweep.bootstrap_median([None, float("nan")]) is None
+    assert sweep.bootstrap_median([1.0, 2.0, 9.0]) == sweep.bootstrap_median([1.0, 2.0, 9.0])  # fixed generator
+
+
+def test_a_sweep_does_not_depend_on_the_number_of_workers(tmp_path):
+    rows = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        assert sweep.main(["--scenarios", "tracking_einh", "--seeds", "1", "2", "--trials", "1", "--out", str(out),
+                           "--workers", str(workers)]) == 0
+        data = json.loads((out / "sweep.json").read_text())
+        rows[workers] = data["rows"]
+        assert (out / "sweep.png").stat().st_size > 0
+        assert [t["seed"] for t in data["tasks"]] == [1, 2]
+        for task in data["tasks"]:
+            assert json.loads((tmp_path / task["out"] / "summary.json").read_text())["trials"] == 1
+    assert rows[1] == rows[2]
+    (row,) = rows[1]
+    assert row["scenario"] == "tracking_einh" and row["runs"] == 2 and row["seeds"] == [1, 2]
+    assert np.isfinite(row["median_error_mm"]["median"])
