@@ -87,7 +87,7 @@ e2e-tests: setup
 	. ./env.sh && python -m pytest -q tests/e2e
 
 test: setup
-	. ./env.sh && python -m pytest -q tests/unit
+	. ./env.sh && python -m pytest -q --durations=10 tests/unit
 	. ./env.sh && tests/run_ros_tests.sh $(WS)
 	. ./env.sh && python -m pytest -q tests/e2e
 

@@ -95,7 +95,12 @@ def context(threads: int = 0):
             os.environ["LP_NUM_THREADS"] = str(int(threads))
         os.environ.setdefault("EGL_PLATFORM", "surfaceless")
         import moderngl  # imported here: only the GL path needs it
-        _CONTEXT = moderngl.create_standalone_context(backend="egl")
+        try:
+            _CONTEXT = moderngl.create_standalone_context(backend="egl")
+        except Exception as err:  # moderngl raises a bare Exception; say what to do about it
+            raise RuntimeError("renderer gl: no OpenGL context through EGL (Debian: libegl1 libegl-mesa0 "
+                               "libgl1-mesa-dri, which make setup installs), or set renderer: tinyrenderer "
+                               f"in config/sim.yaml: {err}") from err
     return _CONTEXT
 
 
