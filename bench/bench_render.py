@@ -121,15 +121,20 @@ def render_figures(sim_seconds: float = 6.0) -> dict:
     return figures
 
 
+def emit(figures: dict, path: str | None) -> None:
+    """Print ``figures`` as JSON (sorted keys) and, with ``path``, write them there too."""
+    text = json.dumps(figures, indent=2, sort_keys=True)
+    print(text)
+    if path:
+        Path(path).write_text(text + "\n", encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=6.0)
     parser.add_argument("--json", help="also write the figures here")
     args = parser.parse_args(argv)
-    text = json.dumps(render_figures(args.sim_seconds), indent=2, sort_keys=True)
-    print(text)
-    if args.json:
-        Path(args.json).write_text(text + "\n", encoding="utf-8")
+    emit(render_figures(args.sim_seconds), args.json)
     return 0
 
 

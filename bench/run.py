@@ -112,10 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     figures.update(bench_render.render_figures(2.0 if args.quick else 6.0))
     if not args.no_graph:
         figures.update(bench_graph(0.5 if args.quick else 1.0))
-    text = json.dumps(figures, indent=2, sort_keys=True)
-    print(text)
-    if args.json:
-        Path(args.json).write_text(text + "\n", encoding="utf-8")
+    bench_render.emit(figures, args.json)
     return 0
 
 

@@ -34,7 +34,6 @@ from typing import Callable, Optional, Sequence
 
 import cv2
 import numpy as np
-import pybullet as pb
 from scipy.stats import qmc
 
 from hybrid_vs.calibration_io import CALIBRATION_FILE, CalibratedFrame, Calibration, save_calibration
@@ -49,7 +48,7 @@ from hybrid_vs.sim.calibration_props import MARKER_RADIUS_M, make_aprilgrid, mak
 from hybrid_vs.sim.camera_models import PinholeIntrinsics, StereoDisparityModel
 from hybrid_vs.sim.rendering import Frame
 from hybrid_vs.sim.simulation import JointStateSample, Simulation
-from hybrid_vs.sim.world import PARKED_POSITION, quat_of
+from hybrid_vs.sim.world import quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_y, rot_z
 from hybrid_vs.urdf_chain import chain_fixed_transform
 
@@ -532,10 +531,7 @@ def prepare_cell(sim: Simulation, params: CalibrationParams) -> None:
     for name in world.props:
         if name != "aprilgrid":
             world.park(name)
-    if world.person is not None:
-        for body in (world.person.body_id, *world.person.extra_ids):
-            pb.resetBasePositionAndOrientation(body, list(PARKED_POSITION), [0.0, 0.0, 0.0, 1.0],
-                                               physicsClientId=world.client)
+    world.park_person()
 
 
 def _board_views(cell: SimCell, params: CalibrationParams, cameras: Sequence[str]) -> dict[str, Optional[AprilGridDetection]]:

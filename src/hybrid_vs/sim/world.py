@@ -133,6 +133,13 @@ class SimWorld:
         """Move a prop out of the scene."""
         self.place(prop, PARKED_POSITION)
 
+    def park_person(self) -> None:
+        """Move the demonstrator's bodies out of the scene (no-op without a person)."""
+        if self.person is not None:
+            for body in (self.person.body_id, *self.person.extra_ids):
+                pb.resetBasePositionAndOrientation(body, list(PARKED_POSITION), list(props_mod.IDENTITY_QUAT),
+                                                   physicsClientId=self.client)
+
     def pose_person(self, hand_world: Sequence[float]) -> None:
         """Have the demonstrator hold its hand at ``hand_world`` (m)."""
         if self.person is not None:
