@@ -39,6 +39,96 @@ stereo:
   color_noise_sigma: 2.0
   baseline_error: 0.015        # sigma of the hidden error of the factory baseline (relative)
   noise: {}                    # StereoParams overrides
+# Which world runs: paper, with the real cell's error sources below (each as its `enabled` says);
+# ideal, with all of them off (the sensor models, mount errors and calibration above and below
+# stay: the world as it was before these sources, the error budget's zero row).
+world: paper
+# The real cell's error sources (hybrid_vs.sim.errors). Each: its values, `source` (where they
+# come from; "no figure" where none was found, then why the chosen value) and `enabled`.
+errors:
+  arm_kinematics:              # hidden per-joint origin deviations, the kind a UR's factory calibration corrects
+    enabled: true
+    length_sigma_m: 0.0002     # per axis
+    angle_sigma_rad: 0.0015    # roll and pitch of each joint origin (the DH alphas)
+    joint_offset_sigma_rad: 0.00005
+    source: "a real UR5's factory DH deltas: lengths 0.04-0.39 mm, alpha -3.2..1.3 mrad, theta 0.02-0.08 mrad (ros-industrial-attic/ur_modern_driver #179); nominal kinematics are 'off in the magnitude of centimeters' (Universal_Robots_ROS_Driver ur_calibration/README.md)"
+  joint_state_noise:           # /joint_states rounded to the encoders' step
+    enabled: true
+    resolution_rad: 0.000024
+    source: "no figure found; chosen 2 pi / 2^18, a third of the 7.7e-5 rad that the UR10's +-0.1 mm repeatability is over its 1.3 m reach"
+  arm_response:                # a command moves the arm this late, and the joints lag the reference
+    enabled: true
+    latency_s: 0.016
+    lag_s: 0.034
+    source: "latency: two 8 ms CB3 control cycles (Universal_Robots_ROS_Driver #243, PR #1); lag: servoj's tracking lag, about 34 ms (Universal_Robots_Client_Library #86)"
+  camera_timing:               # a frame's stamp is off its capture by a normal error; its delivery is late by up to delivery_jitter_s more
+    enabled: true
+    kinect_stamp_jitter_s: 0.008
+    stereo_stamp_jitter_s: 0.008
+    delivery_jitter_s: 0.030
+    source: "USB camera frames arrive 18-47 ms apart under load for a 33 ms period (stereolabs/zed-ros-wrapper #581; ros-drivers/usb_cam #75, #385); no figure for the stamp error itself: chosen a quarter of that spread"
+  clock_offset:                # the EtoH workstation's clock against the control host's
+    enabled: true
+    etoh_offset_s: 0.00005
+    source: "chrony over a LAN keeps clocks within tens of microseconds (chrony documentation)"
+  kinect_wiggling:             # the ToF 'wiggling' error: a bias harmonic in distance, its phase per sensor
+    enabled: true
+    amplitude_m: 0.003
+    period_m: 0.47
+    source: "harmonic in distance (Corti et al., RAS 2016); period: a quarter of the 1.87 m unambiguous range of the 80 MHz modulation, where 4-phase sampling aliases the odd harmonics; amplitude: no figure for the Kinect v2, chosen twice the axial noise at 2 m"
+  kinect_correlated_noise:     # a per-frame noise field, smooth over correlation_px, that does not average out over a blob
+    enabled: true
+    sigma_gain: 1.0            # its std as a multiple of the axial sigma_z
+    correlation_px: 24
+    source: "no figure found; chosen as large as the axial noise itself (Fankhauser et al. 2015), so half a pixel's variance is shared with its neighbours over the size of a ball at 2 m"
+  kinect_material_bias:        # ToF reads dark (low-amplitude) surfaces farther: dark_bias_m at black, linear to 0 at white
+    enabled: true
+    dark_bias_m: 0.006
+    source: "material offsets (Corti et al., RAS 2016; Lachat et al. 2015, ISPRS XL-5/W4); no figure for the Kinect v2's amplitude dependence: chosen under the 22.8 mm offsets that kinect2_calibration fits (iai_kinect2 #387)"
+  kinect_multipath:            # multipath: a pixel that lies beyond its neighbourhood's mean depth (a concave corner) reads farther
+    enabled: true
+    gain: 0.03                 # times its depth beyond the mean over window_px
+    window_px: 31
+    source: "concave-corner distortion (Corti et al., RAS 2016); no figure: chosen so that a corner 10 cm deep reads 3 mm farther"
+  kinect_flying_pixels:        # fewer pixels dropped at depth edges, so blended depths (flying pixels) survive
+    enabled: true
+    edge_dropout_prob: 0.5
+    source: "no figure for libfreenect2's edge-aware filter; chosen: half of the edge pixels survive (the ideal world drops 90 %)"
+  kinect_registration:         # colour-to-depth registration error: each Kinect's colour is shifted by a fixed sub-pixel offset
+    enabled: true
+    sigma_px: 0.5
+    source: "after calibration < 1 px expected, 0.2-0.3 px good (iai_kinect2 #276, #326)"
+  stereo_block_matching:       # block matching: a block of block_px snaps to one plane as a whole
+    enabled: true
+    block_px: 15
+    pixel_noise_std: 0.05      # per-pixel noise left within a block (plane steps)
+    source: "stereo_image_proc's correlation_window_size 15 (image_pipeline stereo_image_proc/cfg/Disparity.cfg); matching accuracy 1/20 px at best (Sabater, Morel, Almansa 2011)"
+  stereo_edge_fattening:       # the nearer surface's disparity spreads this far into what lies behind it
+    enabled: true
+    fattening_px: 7
+    source: "foreground fattening by up to half the correlation window (Fattening-Free Block Matching, JMIV)"
+  stereo_specular:             # glossy surfaces: a view-dependent false match at the highlight, in some frames
+    enabled: true
+    on_prob: 0.5               # per frame
+    peak_bias_m: 0.02          # toward the camera, at the highlight's centre
+    exponent: 20.0             # (n . h)^exponent: the highlight's extent
+    source: "specular reflections give view-dependent false matches (Bhat & Nayar, ICCV 1995); no figure: chosen peak a little above the plane step x 3"
+  lighting:                    # the colour images' brightness: a slow drift and a per-frame auto-exposure wobble
+    enabled: true
+    gain_amplitude: 0.08
+    period_s: 40.0
+    frame_sigma: 0.01
+    source: "no figure found; chosen: daylight through windows and auto-exposure (libfreenect2: exposure is automatic) within +-8 %"
+  hand_tremor:                 # the demonstrator's hand at rest: tremor and postural drift
+    enabled: true
+    tremor_amplitude_m: 0.0005
+    tremor_hz: 9.0
+    drift_sigma_m: 0.003
+    drift_period_s: 6.0
+    source: "no figure in our sources; chosen: physiological tremor (8-12 Hz, under a millimetre) and a few millimetres of postural drift"
+  ball_yields:                 # the ball in the hand gives way when the tip pushes it (it is not a wall)
+    enabled: true
+    source: "the paper's ball is held by a person; a tip that pushes it moves it"
 # The cell as built: mounts differ from the design (config/workcell.yaml) by these, and each
 # sensor has its systematic errors, all drawn from `seed` below, whatever a run's seed; only
 # calibration may find them (config/calibration.yaml is for this build). Translation sigma in m,

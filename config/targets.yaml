@@ -22,17 +22,22 @@ profiles:
 #   center_offset_m  visible-surface centroid -> target centre along the viewing ray (m):
 #                    2r/3 for a sphere of radius r, 0 for flat targets
 #   kinect: / stereo: overrides for that sensor kind
-# Measured in the simulator with the true camera poses (robust on): ball, Kinect: the visible
-# centroid lies 26 mm (mean of the four Kinects; each Kinect's own depth scale error adds
-# +-15 mm) in front of the centre, = 2r/3; stereo: 38.5 mm = 2r/3 plus the 12 mm by which the
-# plane-sweep stereo reads glossy surfaces closer. Marker (matte, r 0.05): 35 / 32 mm ~ 2r/3.
-# Cube (0.04): 10 mm seen from the Kinects' corners (s / (2 sqrt 3) along a diagonal), 18 mm
-# face-on from the wrist (s/2, less perspective).
+# How each centre offset was obtained (no value comes from the simulator's truth):
+#   ball, Kinect: physics, 2r/3 (r 0.04 m): the centroid of a sphere's visible cap lies 2r/3 in
+#     front of its centre.
+#   ball, stereo: 2r/3 here; calibration measures the stereo's own offset on the glossy ball
+#     (the ball on the marker's stand, seen from the hand-eye poses: scripts/calibrate), which
+#     takes out its depth bias on the glossy surface, and config/calibration.yaml's
+#     center_offsets_m replaces this value.
+#   marker (matte, r 0.05): physics, 2r/3.
+#   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
+#     corners) and s/2 face-on (the wrist).
+#   bulls-eye, mouth, glove, palm: flat or thin, 0.
 trackers:
-  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {center_offset_m: 0.0385}}
+  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267}
   bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0}
   mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0}
   glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0}
   palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0}
-  cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.012, stereo: {center_offset_m: 0.018}}
+  cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.0115, stereo: {center_offset_m: 0.020}}
   marker:   {min_points: 15, depth_window_m: 0.06, center_offset_m: 0.0333}

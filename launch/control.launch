@@ -8,6 +8,7 @@
   <arg name="sim" default="true" doc="true: start the pybullet bridge; false: expect the real UR driver and sensor drivers"/>
   <arg name="gui" default="false" doc="show the pybullet GUI"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
+  <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
@@ -28,6 +29,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="renderer" value="$(arg renderer)"/>
+    <param name="world" value="$(arg world)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
     <param name="staged" value="$(arg staged)"/>
@@ -47,10 +49,14 @@
   <node name="calibration_publisher" pkg="hybrid_vs" type="calibration_publisher">
     <param name="calibration_file" value="$(arg calibration_file)"/>
     <param name="build" value="$(arg build)"/>
+    <param name="world" value="$(arg world)"/>
   </node>
 
   <node if="$(arg perception)" name="stereo_tracker" pkg="hybrid_vs" type="stereo_tracker" respawn="true" respawn_delay="1">
     <param name="scenario" value="$(arg scenario)"/>
+    <param name="calibration_file" value="$(arg calibration_file)"/>
+    <param name="build" value="$(arg build)"/>
+    <param name="world" value="$(arg world)"/>
   </node>
 
   <node if="$(arg servo)" name="master" pkg="hybrid_vs" type="master" respawn="true" respawn_delay="1">

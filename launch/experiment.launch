@@ -11,6 +11,7 @@
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
   <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as the machine allows; results are on sim time)"/>
+  <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
@@ -30,6 +31,7 @@
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="renderer" value="$(arg renderer)"/>
+    <arg name="world" value="$(arg world)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="rviz" value="$(arg rviz)"/>

@@ -13,6 +13,7 @@
   <arg name="control_machine" default="localhost" doc="host of the Master, replanner, stereo tracker and driver/bridge (the second workstation)"/>
   <arg name="gui" default="false" doc="show the pybullet GUI (needs a display)"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s; 0 runs the simulator as fast as it can"/>
+  <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
@@ -24,6 +25,7 @@
   <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
   <arg name="_check_mode" value="$(eval mode if mode in ('hybrid', 'kinect_only') else int('invalid value for arg mode: ' + mode))"/>
   <arg name="_check_tcp_speed_limit" value="$(eval tcp_speed_limit if 0.0 &lt; float(tcp_speed_limit) &lt;= 1.0 else int('invalid value for arg tcp_speed_limit (0 to 1 m/s): ' + str(tcp_speed_limit)))"/>
+  <arg name="_check_world" value="$(eval world if world in ('', 'paper', 'ideal') else int('invalid value for arg world: ' + world))"/>
   <arg name="_check_renderer" value="$(eval renderer if renderer in ('gl', 'tinyrenderer') else int('invalid value for arg renderer: ' + renderer))"/>
   <arg name="_check_build" value="$(eval build if str(build).lstrip('-').isdigit() and int(build) &gt;= -1 else int('invalid value for arg build (an integer, -1 or more): ' + str(build)))"/>
   <arg name="_check_sim" value="$(eval str(sim).lower() if str(sim).lower() in ('true', 'false') else int('invalid value for arg sim: ' + str(sim)))"/>
@@ -46,6 +48,7 @@
     <arg name="gui" value="$(arg gui)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="renderer" value="$(arg renderer)"/>
+    <arg name="world" value="$(arg world)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="build" value="$(arg build)"/>

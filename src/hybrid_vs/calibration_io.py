@@ -16,12 +16,21 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from hybrid_vs.config import ConfigError, as_vector, config_path, load_yaml, require_keys
+from hybrid_vs.config import ConfigError, as_float, as_vector, config_path, load_config, load_yaml, require_keys
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
 from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform
 
 CALIBRATION_FILE = config_path("calibration")
+# the shipped build calibrated in the ideal world (the simulator's world without the real cell's
+# error sources: hybrid_vs.sim.errors), for runs in that world
+CALIBRATION_FILE_IDEAL = config_path("calibration_ideal")
+
+
+def shipped_calibration_file(world: str | None = None) -> Path:
+    """The shipped build's calibration for runs in ``world`` (default: config/sim.yaml's)."""
+    world = world or str(load_config("sim").get("world", "paper"))
+    return CALIBRATION_FILE_IDEAL if world == "ideal" else CALIBRATION_FILE
 
 
 @dataclass(frozen=True)
@@ -40,6 +49,13 @@ class Calibration:
 
     source: str
     frames: list[CalibratedFrame] = field(default_factory=list)
+    # measured visible-surface -> centre offsets (m) of the trackers: {sensor: {profile: m}}
+    center_offsets_m: dict = field(default_factory=dict)
+
+    def center_offset(self, sensor: str, profile: str) -> float | None:
+        """The offset measured for ``profile`` seen by ``sensor`` ('kinect' or 'stereo'), or None."""
+        value = self.center_offsets_m.get(sensor, {}).get(profile)
+        return None if value is None else float(value)
 
     def frame(self, child: str) -> CalibratedFrame:
         for f in self.frames:
@@ -56,6 +72,8 @@ class Calibration:
             if f.residual_m is not None:
                 entry["residual_m"] = float(f.residual_m)
             out["frames"][f.child] = entry
+        if self.center_offsets_m:
+            out["center_offsets_m"] = {k: {n: float(v) for n, v in d.items()} for k, d in self.center_offsets_m.items()}
         return out
 
     @classmethod
@@ -75,7 +93,12 @@ class Calibration:
                 raise ConfigError(f"{name}.quat_xyzw: {err}") from None
             frames.append(CalibratedFrame(str(entry["parent"]), str(child), make_transform(rot, xyz),
                                           entry.get("residual_m")))
-        return cls(str(data["source"]), frames)
+        offsets = data.get("center_offsets_m") or {}
+        if not isinstance(offsets, dict) or not all(isinstance(d, dict) for d in offsets.values()):
+            raise ConfigError(f"{where}.center_offsets_m: expected {{sensor: {{profile: metres}}}}")
+        checked = {str(k): {str(n): as_float(v, f"{where}.center_offsets_m.{k}.{n}", -0.5, 0.5) for n, v in d.items()}
+                   for k, d in offsets.items()}
+        return cls(str(data["source"]), frames, checked)
 
 
 def expected_frames() -> list[str]:
@@ -99,6 +122,19 @@ def save_calibration(cal: Calibration, path: Path | str = CALIBRATION_FILE, head
     text = header + yaml.safe_dump(cal.to_dict(), sort_keys=False, default_flow_style=None)
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
+
+
+def resolve_calibration(path: Path | str = CALIBRATION_FILE, build: int = -1,
+                        world: str | None = None) -> tuple[Calibration, Path]:
+    """(the calibration, its file): ``path``, or with ``build`` >= 0 the simulated cell of that
+    build (in ``world``, default config/sim.yaml's), calibrated first unless cached."""
+    if build < 0:
+        if Path(path).resolve() == CALIBRATION_FILE.resolve():   # the shipped file: the one of the world run
+            path = shipped_calibration_file(world)
+        return load_calibration(path), Path(path)
+    from hybrid_vs.experiments.builds import calibration_for_build  # the simulator's builds
+    from hybrid_vs.sim.errors import with_world
+    return calibration_for_build(build, with_world(load_config("sim"), world))
 
 
 def nominal_calibration() -> Calibration:

@@ -28,6 +28,7 @@ import json
 import math
 import sys
 from collections import deque
+import dataclasses
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Optional, Sequence
@@ -41,13 +42,17 @@ from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.kinematics import IKSolver, pose_error
 from hybrid_vs.perception.calibration import (AprilGrid, AprilGridDetection, HandEyeFit, SphereFit, fit_sphere,
                                               fit_sphere_on_ray, hand_eye, procrustes, similarity_scale)
+from hybrid_vs.config import load_config
 from hybrid_vs.perception.points import points_from_depth, points_from_disparity
+from hybrid_vs.perception.trackers import Detection, StereoTracker, TrackerParams
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, load_profiles, segment
 from hybrid_vs.sim.arm_controller import CommandRefused, rest_to_rest
 from hybrid_vs.sim.calibration_props import MARKER_RADIUS_M, make_aprilgrid, make_marker
 from hybrid_vs.sim.camera_models import PinholeIntrinsics, StereoDisparityModel
 from hybrid_vs.sim.rendering import Frame
 from hybrid_vs.sim.simulation import JointStateSample, Simulation
+from hybrid_vs.sim.errors import WORLDS, with_world
+from hybrid_vs.sim.props import BALL_RADIUS_M
 from hybrid_vs.sim.world import quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_y, rot_z
 from hybrid_vs.urdf_chain import chain_fixed_transform
@@ -77,6 +82,9 @@ __all__ = [
 
 REFERENCE_KINECT = "kinect1"
 STEREO = "stereo"
+# glossy targets whose stereo centre offset calibration measures, and their radii (m, as made)
+GLOSSY_PROFILES = ("ball",)
+GLOSSY_RADII_M = {"ball": BALL_RADIUS_M}
 # The arm folded up under the gantry (tip at about (-0.09, 0.15, 1.05) m in world), out of the
 # Kinects' views of the workspace (rad).
 STOW_Q = (-0.98, 1.06, -2.52, -0.17, 0.73, -1.15)
@@ -203,6 +211,7 @@ class StereoCalibrationParams:
     min_poses: int = 4
     use_depth_scale: bool = False
     frame_timeout_s: float = 2.0
+    offset_frames: int = 8         # frames per pose averaged to measure a glossy target's centre offset
     fit: MarkerFitParams = field(default_factory=lambda: MarkerFitParams(method="sphere", erode_px=2, min_points=200,
                                                                         max_rms_m=0.006, outlier_floor_m=0.006))
 
@@ -297,6 +306,9 @@ class CalibrationResult:
     seen: dict[str, list[bool]]
     rejected: dict[str, dict[str, int]]
     sim_time_s: float
+    # measured visible-surface -> centre offsets (m): {sensor: {profile: m}}; per view, below
+    center_offsets_m: dict = field(default_factory=dict)
+    center_offset_views_m: dict = field(default_factory=dict)
 
     def calibration(self) -> Calibration:
         """The result as calibration_io frames (source 'calibrated', residuals in m)."""
@@ -304,7 +316,7 @@ class CalibrationResult:
                   for k, r in self.kinects.items()]
         frames.append(CalibratedFrame("tool0", "stereo_optical_frame", self.stereo.fit.tool0_T_optical,
                                       float(self.stereo.fit.rms_m)))
-        return Calibration("calibrated", frames)
+        return Calibration("calibrated", frames, dict(self.center_offsets_m))
 
     def report(self) -> dict:
         """A JSON-able summary: residuals (m), counts, the board detection, the hand-eye fit."""
@@ -333,6 +345,8 @@ class CalibrationResult:
             "seen": {k: int(sum(v)) for k, v in self.seen.items()},
             "rejected": self.rejected,
             "sim_time_s": self.sim_time_s,
+            "center_offsets_m": self.center_offsets_m,
+            "center_offset_views_m": self.center_offset_views_m,
             "seed": self.seed,
         }
 
@@ -532,6 +546,57 @@ def prepare_cell(sim: Simulation, params: CalibrationParams) -> None:
         if name != "aprilgrid":
             world.park(name)
     world.park_person()
+    sim.target_hidden_until = math.inf   # the scenario's target stays out of the cell
+
+
+def _glossy_offsets(cell: SimCell, params: CalibrationParams, stereo: StereoResult,
+                    tracked: Sequence[str] = GLOSSY_PROFILES) -> tuple[dict, dict]:
+    """The stereo tracker's centre offset for each glossy target in ``tracked`` (the ball), as a
+    user measures it on the cell: the target sits on the marker's stand in place of the marker
+    (its centre lower by the difference of the radii), the arm shows it to the sensor from the
+    hand-eye poses, and for each view the offset is the known centre's distance beyond the
+    visible surface's centroid along the viewing ray (the calibrated mount, the arm's nominal
+    kinematics), averaged over ``offset_frames`` frames (a glossy surface's bias comes and goes). Returns ({'stereo': {profile: median m}}, {profile: [m per view]}); a profile whose
+    prop the cell lacks, or that fewer than ``min_poses`` views saw, is left out."""
+    sim = cell.sim
+    sp = params.stereo
+    tool0_solver = IKSolver(sim.urdf, "world", "tool0")
+    model = sim.stereo_model()
+    intr = cell.intrinsics[STEREO]
+    profiles = load_profiles()
+    trackers_cfg = load_config("targets").get("trackers", {})
+    offsets: dict = {}
+    views: dict = {}
+    for name in tracked:
+        if name not in sim.world.props:
+            continue
+        radius = GLOSSY_RADII_M[name]
+        centre_world = np.asarray(stereo.fit.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius]
+        sim.world.place(name, np.asarray(sp.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius])
+        tracker_params = dataclasses.replace(TrackerParams.from_dict(trackers_cfg.get(name, {})).for_sensor(STEREO),
+                                             center_offset_m=0.0)
+        tracker = StereoTracker(profiles[name], tracker_params)
+        found = []
+        for q_goal in stereo.joint_positions:
+            move_arm(cell, q_goal, params)
+            per_frame = []
+            for frame in cell.frames_after([STEREO], sim.time, sp.offset_frames, sp.frame_timeout_s * sp.offset_frames)[STEREO]:
+                q = cell.joint_state_at(frame.capture_time)
+                world_T_optical = tool0_solver.fk(q) @ stereo.fit.tool0_T_optical
+                det = tracker.process(frame.bgr, frame.disparity, model.f_px, model.baseline_m, intr.cx, intr.cy,
+                                      model.min_disparity, model.max_disparity, world_T_optical)
+                if not isinstance(det, Detection):
+                    continue
+                seen = np.asarray(det.position_optical, dtype=float)
+                known = (invert(world_T_optical) @ np.append(centre_world, 1.0))[:3]
+                per_frame.append(float(np.dot(known - seen, seen / np.linalg.norm(seen))))
+            if per_frame:
+                found.append(float(np.mean(per_frame)))   # the pose's mean over its frames
+        sim.world.park(name)
+        views[name] = found
+        if len(found) >= sp.min_poses:
+            offsets.setdefault("stereo", {})[name] = float(np.median(found))
+    return offsets, views
 
 
 def _board_views(cell: SimCell, params: CalibrationParams, cameras: Sequence[str]) -> dict[str, Optional[AprilGridDetection]]:
@@ -627,10 +692,7 @@ def move_arm(cell: SimCell, q_goal: Sequence[float], params: CalibrationParams) 
     sim = cell.sim
     q_goal = np.asarray(q_goal, dtype=float)
     if params.motion == "jump":
-        sim.controller.stop()
-        sim.controller.q = q_goal.copy()
-        sim.controller.qd = np.zeros_like(q_goal)
-        sim.world.set_arm(q_goal)
+        sim.teleport_arm(q_goal)
         return
     traj = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, params.speed_fraction)
     for _ in range(4):
@@ -705,13 +767,17 @@ def calibrate(sim: Simulation, params: CalibrationParams = CalibrationParams(),
     kinects, board, world_T_ref, locations, seen, rejected = _calibrate_kinects(cell, params, profile)
     stereo, stereo_rejected = _calibrate_stereo(cell, params, profile, q_home)
     rejected[STEREO] = stereo_rejected
+    offsets, offset_views = _glossy_offsets(cell, params, stereo)
     return CalibrationResult(sim.seed, params.kinect.reference, kinects, stereo, board, world_T_ref, locations,
-                             seen, rejected, sim.time)
+                             seen, rejected, sim.time, offsets, offset_views)
 
 
-def run(seed: Optional[int] = None, params: CalibrationParams = CalibrationParams()) -> CalibrationResult:
-    """Build the idle cell (seed: config/sim.yaml's unless given), calibrate, close."""
-    sim = Simulation("idle", tcp_speed_limit=0.25, seed=seed, render_workers=0)
+def run(seed: Optional[int] = None, params: CalibrationParams = CalibrationParams(),
+        world: Optional[str] = None) -> CalibrationResult:
+    """Build the idle cell (seed: config/sim.yaml's unless given; ``world``: config/sim.yaml's
+    unless given), calibrate, close."""
+    sim = Simulation("idle", tcp_speed_limit=0.25, seed=seed, render_workers=0,
+                     sim_cfg=with_world(load_config("sim"), world))
     try:
         return calibrate(sim, params)
     finally:
@@ -758,6 +824,8 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
                         help=f"arm poses for the stereo sensor (default: %(default)s, at most {len(STEREO_VIEWS)})")
     parser.add_argument("--pattern-seed", type=int, default=KinectCalibrationParams.pattern_seed,
                         help="seed of the marker location pattern (default: %(default)s)")
+    parser.add_argument("--world", choices=WORLDS, default=None,
+                        help="the simulated world to calibrate in (default: config/sim.yaml's)")
     parser.add_argument("--motion", choices=("trajectory", "jump"), default=CalibrationParams.motion,
                         help="how the arm moves: joint trajectories, or set at each pose (default: %(default)s)")
     parser.add_argument("--stereo-depth-scale", action="store_true",
@@ -771,7 +839,7 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
         kinect=KinectCalibrationParams(n_locations=args.locations, pattern_seed=args.pattern_seed),
         stereo=StereoCalibrationParams(n_poses=args.poses, use_depth_scale=args.stereo_depth_scale))
     try:
-        result = run(args.seed, params)
+        result = run(args.seed, params, args.world)
     except CalibrationError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1

@@ -105,7 +105,7 @@ def test_the_servo_converges_with_the_etoh_nodes_on_another_host(two_hosts, tmp_
     start = two_hosts
     roscore = start("control", "roscore -p 11311", "roscore.log")
     wait_for_master(60, tmp_path)
-    start("control", f"roslaunch --wait hybrid_vs control.launch scenario:=ball real_time_factor:=0 "
+    start("control", f"roslaunch --wait hybrid_vs control.launch scenario:=ball real_time_factor:=0 world:=ideal "
                      f"waypoints:='{WAYPOINT}'", "control.log")
     start("etoh", "roslaunch --wait hybrid_vs etoh.launch scenario:=ball", "etoh.log")
     checker = start("control", f"python {ROOT}/tests/rostest/servo_test.py _radius:=0.04 _tolerance:=0.005 "

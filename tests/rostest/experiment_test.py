@@ -62,7 +62,9 @@ class ExperimentTest(unittest.TestCase):
             self.assertAlmostEqual(replayed["median_time_to_goal_s"], ros["median_time_to_goal_s"], delta=0.3)
 
         # The in-process runner on the same seed and waypoints.
-        args = ["--scenario", scenario, "--mode", "hybrid", "--trials", str(trials), "--seed", str(ros["seed"])]
+        # the .test files run the graph in the ideal world (world:=ideal); so does the in-process run
+        args = ["--scenario", scenario, "--mode", "hybrid", "--trials", str(trials), "--seed", str(ros["seed"]),
+                "--world", "ideal"]
         if waypoints is not None:
             wp_file = out / "waypoints.yaml"
             wp_file.write_text(yaml.safe_dump(waypoints))

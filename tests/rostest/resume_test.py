@@ -36,6 +36,7 @@ class RosResumeTest(unittest.TestCase):
 
     def launch(self, *extra, log_name):
         args = ["roslaunch", "hybrid_vs", "experiment.launch", "scenario:=ball", f"trials:={self.trials}", "seed:=7",
+                "world:=ideal",
                 f"results_dir:={self.out}", f"waypoints:={WAYPOINTS}", f"wall_timeout:={self.wall_timeout:.0f}",
                 *extra]
         with (self.out.parent / f"{self.out.name}_{log_name}.log").open("w") as log:

@@ -2,10 +2,12 @@
 import json
 
 import pytest
+from conftest import paper_sim_config
 
 from hybrid_vs.calibration_io import load_calibration
 from hybrid_vs.config import ConfigError
 from hybrid_vs.experiments import builds, cli
+from hybrid_vs.sim.errors import with_world
 
 
 def test_a_build_is_the_sim_config_with_its_mount_seed():
@@ -17,11 +19,14 @@ def test_a_build_is_the_sim_config_with_its_mount_seed():
         builds.build_sim_config(-1)
 
 
-def test_the_shipped_build_uses_the_shipped_calibration(tmp_path):
+@pytest.mark.parametrize("world, shipped", [("paper", "calibration.yaml"), ("ideal", "calibration_ideal.yaml")])
+def test_the_shipped_build_uses_the_shipped_calibration_of_its_world(tmp_path, world, shipped):
     def never(_cfg):
         raise AssertionError("the shipped build is not calibrated again")
-    _, path = builds.calibration_for_build(builds.shipped_build(), calibrate=never, directory=tmp_path)
-    assert path.name == "calibration.yaml" and not list(tmp_path.iterdir())
+    cfg = with_world(paper_sim_config(), world)
+    cal, path = builds.calibration_for_build(builds.shipped_build(), cfg, calibrate=never, directory=tmp_path)
+    assert path.name == shipped and not list(tmp_path.iterdir())
+    assert cal.center_offset("stereo", "ball") is not None      # measured on the glossy ball
 
 
 def test_another_build_is_calibrated_once_and_cached(tmp_path):

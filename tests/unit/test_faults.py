@@ -15,7 +15,7 @@ from hybrid_vs.sim.rendering import Frame
 from hybrid_vs.sim.simulation import Simulation
 
 
-MIN_SUCCESS = {"depth_holes": 0.5}  # holes over a third of an image can hide the ball from every camera
+MIN_TOUCHED = {"depth_holes": 0.5}  # holes over a third of an image can hide the ball from every camera
 
 
 def kinect(camera, t):
@@ -96,13 +96,16 @@ def test_the_servo_still_touches_the_ball_under_the_fault(tmp_path, fault, capsy
         assert all(r.split(",")[2] != "" for r in rows), rows
         assert all(float(r.split(",")[4]) < 25.0 for r in rows), rows
     else:
-        assert summary["success_rate"] >= MIN_SUCCESS.get(fault, 1.0), rows
+        # touches: converged, ending on the ball's surface (within the 5 mm tolerance); whether a
+        # trial also pushed the held ball more than 5 mm on the way is the experiments' scoring
+        touched = [r.split(",")[2] != "" and float(r.split(",")[4]) < 5.0 for r in rows]
+        assert np.mean(touched) >= MIN_TOUCHED.get(fault, 1.0), rows
 
 
 @pytest.mark.parametrize("fault", ["target_gone", "unreachable"])
 def test_servoing_stops_and_goes_on_under_the_fault(tmp_path, fault):
     """target_gone: the ball leaves the cell for 3 s in the first trial, then the servo touches it.
-    unreachable: the third waypoint is out of reach: that trial fails, the fourth succeeds."""
+    unreachable: the third waypoint is out of reach: that trial fails, the fourth touches the ball."""
     waypoints = tmp_path / "waypoints.yaml"
     waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n- [0.10, -0.20, 0.55]\n- [0.20, 0.10, 0.50]\n")
     out = tmp_path / fault
@@ -118,7 +121,8 @@ def test_servoing_stops_and_goes_on_under_the_fault(tmp_path, fault):
         # The trial starts at 1 s; the ball is gone from 2 s to 5 s: no convergence before it is back.
         assert float(rows[0].split(",")[2]) > 4.0, "it converged while the ball was gone"
     else:
-        assert success[2] is False and success[3] is True, rows
+        touched = [r.split(",")[2] != "" and float(r.split(",")[4]) < 5.0 for r in rows]
+        assert success[2] is False and "no convergence" in rows[2] and touched[3] is True, rows
 
 
 def _perceive_ball(ball_world, pan_rad, seconds=1.5):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from hybrid_vs.calibration_io import load_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.perception.segmentation import load_profiles
 from hybrid_vs.perception.trackers import (
@@ -18,6 +19,7 @@ from hybrid_vs.perception.trackers import (
     StereoTracker,
     TrackerParams,
     load_tracker_params,
+    with_measured_offset,
 )
 from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.transforms import make_transform, rpy_to_matrix, transform_points
@@ -317,7 +319,10 @@ def test_stereo_finds_the_ball_in_a_simulator_frame(sim):
     world.place("ball", ball)
     frame = renderer.render("stereo", pose, None, 0.0)
     model = renderer.models["stereo"]
-    tracker = StereoTracker(BALL, TrackerParams.from_dict(load_config("targets")["trackers"]["ball"]))
+    # the offset that calibration measured on the glossy ball (this is the ideal world's cell)
+    measured = load_calibration(shipped_calibration_file("ideal")).center_offset("stereo", "ball")
+    tracker = StereoTracker(BALL, with_measured_offset(
+        TrackerParams.from_dict(load_config("targets")["trackers"]["ball"]), "stereo", measured))
     intr = specs["stereo"].intrinsics
     result = tracker.process(frame.bgr, frame.disparity, model.f_px, model.baseline_m, intr.cx, intr.cy,
                              model.min_disparity, model.max_disparity, pose)

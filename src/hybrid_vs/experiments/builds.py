@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import fcntl
 import hashlib
 import json
 import os
@@ -23,8 +24,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-from hybrid_vs.calibration_io import Calibration, load_calibration, save_calibration
+from hybrid_vs.calibration_io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
+from hybrid_vs.sim.errors import with_world
 
 Calibrate = Callable[[dict], Calibration]   # sim config -> the calibration its cell gives
 
@@ -76,15 +78,19 @@ def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate:
     """(the calibration of ``build``, the file it is in): config/calibration.yaml for the shipped
     build on the shipped configuration, else the cached one, calibrating (and caching) it first."""
     cfg = build_sim_config(build, sim_cfg)
-    if build == shipped_build() and cfg == build_sim_config(build):
-        from hybrid_vs.calibration_io import CALIBRATION_FILE
-        return load_calibration(CALIBRATION_FILE), Path(CALIBRATION_FILE)
+    world = str(cfg.get("world", "paper"))
+    if build == shipped_build() and cfg == build_sim_config(build, with_world(load_config("sim"), world)):
+        shipped = shipped_calibration_file(world)
+        return load_calibration(shipped), shipped
     path = (directory or cache_dir()) / f"build{build}-{cache_key(cfg)}.yaml"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        save_calibration(calibrate(cfg), path,
-                         header=f"# Calibration of build {build} (mount_error.seed), measured in the simulated cell\n"
-                                "# by hybrid_vs.calibration_run; cached by hybrid_vs.experiments.builds.\n")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # one process calibrates a build; others that want it meanwhile wait for its file
+    with open(path.with_suffix(".lock"), "w", encoding="utf-8") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            save_calibration(calibrate(cfg), path,
+                             header=f"# Calibration of build {build} (mount_error.seed), measured in the simulated cell\n"
+                                    "# by hybrid_vs.calibration_run; cached by hybrid_vs.experiments.builds.\n")
     return load_calibration(path), path
 
 

@@ -11,6 +11,7 @@ from typing import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from hybrid_vs.calibration_io import load_calibration
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
@@ -19,6 +20,7 @@ from hybrid_vs.experiments.results import resume_trials, summarise, write_summar
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import TrialRules, run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
+from hybrid_vs.sim.errors import SOURCES, WORLDS, active_errors, with_world
 from hybrid_vs.sim.rendering import RENDERERS
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.sim.staging import STAGES
@@ -53,8 +55,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--build", type=int, default=None,
                         help="the cell as built (mount_error.seed): calibrate it (cached) and run on that "
                              "calibration (default: the shipped build and config/calibration.yaml)")
+    parser.add_argument("--calibration", default=None, metavar="FILE",
+                        help="run on this calibration file instead (e.g. the build's with every error source on, "
+                             "for the error budget's rows)")
     parser.add_argument("--renderer", default=None, choices=RENDERERS,
                         help="the simulated cameras' renderer (default: config/sim.yaml's)")
+    parser.add_argument("--world", default=None, choices=WORLDS,
+                        help="paper: the real cell's error sources (config/sim.yaml errors); ideal: none of them "
+                             "(default: config/sim.yaml's world)")
+    parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE", choices=sorted(SOURCES),
+                        help="switch these error sources off (the error budget's rows)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
                         help="inject a fault (config/faults.yaml; default: %(default)s)")
     return parser
@@ -89,6 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
            "trials": args.trials, "waypoints": waypoints, "fault": args.fault}
     if args.build is not None:
         run["build"] = args.build
+    if args.world is not None or args.off:
+        run["world"] = args.world or str(load_config("sim").get("world", "paper"))
+        run["errors_off"] = sorted(args.off)
     if not args.resume:
         for stale in ("run.json", "trials.csv", "summary.json"):
             (out / stale).unlink(missing_ok=True)
@@ -99,13 +112,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(done) >= args.trials:
         parser.error(f"--resume: {out} already holds {len(done)} trials of the {args.trials} asked")
     wall0 = time.perf_counter()
-    sim_cfg = dict(load_config("sim"))
+    sim_cfg = with_world(load_config("sim"), args.world, tuple(args.off))
     if args.renderer is not None:
         sim_cfg["renderer"] = args.renderer
     calibration, calibration_file = None, None
     if args.build is not None:
         sim_cfg = build_sim_config(args.build, sim_cfg)
-        calibration, calibration_file = calibration_for_build(args.build, sim_cfg)
+        if args.calibration is None:
+            calibration, calibration_file = calibration_for_build(args.build, sim_cfg)
+    if args.calibration is not None:
+        try:
+            calibration, calibration_file = load_calibration(args.calibration), Path(args.calibration)
+        except ConfigError as err:
+            parser.error(f"--calibration: {err}")
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg, waypoints=waypoints,
                      render_workers=args.workers, extra_props=fault.props if fault is not None else ())
     try:
@@ -120,6 +139,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 results = run_tracking(sim, args.trials, progress=progress, calibration=calibration)
         extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
+        extra["world"] = str(sim_cfg.get("world", "paper"))
+        extra["errors_on"] = sorted(active_errors(sim_cfg))
         if calibration_file is not None:
             extra["calibration_file"] = str(calibration_file)
         timeout_s = TrialRules.of(sim.scenario).timeout_s if args.scenario in STAGES else None

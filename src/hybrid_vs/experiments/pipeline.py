@@ -14,13 +14,13 @@ from typing import Optional
 
 import numpy as np
 
-from hybrid_vs.calibration_io import Calibration, load_calibration
+from hybrid_vs.calibration_io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.perception.fusion import EtohFusion
 from hybrid_vs.perception.segmentation import load_profiles
-from hybrid_vs.perception.trackers import Detection, KinectTracker, StereoTracker, TrackerParams
+from hybrid_vs.perception.trackers import Detection, KinectTracker, StereoTracker, TrackerParams, with_measured_offset
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 from hybrid_vs.urdf_chain import UrdfModel
 
@@ -74,13 +74,15 @@ class PerceptionPipeline:
     def __init__(self, sim: Simulation, calibration: Optional[Calibration] = None,
                  fusion_max_age_s: float = 0.5) -> None:
         self.sim = sim
-        self.calibration = calibration or load_calibration()
+        self.calibration = calibration or load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
         profiles = load_profiles()
         trackers_cfg = load_config("targets").get("trackers", {})
         etoh_name = sim.scenario["etoh_profile"]
         einh_name = sim.scenario["einh_profile"]
         self.kinect_tracker = KinectTracker(profiles[etoh_name], TrackerParams.from_dict(trackers_cfg.get(etoh_name, {})))
-        self.stereo_tracker = StereoTracker(profiles[einh_name], TrackerParams.from_dict(trackers_cfg.get(einh_name, {})))
+        self.stereo_tracker = StereoTracker(profiles[einh_name], with_measured_offset(
+            TrackerParams.from_dict(trackers_cfg.get(einh_name, {})), "stereo",
+            self.calibration.center_offset("stereo", einh_name)))
         self.world_T_kinect = {k: self.calibration.frame(f"{k}_rgb_optical_frame").parent_T_child for k in KINECT_NAMES}
         self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")

@@ -162,6 +162,6 @@ def _servo_until_done(loop: ServoLoop, stage: Stage, monitor: "TrialMonitor") ->
         loop.step()
         d = loop.decision
         estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-        if monitor.update(sim.time, sim.dt, sim.tip_position(sim.controller.q), stage.truth(), estimate, loop.mode,
+        if monitor.update(sim.time, sim.dt, sim.true_tip_position(), stage.truth(), estimate, loop.mode,
                           stage.arrived(), loop.scheduler.status.segments_sent, loop.master.switches):
             return monitor.result()

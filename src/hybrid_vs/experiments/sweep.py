@@ -61,6 +61,10 @@ def aggregate(tasks: Sequence[dict]) -> list[dict]:
     return rows
 
 
+# trials of each scenario at full length (the paper's Table I)
+FULL_LENGTH = {"ball": 22, "bullseye": 24, "straw": 24, "hand": 12}
+
+
 def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int) -> Path:
     return out / f"{scenario}_{mode}_b{build}_s{seed}"
 
@@ -74,9 +78,11 @@ def _experiment(argv: list[str]) -> dict:
     return json.loads((out / "summary.json").read_text(encoding="utf-8"))
 
 
-def _calibrate(build: int) -> str:
+def _calibrate(build: int, world: Optional[str] = None, off: Sequence[str] = ()) -> str:
+    from hybrid_vs.config import load_config
     from hybrid_vs.experiments.builds import calibration_for_build
-    return str(calibration_for_build(build)[1])
+    from hybrid_vs.sim.errors import with_world
+    return str(calibration_for_build(build, with_world(load_config("sim"), world, tuple(off)))[1])
 
 
 def plot(rows: Sequence[dict], path: Path) -> None:
@@ -105,7 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--builds", nargs="+", type=int, default=None,
                         help="mount_error seeds (default: the shipped build, config/calibration.yaml)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0])
-    parser.add_argument("--trials", type=int, default=8)
+    parser.add_argument("--trials", type=int, default=None,
+                        help="trials per task (default: each scenario's full length, as the paper's Table I)")
+    parser.add_argument("--world", default=None, choices=("paper", "ideal"),
+                        help="the simulated world (default: config/sim.yaml's)")
+    parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE", help="error sources switched off")
+    parser.add_argument("--calibration", default=None, metavar="FILE",
+                        help="every task on this calibration file (default: each build's own, calibrated first)")
     parser.add_argument("--out", required=True)
     parser.add_argument("--address", default=None, help="an existing Ray cluster (default: a local one)")
     parser.add_argument("--workers", type=int, default=None, help="CPUs of the local cluster (default: all)")
@@ -119,7 +131,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     for scenario in args.scenarios:
         if scenario not in known:
             parser.error(f"--scenarios: {scenario!r} is not one of {', '.join(sorted(known))}")
-    if args.trials < 1 or (args.workers is not None and args.workers < 1):
+    if (args.trials is not None and args.trials < 1) or (args.workers is not None and args.workers < 1):
         parser.error("--trials and --workers must be at least 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -132,14 +144,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         experiment = ray.remote(num_cpus=1)(_experiment)
         calibrate = ray.remote(num_cpus=1)(_calibrate)
         builds = args.builds
-        if builds is not None:   # each build calibrated once, before its experiments
-            ray.get([calibrate.remote(b) for b in builds])
+        if builds is not None and args.calibration is None:   # each build calibrated once, before its experiments
+            ray.get([calibrate.remote(b, args.world, args.off) for b in builds])
         combos = list(itertools.product(args.scenarios, args.modes, builds or [None], args.seeds))
         refs, meta = [], {}
         for scenario, mode, build, seed in combos:
             folder = task_dir(out, scenario, mode, -1 if build is None else build, seed)
-            task_argv = ["--scenario", scenario, "--mode", mode, "--trials", str(args.trials), "--seed", str(seed),
+            trials = args.trials if args.trials is not None else FULL_LENGTH.get(scenario, 8)
+            task_argv = ["--scenario", scenario, "--mode", mode, "--trials", str(trials), "--seed", str(seed),
                          "--out", str(folder), "--workers", "0"]
+            if args.world is not None:
+                task_argv += ["--world", args.world]
+            if args.off:
+                task_argv += ["--off", *args.off]
+            if args.calibration is not None:
+                task_argv += ["--calibration", str(Path(args.calibration).resolve())]
             if build is not None:
                 task_argv += ["--build", str(build)]
             ref = experiment.remote(task_argv)

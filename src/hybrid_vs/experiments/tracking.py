@@ -16,7 +16,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from hybrid_vs.calibration_io import Calibration, load_calibration
+from hybrid_vs.calibration_io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
@@ -78,7 +78,7 @@ def run_tracking(sim: Simulation, trials: int, progress=None,
     (if given) is called with the results so far after each trial. ``calibration``: the
     sensors' extrinsics (default config/calibration.yaml)."""
     name = sim.scenario_name
-    calibration = calibration if calibration is not None else load_calibration()
+    calibration = calibration if calibration is not None else load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
     pipe = PerceptionPipeline(sim, calibration)
     truth = TimeSeries()
     tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")

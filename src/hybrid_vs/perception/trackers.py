@@ -397,6 +397,13 @@ class StereoTracker(_Tracker):
             float(max_disparity)), world_T_optical, "disparity")
 
 
+def with_measured_offset(params: TrackerParams, sensor: str, offset_m: Optional[float]) -> TrackerParams:
+    """``params`` resolved for ``sensor``, with ``center_offset_m`` replaced by the offset that
+    calibration measured for this target and sensor (m; None keeps config/targets.yaml's)."""
+    resolved = params.for_sensor(sensor)
+    return resolved if offset_m is None else dataclasses.replace(resolved, center_offset_m=float(offset_m))
+
+
 # ----------------------------------------------------------------------------------------------
 # View frustum
 # ----------------------------------------------------------------------------------------------

@@ -147,3 +147,32 @@ class GatedDemonstrator:
         if self._duration_s <= 0.0 or self.arrived(t):
             return goal.copy()
         return self._from + (goal - self._from) * min_jerk((t - self._leg_start_s) / self._duration_s)
+
+
+@dataclass
+class HandTremor:
+    """The offset (m, world) of a hand held still: physiological tremor (a sinusoid of
+    ``tremor_amplitude_m`` at ``tremor_hz`` per axis, random phases) plus postural drift (three
+    sinusoids per axis with periods ``drift_period_s`` x (1, 1.7, 2.9), random phases, std
+    ``drift_sigma_m`` per axis in all). Deterministic for its generator."""
+
+    tremor_amplitude_m: float
+    tremor_hz: float
+    drift_sigma_m: float
+    drift_period_s: float
+    phases: np.ndarray   # (4, 3): tremor, then the three drift components, per axis (rad)
+
+    @classmethod
+    def from_params(cls, params: dict, rng: np.random.Generator) -> "HandTremor":
+        return cls(float(params["tremor_amplitude_m"]), float(params["tremor_hz"]),
+                   float(params["drift_sigma_m"]), float(params["drift_period_s"]),
+                   rng.uniform(0.0, 2.0 * np.pi, (4, 3)))
+
+    def offset(self, t: float) -> np.ndarray:
+        """The hand's offset from where it is held at time ``t`` (s)."""
+        out = self.tremor_amplitude_m * np.sin(2.0 * np.pi * self.tremor_hz * t + self.phases[0])
+        # three unit sinusoids have a variance of 3/2 together: scale to drift_sigma_m
+        amp = self.drift_sigma_m / np.sqrt(1.5)
+        for k, factor in enumerate((1.0, 1.7, 2.9)):
+            out = out + amp * np.sin(2.0 * np.pi * t / (self.drift_period_s * factor) + self.phases[k + 1])
+        return out

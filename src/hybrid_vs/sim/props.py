@@ -94,7 +94,10 @@ def _quat_z_to(direction: Sequence[float]) -> tuple[float, ...]:
 _X_AXIS_QUAT = _quat_z_to((1.0, 0.0, 0.0))
 
 
-def make_ball(client: int, radius: float = 0.04, rgba=(0.85, 0.05, 0.05, 1.0)) -> Prop:
+BALL_RADIUS_M = 0.04
+
+
+def make_ball(client: int, radius: float = BALL_RADIUS_M, rgba=(0.85, 0.05, 0.05, 1.0)) -> Prop:
     """The red ball (radius 0.04 m), glossy."""
     body = _compound(client, [{"kind": pb.GEOM_SPHERE, "rgba": rgba, "shape": {"radius": radius}}],
                      mass=0.0, position=(0, 0, -5))

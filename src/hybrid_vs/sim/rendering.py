@@ -27,10 +27,15 @@ import pybullet as pb
 
 from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim import scene_mesh
+from hybrid_vs.sim.errors import stream_rng
 from hybrid_vs.sim.frame_slots import SLOTS, FrameHeader, FrameSlots
+from hybrid_vs.sim.gl_render import DEFAULT_LIGHT_DIRECTION
+from hybrid_vs.sim.kinect_model import KinectErrors
+from hybrid_vs.sim.stereo_model import StereoErrors
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
 
 RENDERERS = ("gl", "tinyrenderer")
+_LIGHT_WORLD = np.asarray(DEFAULT_LIGHT_DIRECTION, dtype=float) / np.linalg.norm(DEFAULT_LIGHT_DIRECTION)
 _log = logging.getLogger(__name__)
 
 
@@ -46,6 +51,7 @@ class CameraSpec:
     far_m: float
     color_noise_sigma: float
     noise: dict = field(default_factory=dict)
+    errors: dict = field(default_factory=dict)   # the active error sources (hybrid_vs.sim.errors)
 
 
 @dataclass
@@ -120,6 +126,41 @@ class WorldDrawer:
             self.forget(client)
 
 
+class ImageErrors:
+    """The real cell's errors of a camera's colour image: the light's slow drift and the
+    auto-exposure's per-frame wobble (a gain), and for a Kinect the colour-to-depth registration
+    error (a fixed sub-pixel shift of the colour, drawn per build). Identity when both are off."""
+
+    def __init__(self, spec: CameraSpec, build_seed: int, seed: int) -> None:
+        light = spec.errors.get("lighting")
+        self.gain_amplitude = light["gain_amplitude"] if light else 0.0
+        self.period_s = light["period_s"] if light else 1.0
+        self.frame_sigma = light["frame_sigma"] if light else 0.0
+        self.phase = float(stream_rng(build_seed, "lighting", spec.index).uniform(0.0, 2.0 * np.pi))
+        self._rng = stream_rng(seed, "lighting", spec.index)
+        reg = spec.errors.get("kinect_registration") if spec.kind == "kinect" else None
+        self.shift_px = (stream_rng(build_seed, "kinect_registration", spec.index).normal(0.0, reg["sigma_px"], 2)
+                         if reg else np.zeros(2))
+
+    def gain(self, capture_time: float) -> float:
+        """The brightness factor at ``capture_time`` (s); draws the frame's wobble."""
+        g = 1.0 + self.gain_amplitude * np.sin(2.0 * np.pi * capture_time / self.period_s + self.phase)
+        if self.frame_sigma > 0.0:
+            g += float(self._rng.normal(0.0, self.frame_sigma))
+        return float(g)
+
+    def apply(self, bgr: np.ndarray, capture_time: float) -> np.ndarray:
+        """The colour image as published (``bgr`` itself when nothing applies)."""
+        out = bgr
+        if np.any(self.shift_px != 0.0):
+            m = np.array([[1.0, 0.0, self.shift_px[0]], [0.0, 1.0, self.shift_px[1]]])
+            out = cv2.warpAffine(out, m, (bgr.shape[1], bgr.shape[0]), flags=cv2.INTER_LINEAR,
+                                 borderMode=cv2.BORDER_REPLICATE)
+        if self.gain_amplitude > 0.0 or self.frame_sigma > 0.0:
+            out = cv2.convertScaleAbs(out, alpha=self.gain(capture_time))
+        return out
+
+
 def stereo_params(spec: CameraSpec) -> "cm.StereoParams":
     """The stereo model's parameters of a camera spec (its focal length from the intrinsics)."""
     return cm.StereoParams.from_dict({"f_px": spec.intrinsics.fx, **spec.noise})
@@ -155,14 +196,21 @@ class CameraRenderer:
         # noise follows the run's seed.
         self.rngs = {c.name: np.random.default_rng([seed, c.index]) for c in cameras}
         self.models: dict[str, Any] = {}
+        self.images: dict[str, ImageErrors] = {}
         for c in cameras:
             built = np.random.default_rng([build_seed, c.index])
             if c.kind == "kinect":
-                model = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(c.noise), built)
+                noise = dict(c.noise)
+                if "kinect_flying_pixels" in c.errors:
+                    noise["edge_dropout_prob"] = c.errors["kinect_flying_pixels"]["edge_dropout_prob"]
+                model = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(noise), built,
+                                            KinectErrors.from_sources(c.errors,
+                                                                      stream_rng(build_seed, "kinect", c.index)))
             else:
-                model = cm.StereoDisparityModel(stereo_params(c), built)
+                model = cm.StereoDisparityModel(stereo_params(c), built, StereoErrors.from_sources(c.errors))
             model.reseed_noise(self.rngs[c.name])
             self.models[c.name] = model
+            self.images[c.name] = ImageErrors(c, build_seed, seed)
         any_world = next(iter(self.worlds.values()))
         self.glossy_ids = np.array(any_world.glossy_body_ids(), dtype=np.int64)
 
@@ -211,12 +259,14 @@ class CameraRenderer:
         if glossy is not None:
             glossy &= seg >= 0
         rng = self.rngs[camera]
+        colour = self.images[camera].apply(bgr, capture_time)
         if spec.kind == "kinect":
-            frame = Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng),
+            frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
                           depth_mm=self.models[camera].apply(z_m, bgr, glossy))
         else:
-            frame = Frame(camera, capture_time, cm.add_color_noise(bgr, spec.color_noise_sigma, rng),
-                          disparity=self.models[camera].apply(z_m, bgr, glossy))
+            light = np.asarray(world_T_optical, dtype=float)[:3, :3].T @ _LIGHT_WORLD
+            frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
+                          disparity=self.models[camera].apply(z_m, bgr, glossy, spec.intrinsics, light))
         frame.render_s = time.perf_counter() - started
         return frame
 

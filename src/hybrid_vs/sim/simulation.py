@@ -19,15 +19,19 @@ from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
+from hybrid_vs.sim.arm_truth import ArmResponse, deviate_joints, draw_joint_deviations, quantise_joints
 from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
-from hybrid_vs.sim.demonstrator import Demonstrator, demonstrator_from_config
+from hybrid_vs.sim.demonstrator import Demonstrator, HandTremor, demonstrator_from_config
+from hybrid_vs.sim.errors import active_errors, stream_rng, validate_errors
 from hybrid_vs.sim.rendering import RENDERERS, CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
+from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.world import PARKED_POSITION, SimWorld, quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
-            "render_workers", "renderer", "clock_rate", "seed", "kinect", "stereo", "mount_error", "person"}
+            "render_workers", "renderer", "clock_rate", "seed", "kinect", "stereo", "mount_error", "person",
+            "world", "errors"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
                "baseline_error"}
 STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
@@ -79,16 +83,17 @@ class _Schedule:
 def camera_specs(sim_cfg: dict) -> list[CameraSpec]:
     """The four Kinects and the stereo sensor as configured (intrinsics as camera_info gives them)."""
     specs = []
+    errors = active_errors(sim_cfg)
     k = sim_cfg["kinect"]
     intr = cm.PinholeIntrinsics(width=int(k["width"]), height=int(k["height"]), fx=float(k["fx"]), fy=float(k["fy"]),
                                 cx=(int(k["width"]) - 1) / 2.0, cy=(int(k["height"]) - 1) / 2.0)
     for i, name in enumerate(KINECT_NAMES):
         specs.append(CameraSpec(name, "kinect", i, intr, float(k["near"]), float(k["far"]),
-                                float(k["color_noise_sigma"]), dict(k.get("noise") or {})))
+                                float(k["color_noise_sigma"]), dict(k.get("noise") or {}), errors))
     s = sim_cfg["stereo"]
     intr_s = cm.PinholeIntrinsics.from_fov(int(s["width"]), int(s["height"]), float(s["hfov"]))
     specs.append(CameraSpec("stereo", "stereo", len(KINECT_NAMES), intr_s, float(s["near"]), float(s["far"]),
-                            float(s["color_noise_sigma"]), dict(s.get("noise") or {})))
+                            float(s["color_noise_sigma"]), dict(s.get("noise") or {}), errors))
     return specs
 
 
@@ -101,6 +106,7 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     as_float(sim_cfg["velocity_timeout"], "sim.velocity_timeout", 0.0, 10.0)
     as_float(sim_cfg["real_time_factor"], "sim.real_time_factor", 0.0, 100.0)
     as_float(sim_cfg["render_workers"], "sim.render_workers", 0, 16)
+    validate_errors(sim_cfg.get("world", "paper"), sim_cfg.get("errors"))
     if sim_cfg.get("renderer", "gl") not in RENDERERS:
         raise ConfigError(f"sim.renderer: {sim_cfg['renderer']!r} is not one of {', '.join(RENDERERS)}")
     for cam in ("kinect", "stereo"):
@@ -130,11 +136,22 @@ class Simulation:
         self.dt = float(self.sim_cfg["physics_dt"])
         self.tool = self.scenario["tool"]
         self.target = self.scenario["target"]
+        self.errors = active_errors(self.sim_cfg)
+        build_seed = int(self.sim_cfg["mount_error"]["seed"])
+        # what the planner knows (nominal), and the arm as built (with its hidden deviations)
         self.urdf = UrdfModel.from_string(workcell_urdf(self.tool))
         self.tip_solver = IKSolver(self.urdf, "world", "tip")
+        arm_deviation = None
+        self._true_tip_solver = self.tip_solver
+        if "arm_kinematics" in self.errors:
+            arm_deviation = draw_joint_deviations(build_seed, self.ur.joint_names, self.errors["arm_kinematics"])
+            true_urdf = UrdfModel.from_string(deviate_joints(workcell_urdf(self.tool), arm_deviation))
+            # forward kinematics only: the arm as built is not the DH table
+            self._true_tip_solver = IKSolver(true_urdf, "world", "tip", consistency_tolerance=float("inf"))
         world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=list(self.scenario["props"]) + [p for p in extra_props if p not in self.scenario["props"]],
                             mount_error=self.sim_cfg["mount_error"], seed=self.seed, physics_dt=self.dt,
-                            floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui)
+                            floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui,
+                            arm_deviation=arm_deviation)
         self.world = SimWorld(**world_kwargs)
         self.limits = ArmLimits.from_config(tcp_speed_limit, self.ur, cell["bounds"])
         home_q = np.asarray(self.scenario.get("home_q", scen_all["defaults"]["home_q"]), dtype=float)
@@ -143,7 +160,24 @@ class Simulation:
         if not self.limits.within_bounds(self.tip_position(home_q)):
             raise ConfigError(f"home_q puts the tip at {self.tip_position(home_q).round(3).tolist()}, outside the bounds")
         self.world.set_arm(home_q)
+        response = self.errors.get("arm_response")
+        self.response = None if response is None else ArmResponse(home_q, self.dt, response["latency_s"],
+                                                                   response["lag_s"])
+        self.q = home_q.copy()          # the joints as they are (the controller holds the reference)
+        self.qd = np.zeros_like(home_q)
+        self._joint_resolution = self.errors.get("joint_state_noise", {}).get("resolution_rad", 0.0)
         self.demonstrator: Demonstrator = demonstrator_from_config(self.scenario["demonstrator"], waypoints)
+        tremor = self.errors.get("hand_tremor")
+        self.tremor = None if tremor is None else HandTremor.from_params(tremor, stream_rng(self.seed, "hand_tremor"))
+        self.ball_yields = "ball_yields" in self.errors
+        self._push = np.zeros(3)        # how far the tip has pushed the held ball (m, world)
+        self.push_m = 0.0               # the largest push (or penetration, if it does not yield) since reset_push
+        timing = self.errors.get("camera_timing", {})
+        self._timing_rng = stream_rng(self.seed, "camera_timing")
+        self._stamp_jitter = {"kinect": timing.get("kinect_stamp_jitter_s", 0.0),
+                              "stereo": timing.get("stereo_stamp_jitter_s", 0.0)}
+        self._delivery_jitter = timing.get("delivery_jitter_s", 0.0)
+        self._etoh_clock_offset = self.errors.get("clock_offset", {}).get("etoh_offset_s", 0.0)
         self.time = 0.0
         self._joint_sched = _Schedule(1.0 / float(self.sim_cfg["joint_state_rate"]), 0.0)
         self._truth_sched = _Schedule(1.0 / float(self.sim_cfg["truth_rate"]), 0.0)
@@ -196,8 +230,31 @@ class Simulation:
 
     # --- kinematics ---------------------------------------------------------------------------
     def tip_position(self, q: np.ndarray) -> np.ndarray:
-        """Tip position (m, world) at joint positions q (rad)."""
+        """Tip position (m, world) at joint positions q (rad), by the nominal kinematics (what
+        the planner and the controller's checks use)."""
         return self.tip_solver.fk(q)[:3, 3]
+
+    def true_tip_position(self) -> np.ndarray:
+        """Where the tip really is now (m, world): the arm as built, at its actual joints."""
+        return self._true_tip_solver.fk(self.q)[:3, 3]
+
+    def teleport_arm(self, q: Sequence[float]) -> None:
+        """Set the arm at rest at ``q`` (rad) at once, the controller's reference with it (a
+        scripted reset, not a motion)."""
+        q = np.asarray(q, dtype=float)
+        self.controller.stop()
+        self.controller.q = q.copy()
+        self.controller.qd = np.zeros_like(q)
+        if self.response is not None:
+            self.response.reset(q)
+        self.q, self.qd = q.copy(), np.zeros_like(q)
+        self.world.set_arm(q)
+
+    def reset_push(self) -> None:
+        """Start measuring how far the tip pushes the held ball from now on (a new trial: the
+        demonstrator holds it afresh)."""
+        self._push = np.zeros(3)
+        self.push_m = 0.0
 
     # --- commands -----------------------------------------------------------------------------
     def command_trajectory(self, traj: Trajectory) -> None:
@@ -243,7 +300,7 @@ class Simulation:
         """Move the target as the scenario says: on the tool tip, at a fixed pose, or in the
         demonstrator's hand (and the demonstrator's body with it)."""
         if self.target_on_tip:
-            world_T_tip = self.tip_solver.fk(self.controller.q)
+            world_T_tip = self._true_tip_solver.fk(self.q)
             self.world.place(self.target, transform_points(world_T_tip, [self.tip_offset])[0],
                              quat_of(world_T_tip[:3, :3]))
             if pose_person and self._person_for is None:
@@ -263,11 +320,15 @@ class Simulation:
         position = self.demonstrator.position(self.time)
         if self.time < self.target_hidden_until:  # the demonstrator took it out of the cell
             position = np.asarray(PARKED_POSITION, dtype=float)
+        if self.tremor is not None and self.time >= self.target_hidden_until:
+            position = position + self.tremor.offset(self.time)
+        position = position + self._push
         if self._target_position is None or not np.array_equal(position, self._target_position):
             self._target_position = position
             self.world.place(self.target, position)
         offset = HOLD_OFFSET.get(self.target)
-        if offset is not None and pose_person and not np.array_equal(position, self._person_for):
+        hidden = self.time < self.target_hidden_until    # the person keeps where they went
+        if offset is not None and pose_person and not hidden and not np.array_equal(position, self._person_for):
             self._person_for = position
             self.world.pose_person(position + np.asarray(offset))
 
@@ -291,7 +352,12 @@ class Simulation:
         """Advance by one physics step; returns what became due at the new time."""
         self.time = round(self.time + self.dt, 9)
         q, qd = self.controller.step(self.time, self.dt)
+        if self.response is not None:
+            q, qd = self.response.step(q)
+        self.q, self.qd = q, qd
         self.world.set_arm(q, qd)
+        if self.target == "ball" and not self.target_on_tip:
+            self._ball_contact()
         # The person's body only matters to the cameras: pose it at the truth rate, not every step.
         self._place_target(pose_person=self._truth_sched.next_time <= self.time + 1e-9)
         if self._held is not None:
@@ -302,7 +368,8 @@ class Simulation:
         self.world.set_arm(q, qd)  # the arm is position-controlled: no sag under gravity in the step
         out = StepOutput()
         if self._joint_sched.due(self.time):
-            out.joint_state = JointStateSample(self.time, list(self.ur.joint_names), q.copy(), qd.copy())
+            out.joint_state = JointStateSample(self.time, list(self.ur.joint_names),
+                                               quantise_joints(q, self._joint_resolution), qd.copy())
         if self._truth_sched.due(self.time):
             out.truth = TruthSample(self.time, self.target, self.world.prop_pose(self.target),
                                     self.world.link_pose("tip"))
@@ -313,15 +380,46 @@ class Simulation:
                     snapshot = snapshot or self.world.snapshot()
                     pose = self.world.stereo_pose() if spec.kind == "stereo" else self.world.kinect_pose(spec.name)
                     ticket = self.pool.submit(spec.name, pose, snapshot, self.time)
-                    self._in_flight.append((self.time + self._latency[spec.name], ticket))
+                    due = self.time + self._latency[spec.name]
+                    stamp_error = 0.0
+                    if self._delivery_jitter > 0.0:
+                        due += float(self._timing_rng.uniform(0.0, self._delivery_jitter))
+                    if self._stamp_jitter[spec.kind] > 0.0:
+                        stamp_error = float(self._timing_rng.normal(0.0, self._stamp_jitter[spec.kind]))
+                    if spec.kind == "kinect":
+                        stamp_error += self._etoh_clock_offset
+                    self._in_flight.append((due, ticket, stamp_error))
             still = []
-            for due, ticket in self._in_flight:
+            for due, ticket, stamp_error in self._in_flight:
                 if self.time + 1e-9 >= due:
-                    out.frames.append(self.pool.result(ticket))
+                    frame = self.pool.result(ticket)
+                    # the stamp its driver gives it (capture time, off by the stamp's error)
+                    frame.capture_time = round(frame.capture_time + stamp_error, 9)
+                    out.frames.append(frame)
                 else:
-                    still.append((due, ticket))
+                    still.append((due, ticket, stamp_error))
             self._in_flight = still
         return out
+
+    def _ball_contact(self) -> None:
+        """The tip against the held ball: a ball that yields moves out of the tip's way (its
+        displacement is the push); one that does not is penetrated (the depth is the push)."""
+        if self._target_position is None:
+            return
+        centre = self._target_position
+        tip = self._true_tip_solver.fk(self.q)[:3, 3]
+        away = centre - tip
+        dist = float(np.linalg.norm(away))
+        depth = props_mod.BALL_RADIUS_M - dist
+        if depth <= 0.0 or dist < 1e-9:
+            return
+        if self.ball_yields:
+            self._push = self._push + depth * away / dist
+            self._target_position = centre + depth * away / dist
+            self.world.place(self.target, self._target_position)
+            self.push_m = max(self.push_m, float(np.linalg.norm(self._push)))
+        else:
+            self.push_m = max(self.push_m, depth)
 
     def close(self) -> None:
         """Stop the render workers and disconnect pybullet."""

@@ -162,12 +162,33 @@ class CarriedTargetStage(Stage):
 
 
 class BallStage(CarriedTargetStage):
-    """The ball: the gated demonstrator carries it from waypoint to waypoint."""
+    """The ball: the gated demonstrator carries it from waypoint to waypoint. The ball is held by
+    a hand, not fixed: a trial fails when the tip pushed it more than the scenario's ``pushed_m``
+    (5 mm) from where the hand holds it (or, where it does not yield, went that deep into it)."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self.pushed_m = float(sim.scenario.get("pushed_m", 0.005))
+        self._held_still = False
 
     def begin(self, trial: int) -> None:
         if trial == self.first_trial:
             self._wait_until(lambda: max(self.sim.time, SETTLE_START_S))
+        self._held_still = False
         self.carry_on(trial)
+
+    def step(self) -> None:
+        super().step()
+        # the push counts from when the demonstrator holds the ball still at the waypoint (they
+        # take a fresh hold there); what the ball met while carried is the demonstrator's doing
+        if not self._held_still and not self.busy and self.arrived():
+            self._held_still = True
+            self.sim.reset_push()
+
+    def outcome(self) -> tuple[bool, str]:
+        if self.sim.push_m > self.pushed_m:
+            return False, f"pushed the ball {1000 * self.sim.push_m:.1f} mm"
+        return True, ""
 
 
 class StaticStage(Stage):

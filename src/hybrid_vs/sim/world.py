@@ -10,13 +10,14 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 import pybullet as pb
 
 from hybrid_vs.description import KINECT_NAMES, render_urdf, workcell_urdf
 from hybrid_vs.sim import calibration_props
+from hybrid_vs.sim.arm_truth import deviate_joints
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix, rot_x, rot_y, rot_z
 
@@ -60,14 +61,19 @@ class SimWorld:
 
     def __init__(self, tool: str, joint_names: Sequence[str], prop_names: Iterable[str],
                  mount_error: dict, seed: int, physics_dt: float, floor_z: float, person: dict | None,
-                 gui: bool = False, layer: str = "all") -> None:
+                 gui: bool = False, layer: str = "all", arm_deviation: Optional[dict] = None) -> None:
+        """``arm_deviation``: the arm's hidden joint-origin deviations
+        (:func:`hybrid_vs.sim.arm_truth.draw_joint_deviations`); None builds the nominal arm."""
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         pb.setGravity(0.0, 0.0, -9.81, physicsClientId=self.client)
         pb.setTimeStep(physics_dt, physicsClientId=self.client)
         self.tool = tool
         with tempfile.TemporaryDirectory(prefix="hybrid_vs_urdf_") as tmp:
             path = Path(tmp) / "workcell.urdf"
-            path.write_text(render_urdf(workcell_urdf(tool), layer), encoding="utf-8")
+            xml = workcell_urdf(tool)
+            if arm_deviation:
+                xml = deviate_joints(xml, arm_deviation)
+            path.write_text(render_urdf(xml, layer), encoding="utf-8")
             self.robot = pb.loadURDF(str(path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
                                      physicsClientId=self.client)
         self.link_index: dict[str, int] = {}
