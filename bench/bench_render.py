@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid_vs.sim import scene_mesh
+from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.rendering import RENDERERS, CameraRenderer
 from hybrid_vs.sim.simulation import Simulation, camera_specs
 
@@ -45,8 +46,10 @@ def record(sim_seconds: float) -> tuple[Simulation, list]:
     return sim, shots
 
 
-def time_renderer(sim: Simulation, shots: list, renderer: str) -> dict:
-    specs = camera_specs(sim.sim_cfg)
+def time_renderer(sim: Simulation, shots: list, renderer: str, world: str | None = None) -> dict:
+    """Median ms per frame (sensor models included, and drawing alone) with ``renderer``, the
+    sensors of ``world`` (default: the simulation's)."""
+    specs = camera_specs(with_world(sim.sim_cfg, world))
     kinds = {s.name: s.kind for s in specs}
     r = CameraRenderer(sim.world_spec, specs, SEED, renderer=renderer, gl_threads=1)
     try:
@@ -111,6 +114,9 @@ def render_figures(sim_seconds: float = 6.0) -> dict:
         for renderer in RENDERERS:
             for key, value in time_renderer(sim, shots, renderer).items():
                 figures[key if renderer == "gl" else key.replace("_ms", "_ms_tinyrenderer")] = value
+        # the same frames with the ideal world's sensor models (none of the real cell's error sources)
+        for key, value in time_renderer(sim, shots, "gl", "ideal").items():
+            figures[key.replace("_ms", "_ms_ideal")] = value
         figures.update(time_embree(sim, shots))
     finally:
         sim.close()

@@ -98,6 +98,11 @@ errors:
     enabled: true
     sigma_px: 0.5
     source: "after calibration < 1 px expected, 0.2-0.3 px good (iai_kinect2 #276, #326)"
+  kinect_intrinsics:           # the depth camera's true intrinsics differ from the factory ones its camera_info gives
+    enabled: true
+    focal_sigma_rel: 0.005
+    principal_sigma_px: 2.0
+    source: "no figure found for the Kinect v2's factory intrinsics; chosen: 0.5 % of focal length (lateral positions scaled by 0.5 %: 5 mm at 1 m off the axis) and 2 px of principal point, a little under what a checkerboard re-calibration typically corrects"
   stereo_block_matching:       # block matching: a block of block_px snaps to one plane as a whole
     enabled: true
     block_px: 15
@@ -119,6 +124,22 @@ errors:
     period_s: 40.0
     frame_sigma: 0.01
     source: "no figure found; chosen: daylight through windows and auto-exposure (libfreenect2: exposure is automatic) within +-8 %"
+  person_walks:                # with a fixed target, the person also walks along the table, through the Kinects' views
+    enabled: true
+    first_s: 7.0               # every period_s from first_s on (between the reaches of person.idle)
+    period_s: 18.0
+    speed_mps: 1.0
+    lane_x_m: 0.95             # along the operator's side of the table (world x)
+    reach_y_m: 1.0             # out to this far along y and back, to alternate sides
+    source: "no figure: a person passing along the table at walking pace (about 1 m/s); the lane passes under the operator-side Kinects, between them and the targets"
+  color_depth_offset:          # the Kinect's colour is not captured with its depth: the colour of what moves is where it was up to max_offset_s earlier or later
+    enabled: true
+    max_offset_s: 0.0167
+    source: "colour and depth are not triggered together (libfreenect2 #849, #141, #721): at 30 Hz each, up to half a frame apart"
+  motion_blur:                 # the Kinect's colour exposure smears what moves
+    enabled: true
+    exposure_s: 0.020
+    source: "colour integration up to 66 ms in dim light (libfreenect2 libfreenect2.hpp; auto-exposure drops to 15 fps); chosen 20 ms for a lit workcell. The stereo's colour and disparity come from one exposure pair, not modelled"
   hand_tremor:                 # the demonstrator's hand at rest: tremor and postural drift
     enabled: true
     tremor_amplitude_m: 0.0005

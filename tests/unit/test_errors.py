@@ -304,3 +304,40 @@ def test_the_ball_yields_to_the_tip_and_the_push_is_measured(yields):
         assert sim.push_m == 0.0
     finally:
         sim.close()
+
+
+def test_a_moving_body_is_where_the_colour_camera_saw_it_and_smeared():
+    from hybrid_vs.sim.image_motion import image_flow, move_body_colour
+    intr = KINECT
+    pose = np.eye(4)
+    flow = image_flow(intr, pose, np.array([0.0, 0.0, 2.0]), np.array([0.5, 0.0, 0.0]))
+    assert flow == pytest.approx([365.0 * 0.5 / 2.0, 0.0], rel=1e-3)        # f v / z
+    bgr = np.zeros((intr.height, intr.width, 3), np.uint8)
+    seg = np.full((intr.height, intr.width), -1, np.int32)
+    bgr[200:220, 240:260] = 250
+    seg[200:220, 240:260] = 5
+    background = np.full_like(bgr, 40)
+    moved = move_body_colour(bgr, seg, 5, flow, offset_s=0.1, exposure_s=0.0, background=background)
+    cols = np.nonzero(moved[210, :, 0] > 145)[0]
+    assert cols.min() == pytest.approx(240 + 9.1, abs=1) and cols.max() == pytest.approx(259 + 9.1, abs=1)
+    assert moved[210, 242, 0] == 40                                           # uncovered: the background
+    smeared = move_body_colour(bgr, seg, 5, flow, offset_s=0.0, exposure_s=0.1, background=background)
+    ramp = smeared[210, 230:270, 0].astype(int)
+    assert 0 < (ramp[(ramp > 45) & (ramp < 245)]).size >= 6                   # edges spread over ~9 px
+    assert move_body_colour(bgr, seg, 5, np.zeros(2), 0.1, 0.1, background) is bgr
+    assert move_body_colour(bgr, seg, 6, flow, 0.1, 0.1, background) is bgr   # not in view
+
+
+def test_the_walking_person_passes_through_the_lane():
+    from hybrid_vs.sim.simulation import Simulation
+    sim = Simulation("bullseye", 0.25, seed=1, sim_cfg=paper_sim_config(), enable_cameras=False)
+    try:
+        walk = sim.errors["person_walks"]
+        stands = [sim.idle_pose(t)[1] for t in np.arange(0.0, 60.0, 0.05)]
+        ys = np.array([s[1] for s in stands])
+        assert ys.max() == pytest.approx(walk["reach_y_m"], abs=0.02) and ys.min() == pytest.approx(-walk["reach_y_m"], abs=0.02)
+        assert {round(s[0], 3) for s in stands} == {round(walk["lane_x_m"], 3), round(sim.idle_pose(0.0)[1][0], 3)}
+        speeds = np.abs(np.diff(ys)) / 0.05
+        assert speeds.max() == pytest.approx(walk["speed_mps"], rel=0.05)
+    finally:
+        sim.close()

@@ -30,6 +30,7 @@ from hybrid_vs.sim import scene_mesh
 from hybrid_vs.sim.errors import stream_rng
 from hybrid_vs.sim.frame_slots import SLOTS, FrameHeader, FrameSlots
 from hybrid_vs.sim.gl_render import DEFAULT_LIGHT_DIRECTION
+from hybrid_vs.sim.image_motion import image_flow, move_body_colour
 from hybrid_vs.sim.kinect_model import KinectErrors
 from hybrid_vs.sim.stereo_model import StereoErrors
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
@@ -52,6 +53,13 @@ class CameraSpec:
     color_noise_sigma: float
     noise: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)   # the active error sources (hybrid_vs.sim.errors)
+    # the intrinsics the camera really has, when they differ from those its camera_info gives
+    true_intrinsics: Optional[cm.PinholeIntrinsics] = None
+
+    @property
+    def drawn(self) -> cm.PinholeIntrinsics:
+        """The intrinsics the images are made with (the camera's own)."""
+        return self.true_intrinsics if self.true_intrinsics is not None else self.intrinsics
 
 
 @dataclass
@@ -141,6 +149,27 @@ class ImageErrors:
         reg = spec.errors.get("kinect_registration") if spec.kind == "kinect" else None
         self.shift_px = (stream_rng(build_seed, "kinect_registration", spec.index).normal(0.0, reg["sigma_px"], 2)
                          if reg else np.zeros(2))
+        kinect = spec.kind == "kinect"
+        self.max_offset_s = spec.errors.get("color_depth_offset", {}).get("max_offset_s", 0.0) if kinect else 0.0
+        self.exposure_s = spec.errors.get("motion_blur", {}).get("exposure_s", 0.0) if kinect else 0.0
+        self._offset_rng = stream_rng(seed, "color_depth_offset", spec.index)
+
+    @property
+    def moves_bodies(self) -> bool:
+        """Whether the colour of a moving body is displaced or smeared."""
+        return self.max_offset_s > 0.0 or self.exposure_s > 0.0
+
+    def move_bodies(self, bgr: np.ndarray, seg: np.ndarray, intr: cm.PinholeIntrinsics,
+                    world_T_optical: np.ndarray, motion: tuple, background: Optional[np.ndarray]) -> np.ndarray:
+        """The colour capture's own instant and exposure: each moving body of ``motion``
+        ((body id, position m, velocity m/s) in the world) displaced by its image motion over this
+        frame's colour-to-depth offset (drawn in [-max_offset_s, max_offset_s]) and smeared over
+        the exposure."""
+        offset = float(self._offset_rng.uniform(-self.max_offset_s, self.max_offset_s)) if self.max_offset_s else 0.0
+        for body, position, velocity in motion:
+            flow = image_flow(intr, world_T_optical, position, velocity)
+            bgr = move_body_colour(bgr, seg, int(body), flow, offset, self.exposure_s, background)
+        return bgr
 
     def gain(self, capture_time: float) -> float:
         """The brightness factor at ``capture_time`` (s); draws the frame's wobble."""
@@ -203,7 +232,7 @@ class CameraRenderer:
                 noise = dict(c.noise)
                 if "kinect_flying_pixels" in c.errors:
                     noise["edge_dropout_prob"] = c.errors["kinect_flying_pixels"]["edge_dropout_prob"]
-                model = cm.KinectDepthModel(c.intrinsics, cm.KinectNoiseParams.from_dict(noise), built,
+                model = cm.KinectDepthModel(c.drawn, cm.KinectNoiseParams.from_dict(noise), built,
                                             KinectErrors.from_sources(c.errors,
                                                                       stream_rng(build_seed, "kinect", c.index)))
             else:
@@ -222,7 +251,7 @@ class CameraRenderer:
     def _background(self, spec: CameraSpec, world_T_optical: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if spec.name not in self._backgrounds:
             static = self.world_spec.build(layer="static")
-            self._backgrounds[spec.name] = self.drawer.draw(static.client, spec.intrinsics, world_T_optical,
+            self._backgrounds[spec.name] = self.drawer.draw(static.client, spec.drawn, world_T_optical,
                                                             spec.near_m, spec.far_m)
             self.drawer.forget(static.client)
             static.close()
@@ -233,7 +262,7 @@ class CameraRenderer:
         world = self._world_for(spec)
         if snapshot is not None and not self._inline:
             world.apply_snapshot(snapshot)
-        bgr, z_m, seg = self.drawer.draw(world.client, spec.intrinsics, world_T_optical, spec.near_m, spec.far_m)
+        bgr, z_m, seg = self.drawer.draw(world.client, spec.drawn, world_T_optical, spec.near_m, spec.far_m)
         if self._inline or spec.kind == "stereo":
             return bgr, z_m, seg
         bg_bgr, bg_z, bg_seg = self._background(spec, world_T_optical)
@@ -246,12 +275,18 @@ class CameraRenderer:
         return out_bgr, out_z, out_seg
 
     def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
-               capture_time: float) -> Frame:
+               capture_time: float, motion: tuple = ()) -> Frame:
         """Render ``camera`` at its true pose ``world_T_optical`` (with the scene ``snapshot``
-        applied, unless rendering inline) and return what its driver would publish."""
+        applied, unless rendering inline) and return what its driver would publish. ``motion``:
+        the bodies that move, as (body id, position m, velocity m/s) in the world."""
         started = time.perf_counter()
         spec = self.cameras[camera]
         bgr, z_m, seg = self._draw(spec, world_T_optical, snapshot)
+        seen_bgr = bgr
+        images = self.images[camera]
+        if motion and images.moves_bodies:
+            background = None if self._inline else self._background(spec, world_T_optical)[0]
+            seen_bgr = images.move_bodies(bgr, seg, spec.drawn, world_T_optical, motion, background)
         glossy = None
         for body in self.glossy_ids:
             hit = (seg & 0xFFFFFF) == body
@@ -259,14 +294,14 @@ class CameraRenderer:
         if glossy is not None:
             glossy &= seg >= 0
         rng = self.rngs[camera]
-        colour = self.images[camera].apply(bgr, capture_time)
+        colour = images.apply(seen_bgr, capture_time)
         if spec.kind == "kinect":
             frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
                           depth_mm=self.models[camera].apply(z_m, bgr, glossy))
         else:
             light = np.asarray(world_T_optical, dtype=float)[:3, :3].T @ _LIGHT_WORLD
             frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
-                          disparity=self.models[camera].apply(z_m, bgr, glossy, spec.intrinsics, light))
+                          disparity=self.models[camera].apply(z_m, bgr, glossy, spec.drawn, light))
         frame.render_s = time.perf_counter() - started
         return frame
 
@@ -291,8 +326,8 @@ def worker_loop(conn: Connection) -> None:
             message = conn.recv()
             if message is None:
                 break
-            ticket, camera, pose, snapshot, capture_time = message
-            frame = renderer.render(camera, pose, snapshot, capture_time)
+            ticket, camera, pose, snapshot, capture_time, motion = message
+            frame = renderer.render(camera, pose, snapshot, capture_time, motion)
             arrays = {k: v for k, v in (("bgr", frame.bgr), ("depth_mm", frame.depth_mm),
                                         ("disparity", frame.disparity)) if v is not None}
             conn.send((ticket, slots.write(frame.camera, frame.capture_time, frame.render_s, arrays)))
@@ -362,15 +397,17 @@ class RenderPool:
                 raise RuntimeError(f"render worker {w} did not start within {start_timeout_s} s")
             conn.recv()
 
-    def submit(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot, capture_time: float) -> int:
-        """Start rendering ``camera``; returns a ticket for :meth:`result`."""
+    def submit(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot, capture_time: float,
+               motion: tuple = ()) -> int:
+        """Start rendering ``camera``; returns a ticket for :meth:`result`. ``motion``: see
+        :meth:`CameraRenderer.render`."""
         ticket = self._next
         self._next += 1
         if self._inline is not None:
-            self._done[ticket] = self._inline.render(camera, world_T_optical, None, capture_time)
+            self._done[ticket] = self._inline.render(camera, world_T_optical, None, capture_time, motion)
         else:
             w = self._assign[camera]
-            self._conns[w].send((ticket, camera, world_T_optical, snapshot, capture_time))
+            self._conns[w].send((ticket, camera, world_T_optical, snapshot, capture_time, motion))
             self._pending[ticket] = w
         return ticket
 

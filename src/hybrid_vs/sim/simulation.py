@@ -34,6 +34,7 @@ SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", 
             "world", "errors"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
                "baseline_error"}
+MAX_TARGET_SPEED_MPS = 3.0  # a target "faster" than this between two steps was set there (a new trial)
 STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
 # How the demonstrator's hand holds each target: hand position relative to the target (m, world).
 HOLD_OFFSET = {"ball": (0.07, 0.0, -0.01), "hand": (0.10, 0.0, -0.02)}
@@ -87,9 +88,17 @@ def camera_specs(sim_cfg: dict) -> list[CameraSpec]:
     k = sim_cfg["kinect"]
     intr = cm.PinholeIntrinsics(width=int(k["width"]), height=int(k["height"]), fx=float(k["fx"]), fy=float(k["fy"]),
                                 cx=(int(k["width"]) - 1) / 2.0, cy=(int(k["height"]) - 1) / 2.0)
+    build_seed = int(sim_cfg["mount_error"]["seed"])
     for i, name in enumerate(KINECT_NAMES):
+        true_intr = None
+        if "kinect_intrinsics" in errors:   # the camera as made, against its factory camera_info
+            e = errors["kinect_intrinsics"]
+            rng = stream_rng(build_seed, "kinect_intrinsics", i)
+            fx, fy = intr.fx * (1.0 + rng.normal(0.0, e["focal_sigma_rel"], 2))
+            cx, cy = np.array([intr.cx, intr.cy]) + rng.normal(0.0, e["principal_sigma_px"], 2)
+            true_intr = cm.PinholeIntrinsics(intr.width, intr.height, float(fx), float(fy), float(cx), float(cy))
         specs.append(CameraSpec(name, "kinect", i, intr, float(k["near"]), float(k["far"]),
-                                float(k["color_noise_sigma"]), dict(k.get("noise") or {}), errors))
+                                float(k["color_noise_sigma"]), dict(k.get("noise") or {}), errors, true_intr))
     s = sim_cfg["stereo"]
     intr_s = cm.PinholeIntrinsics.from_fov(int(s["width"]), int(s["height"]), float(s["hfov"]))
     specs.append(CameraSpec("stereo", "stereo", len(KINECT_NAMES), intr_s, float(s["near"]), float(s["far"]),
@@ -191,7 +200,8 @@ class Simulation:
             phase = period * spec.index / len(KINECT_NAMES) if spec.kind == "kinect" else 0.0
             self._cam_sched[spec.name] = _Schedule(period, phase)
             self._latency[spec.name] = float(section["latency"])
-        self._in_flight: list[tuple[float, int]] = []  # (due time, ticket)
+        self._in_flight: list[tuple[float, int, float]] = []  # (due time, ticket, stamp error)
+        self._target_was: Optional[np.ndarray] = None       # the target's position a step ago (m)
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
@@ -205,6 +215,7 @@ class Simulation:
             rot_z(float(fixed.get("yaw", 0.0))), np.asarray(fixed["xyz"], dtype=float))
         person = self.sim_cfg.get("person") or {}
         stand = person.get("standing", [1.15, 0.0])
+        self._standing = (float(stand[0]), float(stand[1]))
         self._rest_hand = np.array([stand[0] - 0.1, stand[1] - 0.3, 0.2])  # the arm hanging down
         workers = int(self.sim_cfg["render_workers"] if render_workers is None else render_workers)
         self.world_spec = WorldSpec({**world_kwargs, "gui": False})  # what builds this world again
@@ -312,10 +323,11 @@ class Simulation:
                 self._target_position = self.fixed_target_pose[:3, 3]
                 self.world.place(self.target, self._target_position, quat_of(self.fixed_target_pose[:3, :3]))
             if pose_person:
-                hand = self.idle_hand(self.time)
-                if not np.array_equal(hand, self._person_for):
-                    self._person_for = hand
-                    self.world.pose_person(hand)
+                hand, standing = self.idle_pose(self.time)
+                key = np.concatenate([hand, standing])
+                if not np.array_equal(key, self._person_for):
+                    self._person_for = key
+                    self.world.pose_person(hand, standing)
             return
         position = self.demonstrator.position(self.time)
         if self.time < self.target_hidden_until:  # the demonstrator took it out of the cell
@@ -331,6 +343,23 @@ class Simulation:
         if offset is not None and pose_person and not hidden and not np.array_equal(position, self._person_for):
             self._person_for = position
             self.world.pose_person(position + np.asarray(offset))
+
+    def idle_pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(hand (m, world), where the person stands (x, y)) at time t (s) while nobody holds the
+        target: :meth:`idle_hand`, and with the ``person_walks`` error source, every
+        ``period_s`` a walk along the table (``lane_x_m``) out to ``reach_y_m`` and back,
+        alternating sides, the hand hanging at the side."""
+        walk = self.errors.get("person_walks")
+        stand = np.asarray(self._standing, dtype=float)
+        if walk is not None and t >= walk["first_s"]:
+            k, phase = divmod(t - walk["first_s"], walk["period_s"])
+            duration = 2.0 * walk["reach_y_m"] / walk["speed_mps"] * (np.pi / 2.0)   # peak speed = speed_mps
+            if phase < duration:
+                side = 1.0 if int(k) % 2 == 0 else -1.0
+                y = side * walk["reach_y_m"] * np.sin(np.pi * phase / duration)
+                walker = np.array([walk["lane_x_m"], stand[1] + y])
+                return self._rest_hand + np.append(walker - stand, 0.0), walker
+        return self.idle_hand(t), stand
 
     def idle_hand(self, t: float) -> np.ndarray:
         """Where the person's hand is at time t (s) while nobody holds the target (a fixed
@@ -375,11 +404,17 @@ class Simulation:
                                     self.world.link_pose("tip"))
         if self.pool is not None:
             snapshot = None
+            target_now = self.world.prop_pose(self.target)[:3, 3]
+            velocity = (np.zeros(3) if self._target_was is None else (target_now - self._target_was) / self.dt)
+            if float(np.linalg.norm(velocity)) > MAX_TARGET_SPEED_MPS:   # set somewhere else, not moved there
+                velocity = np.zeros(3)
+            self._target_was = target_now
+            motion = ((self.world.props[self.target].body_id, target_now, velocity),)
             for spec in self.cameras:
                 if self._cam_sched[spec.name].due(self.time):
                     snapshot = snapshot or self.world.snapshot()
                     pose = self.world.stereo_pose() if spec.kind == "stereo" else self.world.kinect_pose(spec.name)
-                    ticket = self.pool.submit(spec.name, pose, snapshot, self.time)
+                    ticket = self.pool.submit(spec.name, pose, snapshot, self.time, motion)
                     due = self.time + self._latency[spec.name]
                     stamp_error = 0.0
                     if self._delivery_jitter > 0.0:

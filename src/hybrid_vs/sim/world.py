@@ -146,11 +146,13 @@ class SimWorld:
                 pb.resetBasePositionAndOrientation(body, list(PARKED_POSITION), list(props_mod.IDENTITY_QUAT),
                                                    physicsClientId=self.client)
 
-    def pose_person(self, hand_world: Sequence[float]) -> None:
-        """Have the demonstrator hold its hand at ``hand_world`` (m)."""
+    def pose_person(self, hand_world: Sequence[float], standing_xy: Optional[Sequence[float]] = None) -> None:
+        """Have the demonstrator hold its hand at ``hand_world`` (m), standing at ``standing_xy``
+        (m, world; default: where they stand, config/sim.yaml person.standing)."""
         if self.person is not None:
             props_mod.pose_person(self.client, self.person, np.asarray(hand_world, dtype=float),
-                                  self.person_standing, self.person_min_x)
+                                  self.person_standing if standing_xy is None else tuple(standing_xy),
+                                  self.person_min_x)
 
     def step_physics(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)
