@@ -105,6 +105,23 @@ class KinectNoiseParams:
                 + self.axial_theta_mm * z ** 1.5 * th ** 2 / (0.5 * math.pi - th) ** 2)
 
 
+@dataclass
+class _Work:
+    """One frame's working state through :meth:`KinectDepthModel.apply`'s steps (scratch arrays):
+    the working depth (mm), what sees something, two float work arrays, and what the edge step
+    finds (edges, the band near them, its bounding box (x0, y0, x1, y1), the no-grazing band)."""
+
+    z: np.ndarray
+    valid: np.ndarray
+    all_valid: bool
+    f1: np.ndarray
+    f2: np.ndarray
+    edge: Any = None
+    near: Any = None
+    box: tuple = (0, 0, 0, 0)
+    no_grazing: Any = None
+
+
 @dataclass(frozen=True)
 class KinectErrors:
     """The real cell's Kinect error sources (config/sim.yaml ``errors``, hybrid_vs.sim.errors)
@@ -347,13 +364,6 @@ class KinectDepthModel:
         grazing = cv2.compare(sig_full, 0.0, cv2.CMP_LT, dst=sc.get("graz", (h, w), np.uint8))
         return sig_full, grazing
 
-    def sigma_map_mm(self, z_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Axial noise std (mm, float32 (H, W), with ``axial_noise_gain``, before the systematic
-        distortion) and the grazing mask (bool (H, W)) for a (smoothed) depth image ``z_m`` (m),
-        as :meth:`apply` computes them (on the grid coarsened by ``angle_map_downsample``)."""
-        sig, grazing = self._sigma_mm(np.ascontiguousarray(z_m, dtype=np.float32), False)
-        return np.abs(sig), grazing > 0
-
     def _bias_mm(self, zs: np.ndarray, gray: Optional[np.ndarray], rng: np.random.Generator) -> np.ndarray:
         """The real cell's depth biases (mm, float32 (H, W), a scratch array) for the working
         depth ``zs`` (mm, distorted): wiggling, multipath, the dark-surface bias and the
@@ -399,25 +409,35 @@ class KinectDepthModel:
         """One Kinect frame of the perfect depth ``z_m`` (float (H, W), m; <= 0 or non-finite =
         nothing seen), the registered colour image ``bgr`` (uint8 (H, W, 3), optional: no dark
         dropout without it) and ``glossy_mask`` (bool (H, W), optional). Returns a new uint16
-        (H, W) depth image in mm, 0 = no depth."""
-        p = self.params
-        sc = self._scratch
+        (H, W) depth image in mm, 0 = no depth. The steps, in order, are the methods below."""
         h, w = self.intr.height, self.intr.width
-        shape = (h, w)
         z_in = np.ascontiguousarray(z_m, dtype=np.float32)
-        if z_in.shape != shape:
-            raise ValueError(f"KinectDepthModel.apply: z_m shape {z_in.shape} != {shape}")
-        if bgr is not None and bgr.shape[:2] != shape:
+        if z_in.shape != (h, w):
+            raise ValueError(f"KinectDepthModel.apply: z_m shape {z_in.shape} != {(h, w)}")
+        if bgr is not None and bgr.shape[:2] != (h, w):
             raise ValueError(f"KinectDepthModel.apply: bgr shape {bgr.shape} != ({h}, {w}, 3)")
-        rng = self._rng
-        f1 = sc.get("f1", shape, np.float32)
-        f2 = sc.get("f2", shape, np.float32)
-        t8 = sc.get("t8", shape, np.uint8)
+        work = self._working_depth(z_in)
+        self._find_edges(work)
+        self._lateral_noise(work)
+        self._over_smoothing(work)
+        gray = None
+        if bgr is not None:
+            gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY,
+                                dst=self._scratch.get("gray", (h, w), np.uint8))
+        mm, grazing, dropout_bytes = self._axial_noise(work, gray)
+        out = self._dropouts(work, mm, grazing, dropout_bytes, gray)
+        if glossy_mask is not None:
+            self._apply_glossy(out, glossy_mask, self._rng)
+        return out
+
+    def _working_depth(self, z_in: np.ndarray) -> "_Work":
+        """The working depth: mm, times the systematic distortion factor (smooth, so the edge
+        test, the lateral jitter and the smoothing are unaffected by it), 0 where nothing is seen."""
+        sc = self._scratch
+        shape = z_in.shape
         z = sc.get("z", shape, np.float32)
         # np.min/max propagate NaN, so this is False for any invalid pixel
         all_valid = bool(z_in.min() >= _MIN_VALID_DEPTH_M and z_in.max() <= _MAX_VALID_DEPTH_M)
-        # working depth z: mm, times the systematic distortion factor (smooth, so the edge test,
-        # the lateral jitter and the smoothing below are unaffected by it)
         if all_valid:
             valid = self._all255
             cv2.multiply(z_in, self._mm_factor, dst=z)
@@ -427,21 +447,30 @@ class KinectDepthModel:
             z.fill(0.0)
             cv2.copyTo(z_in, valid, z)
             z *= self._mm_factor
+        return _Work(z, valid, all_valid, sc.get("f1", shape, np.float32), sc.get("f2", shape, np.float32))
 
-        # 1. depth discontinuities: inverse depth is affine in (u, v) on any plane, so its
-        #    Laplacian is ~0 on smooth surfaces (however steep) and ~ the jump at an edge
+    def _find_edges(self, work: "_Work") -> None:
+        """1. Depth discontinuities: inverse depth is affine in (u, v) on any plane, so its
+        Laplacian is ~0 on smooth surfaces (however steep) and ~ the jump at an edge. Also the
+        band near them (``lateral_band_px``) and its bounding box, where steps 2 and 3 work."""
+        p, sc, z, f1, f2 = self.params, self._scratch, work.z, work.f1, work.f2
         cv2.divide(1.0, z, dst=f2)                    # inf where nothing is seen
         cv2.Laplacian(f2, cv2.CV_32F, dst=f1, ksize=1, borderType=cv2.BORDER_REPLICATE)
         np.abs(f1, out=f1)
         f2 *= np.float32(p.edge_jump_rel)
-        edge = cv2.compare(f1, f2, cv2.CMP_GT, dst=sc.get("edge0", shape, np.uint8))
+        work.edge = cv2.compare(f1, f2, cv2.CMP_GT, dst=sc.get("edge0", z.shape, np.uint8))
+        work.near = cv2.dilate(work.edge, self._near_kernel, dst=sc.get("near", z.shape, np.uint8))
+        x0, y0, bw, bh = cv2.boundingRect(work.near)
+        work.box = (x0, y0, x0 + bw, y0 + bh)
 
-        # 2. lateral noise: near edges, depth and edges move by a smooth random displacement.
-        #    Steps 2 and 3 only change pixels near edges: they work on the bounding box of those.
-        near = cv2.dilate(edge, self._near_kernel, dst=sc.get("near", shape, np.uint8))
-        x0, y0, bw, bh = cv2.boundingRect(near)
-        x1, y1 = x0 + bw, y0 + bh
-        if p.lateral_sigma_px > 0.0 and p.lateral_band_px > 0 and bw > 0:
+    def _lateral_noise(self, work: "_Work") -> None:
+        """2. Lateral noise: near edges, depth and edges move by a smooth random displacement
+        field (nodes every ``lateral_correlation_px``, bilinear). Then the edge mask is grown by
+        ``edge_band_px`` (and, wider, the band with no grazing dropout)."""
+        p, sc, rng = self.params, self._scratch, self._rng
+        z, edge, near, f1, f2, valid = work.z, work.edge, work.near, work.f1, work.f2, work.valid
+        x0, y0, x1, y1 = work.box
+        if p.lateral_sigma_px > 0.0 and p.lateral_band_px > 0 and x1 > x0:
             cell = p.lateral_correlation_px
             nodes = cv2.LUT(_random_bytes(rng, self._lat_nodes.shape), _NORMAL_TABLE)
             nodes *= np.float32(p.lateral_sigma_px * _BILINEAR_STD_GAIN)
@@ -463,44 +492,57 @@ class KinectDepthModel:
             cv2.compare(f1b, 0.0, cv2.CMP_LT, dst=eb)       # the moved edges (all inside near)
             cv2.absdiff(f1b, 0.0, dst=f1b)
             cv2.copyTo(f1b, nb, zb)                          # overwrites every negated pixel
-            if not all_valid:       # pixels that see nothing (z = 0) moved too
+            if not work.all_valid:  # pixels that see nothing (z = 0) moved too
                 cv2.compare(zb, 0.0, cv2.CMP_GT, dst=valid[box])
-        no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", shape, np.uint8))
+        work.no_grazing = cv2.dilate(edge, self._no_grazing_kernel, dst=sc.get("nograz", z.shape, np.uint8))
         if p.edge_band_px > 0:
-            edge = cv2.dilate(edge, self._edge_kernel, dst=sc.get("edge2", shape, np.uint8))
+            work.edge = cv2.dilate(edge, self._edge_kernel, dst=sc.get("edge2", z.shape, np.uint8))
 
-        # 3. over-smoothing (normalised when some pixels see nothing), in place in z: elsewhere
-        #    a Gaussian leaves smooth surfaces as they are (to ~curvature x sigma^2, << noise)
+    def _over_smoothing(self, work: "_Work") -> None:
+        """3. Over-smoothing, the driver's spatial filter (a Gaussian, normalised when some pixels
+        see nothing), in place near edges: flying pixels, rounded small objects. Elsewhere a
+        Gaussian leaves smooth surfaces as they are (to ~curvature x sigma^2, << noise)."""
+        p, sc = self.params, self._scratch
+        z, f1, f2, valid = work.z, work.f1, work.f2, work.valid
+        h, w = z.shape
+        x0, y0, x1, y1 = work.box
         k = p.smoothing_kernel_px
-        if p.smoothing_sigma_px > 0.0 and k > 1 and bw > 0:
+        if p.smoothing_sigma_px > 0.0 and k > 1 and x1 > x0:
             halo = k // 2
             hbox = (slice(max(0, y0 - halo), min(h, y1 + halo)), slice(max(0, x0 - halo), min(w, x1 + halo)))
             zh, f1h, f2h = z[hbox], f1[hbox], f2[hbox]
             cv2.GaussianBlur(zh, (k, k), p.smoothing_sigma_px, dst=f1h, borderType=cv2.BORDER_REPLICATE)
-            if not all_valid:
+            if not work.all_valid:
                 np.copyto(f2h, valid[hbox])
                 f2h *= np.float32(1.0 / 255.0)
-                wh = sc.get("f3", shape, np.float32)[hbox]
+                wh = sc.get("f3", z.shape, np.float32)[hbox]
                 cv2.GaussianBlur(f2h, (k, k), p.smoothing_sigma_px, dst=wh,
                                  borderType=cv2.BORDER_REPLICATE)
                 np.divide(f1h, wh, out=f1h, where=wh > 0.0)
             np.copyto(z[y0:y1, x0:x1], f1[y0:y1, x0:x1])    # the interior of the halo box
-        zs = z
 
-        # 4. axial noise sigma_z(z, theta) with the systematic distortion, in mm; rounding
+    def _axial_noise(self, work: "_Work", gray: Optional[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """4. Axial noise sigma_z(z, theta) with the systematic distortion, and the real cell's
+        biases (:meth:`_bias_mm`), in mm; rounded. Returns (depth mm uint16, grazing mask, the
+        dropout bytes drawn with the noise)."""
+        zs, f1 = work.z, work.f1
+        h, w = zs.shape
         sig, grazing = self._sigma_mm(zs, True)
-        raw = _random_bytes(rng, (2, h, w))            # normal; dropout (edges and dark)
+        raw = _random_bytes(self._rng, (2, h, w))            # normal; dropout (edges and dark)
         sig *= cv2.LUT(raw[0], _NORMAL_TABLE, dst=f1)
-        gray = None
-        if bgr is not None:
-            gray = cv2.cvtColor(np.asarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2GRAY,
-                                dst=sc.get("gray", shape, np.uint8))
         if self.errors.any:
-            sig += self._bias_mm(zs, gray, rng)
-        mm = cv2.add(zs, sig, dst=sc.get("mm", shape, np.uint16), dtype=cv2.CV_16U)  # rounds, >= 0
+            sig += self._bias_mm(zs, gray, self._rng)
+        mm = cv2.add(zs, sig, dst=self._scratch.get("mm", (h, w), np.uint16), dtype=cv2.CV_16U)  # rounds, >= 0
+        return mm, grazing, raw[1]
 
-        # 5. dropouts: one byte against a threshold map of P(edge or dark), then grazing, range
-        thr = t8
+    def _dropouts(self, work: "_Work", mm: np.ndarray, grazing: np.ndarray, dropout_bytes: np.ndarray,
+                  gray: Optional[np.ndarray]) -> np.ndarray:
+        """5. Dropouts: one byte against a threshold map of P(edge or dark), then grazing angles
+        (away from edges) and the range. Returns a new array, 0 where dropped."""
+        p, sc = self.params, self._scratch
+        shape = mm.shape
+        thr = sc.get("t8", shape, np.uint8)
+        edge = work.edge
         if gray is not None and p.dark_intensity > 0.0 and p.dark_dropout_prob > 0.0:
             # threshold byte = 256 p(gray), p linear from dark_dropout_prob at 0 to 0 at
             # dark_intensity (saturating arithmetic clips it to [0, 255])
@@ -512,16 +554,13 @@ class KinectDepthModel:
             cv2.copyTo(both, edge, thr)
         else:
             cv2.bitwise_and(edge, self._edge_thr, dst=thr)      # 255 & t = t on edges
-        keep = cv2.compare(raw[1], thr, cv2.CMP_GE, dst=sc.get("keep", shape, np.uint8))
-        graz = cv2.subtract(grazing, no_grazing, dst=sc.get("graz_drop", shape, np.uint8))
+        keep = cv2.compare(dropout_bytes, thr, cv2.CMP_GE, dst=sc.get("keep", shape, np.uint8))
+        graz = cv2.subtract(grazing, work.no_grazing, dst=sc.get("graz_drop", shape, np.uint8))
         cv2.subtract(keep, graz, dst=keep)
         cv2.bitwise_and(keep, cv2.inRange(mm, self._min_mm, self._max_mm, dst=thr), dst=keep)
-        if not all_valid:
-            cv2.bitwise_and(keep, valid, dst=keep)
-        out = cv2.bitwise_and(mm, mm, mask=keep)         # new array, 0 where not kept
-        if glossy_mask is not None:
-            self._apply_glossy(out, glossy_mask, rng)
-        return out
+        if not work.all_valid:
+            cv2.bitwise_and(keep, work.valid, dst=keep)
+        return cv2.bitwise_and(mm, mm, mask=keep)         # new array, 0 where not kept
 
     def _apply_glossy(self, out: np.ndarray, glossy_mask: np.ndarray,
                       rng: np.random.Generator) -> None:
