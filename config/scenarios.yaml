@@ -67,7 +67,7 @@ scenarios:
     trial: {timeout: 20.0, settle: 0.5}
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
   straw:
-    doc: Straw to mouth (Table I); the smiley box (0.6 kg, dynamic) rests on a pedestal at 6 locations, its face toward the arm; the straw's tip is servoed to the mouth from 4 start poses (24 trials). Success - the tip ends within 1 cm of the mouth and the box has not been pushed.
+    doc: Straw to mouth (Table I); the smiley box (0.6 kg, dynamic) rests on a pedestal at 6 locations, its face toward the arm; the straw's tip is servoed to the mouth from 4 start poses (24 trials). Success - the tip ends touching the mouth (within 2 mm of its surface, inside its outline) and the box has not been pushed.
     tool: straw
     props: [smiley, pedestal]
     target: smiley

@@ -55,8 +55,23 @@ def test_a_pushed_box_fails_the_straw_trial():
         run(sim, stage)
         mouth = stage.truth()
         assert np.linalg.norm(mouth - np.asarray(sim.scenario["locations"][0])) < props_mod.SMILEY_BOX_M
-        assert stage.outcome() == (True, "")
-        box = sim.world.prop_pose("smiley")[:3, 3]
+        ok, why = stage.outcome()
+        assert not ok and "short of the mouth" in why            # the straw is at its start pose
+        # the straw's tip on the mouth's surface, then 5 mm beside the mouth's outline, on the face
+        world_T_box = sim.world.prop_pose("smiley")
+        for offset_y, expect in ((0.0, (True, "")), (props_mod.SMILEY_MOUTH_HALF_M[0] + 0.005, "outside the mouth")):
+            on = np.asarray(props_mod.SMILEY_MOUTH_IN_BOX) + [props_mod.SMILEY_MOUTH_THICK_M / 2 + 0.001, offset_y, 0.0]
+            goal = sim.tip_solver.fk(sim.controller.q)
+            goal[:3, 3] = (world_T_box @ np.append(on, 1.0))[:3]
+            q = sim.tip_solver.solve(goal, sim.controller.q)
+            assert q is not None
+            sim.teleport_arm(q)
+            if expect == (True, ""):
+                assert stage.outcome() == expect
+            else:
+                ok, why = stage.outcome()
+                assert not ok and expect in why, why
+        box = world_T_box[:3, 3]
         sim.world.place("smiley", box + [0.03, 0.0, 0.0])  # as a straw that hits the face would
         sim.step()
         stage.step()

@@ -10,7 +10,8 @@ finishes the trial (releases the cube) and the trial is scored against the simul
 
 - ball: success when the tip is within the tolerance (5 mm) of the ball's surface;
 - bullseye: a converged trial succeeds, its error (the tip's distance to the centre) is the score;
-- straw: success when the straw's tip ends within 1 cm of the mouth and the box was not pushed;
+- straw: success when the straw's tip ends within 1 cm of the mouth, touching it (within 2 mm of its
+  surface, inside its outline), and the box was not pushed;
 - hand: success when the servo converged 10 cm above the palm and the cube came to rest on it.
 
 Per trial: time to goal (sim s from the start of the trial to convergence), iterations

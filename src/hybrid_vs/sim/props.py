@@ -122,6 +122,7 @@ def make_bullseye(client: int, radius: float = 0.075, ring_thickness: float = 0.
 SMILEY_BOX_M = 0.26
 SMILEY_MOUTH_IN_BOX = (SMILEY_BOX_M / 2 + 0.003, 0.0, -0.04)  # the mouth's centre, box frame (m)
 SMILEY_MOUTH_HALF_M = (0.035, 0.012)                          # its half width and half height (m)
+SMILEY_MOUTH_THICK_M = 0.003                                    # its thickness (m), proud of the face
 PEDESTAL_M = (0.20, 0.20, 0.42)                                 # the box's stand: x, y, height
 
 
@@ -163,7 +164,8 @@ def make_smiley_box(client: int, box_size: float = SMILEY_BOX_M, face_width: flo
                       "xyz": (h + 0.003, side * 0.035, 0.035), "orn": _X_AXIS_QUAT})
     # The mouth: a dark red ellipse-ish bar, the straw's goal.
     parts.append({"kind": pb.GEOM_BOX, "rgba": (0.60, 0.0, 0.12, 1.0),
-                  "shape": {"halfExtents": [0.0015, *SMILEY_MOUTH_HALF_M]}, "xyz": SMILEY_MOUTH_IN_BOX})
+                  "shape": {"halfExtents": [SMILEY_MOUTH_THICK_M / 2, *SMILEY_MOUTH_HALF_M]},
+                  "xyz": SMILEY_MOUTH_IN_BOX})
     body = _compound(client, parts, mass=0.6, position=(0, 0, -5))
     pb.changeDynamics(body, -1, lateralFriction=0.6, physicsClientId=client)
     return Prop("smiley", body, dynamic=True)

@@ -35,7 +35,7 @@ from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.arm_controller import rest_to_rest
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.transforms import make_transform, rot_z
+from hybrid_vs.transforms import invert, make_transform, rot_z
 
 SETTLE_START_S = 1.0   # the trackers and fusion see the ball before the first trial
 STATIC_SETTLE_S = 1.0  # after a static target is placed, before the servo starts
@@ -225,9 +225,13 @@ class StaticStage(Stage):
 
 
 class StrawStage(StaticStage):
-    """The smiley box on its pedestal; the goal is the mouth. The straw must not push the box:
-    a trial fails when the box has moved more than the scenario's ``pushed_m`` from where it
+    """The smiley box on its pedestal; the goal is the mouth. As the paper scores it, the straw
+    must touch the face within the mouth's outline: at the end, the straw's tip lies within
+    ``touch_m`` (2 mm) of the mouth's surface, and inside its outline. And it must not push the
+    box: a trial fails when the box has moved more than the scenario's ``pushed_m`` from where it
     settled."""
+
+    touch_m = 0.002   # the tip this near the surface touches it (the straw's end is 6 mm across)
 
     success_on_convergence = False
 
@@ -261,9 +265,26 @@ class StrawStage(StaticStage):
         world_T_box = self.sim.world.prop_pose(self.sim.target)
         return world_T_box[:3, :3] @ self.mouth_in_box + world_T_box[:3, 3]
 
+    def mouth_contact(self) -> tuple[float, float, float]:
+        """Where the straw's tip is against the mouth (m): its height above the mouth's surface
+        (negative inside), and how far beyond the mouth's outline it lies sideways and up or
+        down (0 within it)."""
+        world_T_box = self.sim.world.prop_pose(self.sim.target)
+        tip = invert(world_T_box) @ np.append(self.sim.true_tip_position(), 1.0)
+        centre = np.asarray(props_mod.SMILEY_MOUTH_IN_BOX, dtype=float)
+        half_w, half_h = props_mod.SMILEY_MOUTH_HALF_M
+        above = float(tip[0] - (centre[0] + props_mod.SMILEY_MOUTH_THICK_M / 2))
+        return (above, max(0.0, abs(float(tip[1] - centre[1])) - half_w),
+                max(0.0, abs(float(tip[2] - centre[2])) - half_h))
+
     def outcome(self) -> tuple[bool, str]:
         if self.moved_m > self.pushed_m:
             return False, f"pushed the box {1000 * self.moved_m:.0f} mm"
+        above, side, up = self.mouth_contact()
+        if above > self.touch_m:
+            return False, f"the straw stopped {1000 * above:.1f} mm short of the mouth"
+        if side > 0.0 or up > 0.0:
+            return False, f"the straw touched the face {1000 * max(side, up):.1f} mm outside the mouth"
         return True, ""
 
 
