@@ -1,0 +1,102 @@
+"""The README's tables of the paper's world, from bench/paper_world.sh's sweeps.
+
+    python bench/paper_world_tables.py results/paper_world [--json FILE]
+
+Prints, as markdown: Table I (the paper's figure, ours in the paper's world on the held-out
+builds, ours in the ideal world), each of ours as the median over the builds with its 95 %
+bootstrap interval (hybrid_vs.experiments.sweep), and the tracking experiments beside the
+paper's error figures. A sweep that is missing is shown as "-".
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+from hybrid_vs.config import load_config
+
+FIGURES = ("success_rate", "median_time_to_goal_s", "median_error_mm")
+
+
+def rows_of(path: Path) -> dict:
+    """{(scenario, mode): row} of one sweep.json (empty if it is missing)."""
+    if not (path / "sweep.json").exists():
+        return {}
+    data = json.loads((path / "sweep.json").read_text(encoding="utf-8"))
+    return {(r["scenario"], r["mode"]): r for r in data["rows"]}
+
+
+def builds_of(path: Path) -> list:
+    if not (path / "sweep.json").exists():
+        return []
+    data = json.loads((path / "sweep.json").read_text(encoding="utf-8"))
+    return sorted({t["summary"].get("build") for t in data["tasks"]})
+
+
+def cell(row: Optional[dict], key: str, scale: float = 1.0, unit: str = "", digits: int = 1) -> str:
+    if row is None or not row.get(key):
+        return "-"
+    fig = row[key]
+    lo, hi = fig["ci95"]
+    return f"{fig['median'] * scale:.{digits}f}{unit} [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
+
+
+def paper_figure(paper: dict, scenario: str, mode: str, key: str) -> str:
+    entry = paper.get(scenario, {}).get(mode, {})
+    value = entry.get(key)
+    if value is None:
+        return "-"
+    return f"{value * 100:.0f} %" if key == "success_rate" else f"{value}"
+
+
+def table_one(root: Path) -> str:
+    paper = load_config("paper")
+    held = {**rows_of(root / "table1"), **rows_of(root / "straw"), **rows_of(root / "hand")}
+    ideal = rows_of(root / "ideal_table1")
+    lines = ["| scenario, mode | figure | paper | ours, paper's world (held-out builds) | ours, ideal world |",
+             "|---|---|---|---|---|"]
+    for scenario, mode in (("ball", "hybrid"), ("ball", "kinect_only"), ("bullseye", "hybrid"),
+                           ("bullseye", "kinect_only"), ("straw", "hybrid"), ("hand", "hybrid"),
+                           ("hand", "kinect_only")):
+        h, i = held.get((scenario, mode)), ideal.get((scenario, mode))
+        if h is None and i is None:
+            continue
+        lines.append(f"| {scenario}, {mode} | success | {paper_figure(paper, scenario, mode, 'success_rate')} | "
+                     f"{cell(h, 'success_rate', 100, ' %', 0)} | {cell(i, 'success_rate', 100, ' %', 0)} |")
+        lines.append(f"| | time to goal (s) | {paper_figure(paper, scenario, mode, 'median_time_to_goal_s')} | "
+                     f"{cell(h, 'median_time_to_goal_s')} | {cell(i, 'median_time_to_goal_s')} |")
+        lines.append(f"| | error (mm) | {paper_figure(paper, scenario, mode, 'median_error_mm')} | "
+                     f"{cell(h, 'median_error_mm')} | {cell(i, 'median_error_mm')} |")
+    return "\n".join(lines) + "\n"
+
+
+def tracking(root: Path) -> str:
+    held, ideal = rows_of(root / "tracking"), rows_of(root / "ideal_tracking")
+    lines = ["| figure | paper | ours, paper's world | ours, ideal world |", "|---|---|---|---|"]
+    for scenario, label, paper in (("tracking_etoh", "EtoH tracking, median (mm)", "38"),
+                                   ("tracking_einh", "EinH tracking, median (mm)", "18 (~10 static)")):
+        lines.append(f"| {label} | {paper} | {cell(held.get((scenario, 'hybrid')), 'median_error_mm')} | "
+                     f"{cell(ideal.get((scenario, 'hybrid')), 'median_error_mm')} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Optional[list] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("root")
+    parser.add_argument("--json", help="also write the tables' rows here")
+    args = parser.parse_args(argv)
+    root = Path(args.root)
+    print(f"held-out builds: {builds_of(root / 'table1')}; ideal world: {builds_of(root / 'ideal_table1')}\n")
+    print(table_one(root))
+    print(tracking(root))
+    if args.json:
+        out = {name: {f"{k[0]}/{k[1]}": v for k, v in rows_of(root / name).items()}
+               for name in ("table1", "straw", "hand", "tracking", "ideal_table1", "ideal_tracking")}
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
