@@ -102,7 +102,7 @@ errors:
     enabled: true
     focal_sigma_rel: 0.005
     principal_sigma_px: 2.0
-    source: "no figure found for the Kinect v2's factory intrinsics; chosen: 0.5 % of focal length (lateral positions scaled by 0.5 %: 5 mm at 1 m off the axis) and 2 px of principal point, a little under what a checkerboard re-calibration typically corrects"
+    source: "no figure found for the Kinect v2's factory intrinsics; chosen: 0.5 % of focal length (lateral positions scaled by 0.5 %: 5 mm at 1 m off the axis) and 2 px of principal point"
   stereo_block_matching:       # block matching: a block of block_px snaps to one plane as a whole
     enabled: true
     block_px: 15

@@ -52,3 +52,17 @@ def test_the_runner_runs_on_a_build_and_says_which(tmp_path, monkeypatch):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["build"] == 31 and summary["calibration_file"] == str(cached)
     assert json.loads((out / "run.json").read_text())["build"] == 31
+
+
+def test_the_cache_key_follows_the_values_not_the_notes_on_where_they_come_from():
+    cfg = paper_sim_config()
+    noted = with_world(cfg, None)
+    noted["errors"]["kinect_wiggling"]["source"] = "another citation"
+    changed = with_world(cfg, None)
+    changed["errors"]["kinect_wiggling"]["amplitude_m"] = 0.004
+    off = with_world(cfg, None, ("kinect_wiggling",))
+    key = builds.cache_key(builds.build_sim_config(21, cfg))
+    assert builds.cache_key(builds.build_sim_config(21, noted)) == key
+    assert builds.cache_key(builds.build_sim_config(21, changed)) != key
+    assert builds.cache_key(builds.build_sim_config(21, off)) != key
+    assert builds.cache_key(builds.build_sim_config(21, with_world(cfg, "ideal"))) != key

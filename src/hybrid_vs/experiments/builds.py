@@ -57,8 +57,13 @@ def _procedure_params() -> dict:
 
 
 def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
-    """12 hex digits of the simulator configuration and the procedure's parameters."""
-    text = json.dumps({"sim": sim_cfg, "procedure": params if params is not None else _procedure_params()},
+    """12 hex digits of the simulator configuration and the procedure's parameters (the error
+    sources' ``source`` notes left out: they say where a value comes from, not what it is)."""
+    cfg = dict(sim_cfg)
+    if isinstance(cfg.get("errors"), dict):
+        cfg["errors"] = {name: {k: v for k, v in spec.items() if k != "source"} if isinstance(spec, dict) else spec
+                         for name, spec in cfg["errors"].items()}
+    text = json.dumps({"sim": cfg, "procedure": params if params is not None else _procedure_params()},
                       sort_keys=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
 
