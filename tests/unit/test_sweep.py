@@ -33,3 +33,21 @@ def test_a_sweep_does_not_depend_on_the_number_of_workers(tmp_path):
     (row,) = rows[1]
     assert row["scenario"] == "tracking_einh" and row["runs"] == 2 and row["seeds"] == [1, 2]
     assert np.isfinite(row["median_error_mm"]["median"])
+
+
+def test_a_resumed_sweep_keeps_only_the_tasks_that_asked_for_the_same_experiment(tmp_path):
+    from hybrid_vs.experiments.sweep import finished_task
+    folder = tmp_path / "ball_hybrid_b21_s1"
+    folder.mkdir()
+    run = {"runner": "inprocess", "scenario": "ball", "mode": "hybrid", "seed": 1, "trials": 22, "build": 21}
+    (folder / "run.json").write_text(json.dumps(run))
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 21) is None          # no summary: unfinished
+    (folder / "summary.json").write_text(json.dumps({"success_rate": 0.5, "world": "paper"}))
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 21) == {"success_rate": 0.5, "world": "paper"}
+    assert finished_task(folder, "ball", "hybrid", 1, 12, 21) is None
+    assert finished_task(folder, "ball", "kinect_only", 1, 22, 21) is None
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 22) is None
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 21, world="ideal") is None
+    (folder / "run.json").write_text(json.dumps({**run, "world": "paper", "errors_off": ["lighting"]}))
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 21) is None
+    assert finished_task(folder, "ball", "hybrid", 1, 22, 21, off=["lighting"]) is not None

@@ -141,6 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
         extra["world"] = str(sim_cfg.get("world", "paper"))
         extra["errors_on"] = sorted(active_errors(sim_cfg))
+        extra["refused_commands"] = sim.refusals   # commands the arm refused (dropped, as the driver does)
         if calibration_file is not None:
             extra["calibration_file"] = str(calibration_file)
         timeout_s = TrialRules.of(sim.scenario).timeout_s if args.scenario in STAGES else None

@@ -14,6 +14,7 @@ from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
 from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
+from hybrid_vs.sim.arm_controller import CommandRefused
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
 if TYPE_CHECKING:
@@ -68,6 +69,7 @@ class ServoLoop:
         self.decision: Optional[Decision] = None
         self.last_q = sim.controller.q.copy()
         self.paused = False
+        self.refused: list[tuple[float, str]] = []   # (sim s, why) of each segment the arm refused
 
     def pause(self) -> None:
         """Stop sending segments (the runner moves the arm itself meanwhile)."""
@@ -112,7 +114,12 @@ class ServoLoop:
             target = None if d.target_lost or d.target is None else (d.target.stamp_s, d.target.position_world)
             sent = self.scheduler.tick(now, self.last_q, target)
             if sent is not None:
-                self.sim.command_trajectory(sent.trajectory)
+                try:
+                    self.sim.command_trajectory(sent.trajectory)
+                except CommandRefused as err:
+                    # as the bridge (and the real driver) does: the command is dropped, counted in
+                    # sim.refusals, and the arm carries on; the scheduler notices the segment lost
+                    self.refused.append((now, str(err)))
         return ServoStep(out, decided, sent, estimates)
 
     @property

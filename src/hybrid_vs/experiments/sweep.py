@@ -69,6 +69,24 @@ def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int) -> Path
     return out / f"{scenario}_{mode}_b{build}_s{seed}"
 
 
+def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int, build: Optional[int],
+                  world: Optional[str] = None, off: Sequence[str] = ()) -> Optional[dict]:
+    """The summary.json of a task an earlier sweep finished in ``folder``, if its run.json asked
+    for this experiment (scenario, mode, seed, trials, build, world and sources off, as
+    hybrid_vs.experiments.cli records them); else None."""
+    try:
+        run = json.loads((folder / "run.json").read_text(encoding="utf-8"))
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    wanted = {"scenario": scenario, "mode": mode, "seed": seed, "trials": trials, "build": build}
+    if world is not None or off:
+        wanted.update(world=world or summary.get("world"), errors_off=sorted(off))
+    if any(run.get(k) != v for k, v in wanted.items()) or ("world" not in wanted and "world" in run):
+        return None
+    return summary
+
+
 def _experiment(argv: list[str]) -> dict:
     """One experiment (in a Ray worker): its summary.json."""
     from hybrid_vs.experiments import cli
@@ -118,6 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE", help="error sources switched off")
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="every task on this calibration file (default: each build's own, calibrated first)")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the tasks that an interrupted sweep finished in --out (their run.json "
+                             "asks for the same experiment) and run the rest")
     parser.add_argument("--out", required=True)
     parser.add_argument("--address", default=None, help="an existing Ray cluster (default: a local one)")
     parser.add_argument("--workers", type=int, default=None, help="CPUs of the local cluster (default: all)")
@@ -161,7 +182,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 task_argv += ["--calibration", str(Path(args.calibration).resolve())]
             if build is not None:
                 task_argv += ["--build", str(build)]
-            ref = experiment.remote(task_argv)
+            done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off)
+                    if args.resume else None)
+            ref = ray.put(done) if done is not None else experiment.remote(task_argv)
             refs.append(ref)
             meta[ref] = {"scenario": scenario, "mode": mode, "seed": seed, "out": str(folder)}
         results = {}
