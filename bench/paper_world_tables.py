@@ -53,7 +53,8 @@ def paper_figure(paper: dict, scenario: str, mode: str, key: str) -> str:
 
 def table_one(root: Path) -> str:
     paper = load_config("paper")
-    held = {**rows_of(root / "table1"), **rows_of(root / "straw"), **rows_of(root / "hand")}
+    held = {**rows_of(root / "ball"), **rows_of(root / "bullseye"), **rows_of(root / "straw"),
+            **rows_of(root / "hand")}
     ideal = rows_of(root / "ideal_table1")
     lines = ["| scenario, mode | figure | paper | ours, paper's world (held-out builds) | ours, ideal world |",
              "|---|---|---|---|---|"]
@@ -88,13 +89,13 @@ def main(argv: Optional[list] = None) -> int:
     parser.add_argument("--json", help="also write the tables' rows here")
     args = parser.parse_args(argv)
     root = Path(args.root)
-    print(f"held-out builds: {builds_of(root / 'table1')}; ideal world: {builds_of(root / 'ideal_table1')}\n")
+    print(f"held-out builds: {builds_of(root / 'ball')}; ideal world: {builds_of(root / 'ideal_table1')}\n")
     print(table_one(root))
     print(tracking(root))
     print(runners(root))
     if args.json:
         out = {name: {f"{k[0]}/{k[1]}": v for k, v in rows_of(root / name).items()}
-               for name in ("table1", "straw", "hand", "tracking", "ideal_table1", "ideal_tracking")}
+               for name in ("ball", "bullseye", "straw", "hand", "tracking", "ideal_table1", "ideal_tracking")}
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0
 
@@ -105,7 +106,7 @@ def runners(root: Path) -> str:
     on the same build and seed (the sweeps' task of it)."""
     lines = ["| scenario (build 21, seed 1, hybrid) | success, ROS | success, in-process | gap (points) | "
              "time to goal, ROS / in-process (s) |", "|---|---|---|---|---|"]
-    for scenario, sweep_dir in (("ball", "table1"), ("bullseye", "table1"), ("straw", "straw"), ("hand", "hand")):
+    for scenario, sweep_dir in (("ball", "ball"), ("bullseye", "bullseye"), ("straw", "straw"), ("hand", "hand")):
         ros_path = root / "ros" / f"{scenario}_hybrid_b21_s1" / "summary.json"
         inproc_path = root / sweep_dir / f"{scenario}_hybrid_b21_s1" / "summary.json"
         if not ros_path.exists() or not inproc_path.exists():

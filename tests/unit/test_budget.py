@@ -46,7 +46,7 @@ def test_table_one_puts_the_paper_beside_both_worlds(tmp_path):
            "success_rate": {"median": 0.9, "ci95": [0.8, 1.0]},
            "median_time_to_goal_s": {"median": 6.0, "ci95": [5.5, 7.0]},
            "median_error_mm": {"median": 1.5, "ci95": [1.0, 2.0]}}
-    write_sweep(tmp_path / "table1", {}, rows=[row])
+    write_sweep(tmp_path / "ball", {}, rows=[row])
     text = paper_world_tables.table_one(tmp_path)
     assert "| ball, hybrid | success | 95 % | 90 % [80, 100] | - |" in text
     assert "| | time to goal (s) | 9.0 | 6.0 [5.5, 7.0] | - |" in text
