@@ -114,3 +114,29 @@ def test_an_interrupted_run_resumes_with_its_finished_trials(tmp_path):
     assert json.loads((out / "summary.json").read_text())["trials"] == 2
     with pytest.raises(SystemExit):  # another seed is another run
         cli.main([*args[:5], "4", *args[6:], "--trials", "3", "--resume"])
+
+
+def test_a_set_up_the_arm_refuses_is_a_failed_trial_and_the_run_goes_on(monkeypatch):
+    """As the bridge does for the ROS runner: the refused set-up is abandoned, the trial fails
+    with the reason, and the next trial runs."""
+    from hybrid_vs.experiments.servoing import run_trials
+    from hybrid_vs.sim import staging
+    from hybrid_vs.sim.arm_controller import CommandRefused
+    from hybrid_vs.sim.simulation import Simulation
+    begin = staging.StaticStage.begin
+
+    def refuse_the_first(self, trial):
+        if trial == 0:
+            def start():
+                raise CommandRefused("the tip would leave the bounds")
+            self._queue.append(start)
+            return
+        begin(self, trial)
+    monkeypatch.setattr(staging.StaticStage, "begin", refuse_the_first)
+    sim = Simulation("bullseye", 0.25, seed=3, render_workers=0)
+    try:
+        results = run_trials(sim, "hybrid", 2)
+    finally:
+        sim.close()
+    assert [r.success for r in results][0] is False and "the begin of the trial failed" in results[0].note
+    assert results[1].time_to_goal_s is not None, results[1]

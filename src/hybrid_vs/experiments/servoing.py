@@ -31,6 +31,7 @@ from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.sim.arm_controller import CommandRefused
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.sim.staging import Stage, make_stage
 
@@ -77,8 +78,16 @@ def run_trials(sim: Simulation, mode: str, trials: int,
     for k in range(len(results), trials):
         if stage.pauses_servo:
             loop.pause()
-        stage.begin(k)
-        _stage_until_idle(loop, stage)
+        try:
+            stage.begin(k)
+            _stage_until_idle(loop, stage)
+        except CommandRefused as err:
+            # as the bridge does: a set-up the arm refuses is abandoned, and the trial has failed
+            stage.abort()
+            results.append(TrialResult(k, False, note=f"the begin of the trial failed: {err}"))
+            if progress is not None:
+                progress(results)
+            continue
         if stage.pauses_servo:
             loop.resume()
         monitor = TrialMonitor(k, sim.time, loop.config.goal, planner.axis_for, rules,
@@ -87,9 +96,14 @@ def run_trials(sim: Simulation, mode: str, trials: int,
         result = _servo_until_done(loop, stage, monitor)
         if stage.pauses_servo:
             loop.pause()
-        stage.end(k)
-        _stage_until_idle(loop, stage)
-        results.append(with_outcome(result, *stage.outcome()))
+        try:
+            stage.end(k)
+            _stage_until_idle(loop, stage)
+        except CommandRefused as err:
+            stage.abort()
+            results.append(with_outcome(result, False, f"the end of the trial failed: {err}"))
+        else:
+            results.append(with_outcome(result, *stage.outcome()))
         if progress is not None:
             progress(results)
     return results
