@@ -36,14 +36,16 @@ def _medians(sweep_dir: Path, builds: Optional[set] = None) -> dict[str, Optiona
     return out
 
 
-def budget(root: Path, builds: Sequence[int] = (21,)) -> dict:
-    """The budget's rows (see the module docstring)."""
+def budget(root: Path, builds: Sequence[int] = (21,), on: str = "tracking", off_root: str = "budget",
+           ideal: str = "ideal_tracking") -> dict:
+    """The budget's rows (see the module docstring); ``on``, ``off_root`` and ``ideal`` name the
+    sweeps' folders under ``root``."""
     keep = set(builds)
-    rows = [{"row": "every source on", **_medians(root / "tracking", keep)}]
-    off_dirs = sorted((root / "budget").glob("off_*")) if (root / "budget").exists() else []
+    rows = [{"row": "every source on", **_medians(root / on, keep)}]
+    off_dirs = sorted((root / off_root).glob("off_*")) if (root / off_root).exists() else []
     for d in off_dirs:
         rows.append({"row": f"{d.name[4:]} off", **_medians(d, keep)})
-    rows.append({"row": "ideal world (all off)", **_medians(root / "ideal_tracking", keep)})
+    rows.append({"row": "ideal world (all off)", **_medians(root / ideal, keep)})
     on = rows[0]
     for r in rows[1:]:
         for s in SCENARIOS:
@@ -70,11 +72,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.budget", description=__doc__.splitlines()[0])
     parser.add_argument("root", help="the results folder of bench/paper_world.sh")
     parser.add_argument("--builds", nargs="+", type=int, default=[21])
+    parser.add_argument("--on", default="tracking", help="the every-source-on sweep's folder under ROOT")
+    parser.add_argument("--off-root", default="budget", help="the folder under ROOT of the off_<source> sweeps")
+    parser.add_argument("--ideal", default="ideal_tracking", help="the ideal world's sweep's folder under ROOT")
     args = parser.parse_args(argv)
     root = Path(args.root)
-    if not (root / "tracking" / "sweep.json").exists():
-        parser.error(f"{root}/tracking/sweep.json: not found (run bench/paper_world.sh first)")
-    result = budget(root, args.builds)
+    if not (root / args.on / "sweep.json").exists():
+        parser.error(f"{root / args.on}/sweep.json: not found (run bench/paper_world.sh first)")
+    result = budget(root, args.builds, args.on, args.off_root, args.ideal)
     (root / "budget.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     (root / "budget.md").write_text(markdown(result), encoding="utf-8")
     print(markdown(result))
