@@ -202,6 +202,7 @@ class Simulation:
             self._latency[spec.name] = float(section["latency"])
         self._in_flight: list[tuple[float, int, float]] = []  # (due time, ticket, stamp error)
         self._target_was: Optional[np.ndarray] = None       # the target's position a step ago (m)
+        self._colour_sees_motion = bool({"color_depth_offset", "motion_blur"} & set(self.errors))
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
@@ -404,12 +405,14 @@ class Simulation:
                                     self.world.link_pose("tip"))
         if self.pool is not None:
             snapshot = None
-            target_now = self.world.prop_pose(self.target)[:3, 3]
-            velocity = (np.zeros(3) if self._target_was is None else (target_now - self._target_was) / self.dt)
-            if float(np.linalg.norm(velocity)) > MAX_TARGET_SPEED_MPS:   # set somewhere else, not moved there
-                velocity = np.zeros(3)
-            self._target_was = target_now
-            motion = ((self.world.props[self.target].body_id, target_now, velocity),)
+            motion: tuple = ()
+            if self._colour_sees_motion:   # only the colour capture's offset and blur need it
+                target_now = self.world.prop_pose(self.target)[:3, 3]
+                velocity = (np.zeros(3) if self._target_was is None else (target_now - self._target_was) / self.dt)
+                if float(np.linalg.norm(velocity)) > MAX_TARGET_SPEED_MPS:   # set somewhere else, not moved there
+                    velocity = np.zeros(3)
+                self._target_was = target_now
+                motion = ((self.world.props[self.target].body_id, target_now, velocity),)
             for spec in self.cameras:
                 if self._cam_sched[spec.name].due(self.time):
                     snapshot = snapshot or self.world.snapshot()

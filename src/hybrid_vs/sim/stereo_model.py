@@ -130,6 +130,8 @@ class StereoDisparityModel:
         self._noise_lut = np.clip(pixel_std * _NORMAL_TABLE_F64, -p.plane_noise_clip,
                                   p.plane_noise_clip).astype(np.float32)        # plane steps
         self._block_std = p.plane_noise_std if blocks else 0.0
+        # the blocks' nodes: one normal byte each, scaled so the bilinear field keeps block_std
+        self._block_lut = (self._block_std * _BILINEAR_STD_GAIN * _NORMAL_TABLE_F64).astype(np.float32)
         # glossy pixels: sub-plane noise plus a bias toward the camera of glossy_bias_m with
         # spread glossy_bias_std_m, drawn from the same byte as one normal (plane steps)
         plane_noise_var = float(np.mean(self._noise_lut.astype(np.float64) ** 2))
@@ -284,10 +286,6 @@ class StereoDisparityModel:
         nodes = cv2.LUT(_random_bytes(rng, nodes_shape), self._block_lut)
         return cv2.resize(nodes, (shape[1], shape[0]), dst=self._scratch.get("block", shape, np.float32),
                           interpolation=cv2.INTER_LINEAR)
-
-    @property
-    def _block_lut(self) -> np.ndarray:
-        return (self._block_std * _BILINEAR_STD_GAIN * _NORMAL_TABLE_F64).astype(np.float32)
 
     def _specular(self, noise: np.ndarray, z: np.ndarray, glossy: np.ndarray, intr: Any,
                   light: np.ndarray) -> None:
