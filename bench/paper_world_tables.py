@@ -54,8 +54,8 @@ def paper_figure(paper: dict, scenario: str, mode: str, key: str) -> str:
 def table_one(root: Path) -> str:
     paper = load_config("paper")
     held = {**rows_of(root / "ball"), **rows_of(root / "bullseye"), **rows_of(root / "straw"),
-            **rows_of(root / "hand")}
-    ideal = rows_of(root / "ideal_table1")
+            **rows_of(root / "hand"), **rows_of(root / "bullseye_kinect_only")}
+    ideal = {**rows_of(root / "ideal_ball"), **rows_of(root / "ideal_table1")}
     lines = ["| scenario, mode | figure | paper | ours, paper's world (held-out builds) | ours, ideal world |",
              "|---|---|---|---|---|"]
     for scenario, mode in (("ball", "hybrid"), ("ball", "kinect_only"), ("bullseye", "hybrid"),
@@ -95,7 +95,8 @@ def main(argv: Optional[list] = None) -> int:
     print(runners(root))
     if args.json:
         out = {name: {f"{k[0]}/{k[1]}": v for k, v in rows_of(root / name).items()}
-               for name in ("ball", "bullseye", "straw", "hand", "tracking", "ideal_table1", "ideal_tracking")}
+               for name in ("ball", "bullseye", "bullseye_kinect_only", "straw", "hand", "tracking", "ideal_ball",
+                             "ideal_table1", "ideal_tracking")}
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0
 
