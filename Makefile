@@ -30,6 +30,7 @@ help:
 	@echo "make demo   install what is missing, build, run the simulated workcell demo"
 	@echo "make test   install what is missing, build, run every test (pytest, rostest, the two-host end-to-end test)"
 	@echo "make bench  run the benchmarks and write bench/results.json"
+	@echo "make lint   catkin_lint, ruff and mypy (make test runs it first)"
 
 setup: apt venv workspace
 
@@ -86,7 +87,7 @@ ros-tests: setup
 e2e-tests: setup
 	. ./env.sh && python -m pytest -q tests/e2e
 
-test: setup
+test: setup lint
 	. ./env.sh && python -m pytest -q --durations=10 tests/unit
 	. ./env.sh && tests/run_ros_tests.sh $(WS)
 	. ./env.sh && python -m pytest -q tests/e2e
@@ -94,8 +95,11 @@ test: setup
 bench: setup
 	. ./env.sh && python bench/run.py --json bench/results.json
 
+# catkin_lint on the package, ruff on all its Python (scripts/ included), mypy on the cores.
 lint: setup
 	cd $(WS)/src && catkin_lint --strict -W2 hybrid_vs
+	. ./env.sh && ruff check
+	. ./env.sh && mypy
 
 clean:
 	rm -rf $(WS) $(STAMPS)

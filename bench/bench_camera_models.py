@@ -86,7 +86,9 @@ def main() -> None:
                                         ("720x480", stereo, stereo_pose, near_s, far_s)):
         for seg in (True, False):
             key = f"render_{name}{'' if seg else '_noseg'}_ms"
-            out[key] = median_ms(lambda: render(cid, intr, pose, near, far, seg), args.render_repeats, 1)
+            def once(intr=intr, pose=pose, near=near, far=far, seg=seg):
+                return render(cid, intr, pose, near, far, seg)
+            out[key] = median_ms(once, args.render_repeats, 1)
 
     bgr_k, z_k, seg_k = render(cid, kinect, kinect_pose, near_k, far_k, True)
     bgr_s, z_s, seg_s = render(cid, stereo, stereo_pose, near_s, far_s, True)

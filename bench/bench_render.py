@@ -79,6 +79,7 @@ def time_embree(sim: Simulation, shots: list) -> dict:
     """Embree's intersections of every pixel's ray (rtcIntersect1 per ray, as embreex runs them)."""
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
+
     from hybrid_vs.sim.world import SimWorld
     specs = {s.name: s for s in camera_specs(sim.sim_cfg)}
     worlds = {"kinect": sim.world_spec.build(layer="dynamic"), "stereo": sim.world_spec.build()}

@@ -101,7 +101,8 @@ def main() -> int:
         parser.error("--sim-minutes and --sample-s must be positive")
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{args.port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(args.port), "hybrid_vs", "workcell.launch", "scenario:=ball",
-                               f"real_time_factor:={args.real_time_factor}", f"renderer:={args.renderer}"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                               f"real_time_factor:={args.real_time_factor}", f"renderer:={args.renderer}"],
+                              cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         return soak(args)

@@ -1,4 +1,4 @@
-# The segmented replanner (hybrid_vs.replanner): eq. 1, eq. 2, the time parametrisation and the
+# The segmented replanner (hybrid_vs.planning.replanner): eq. 1, eq. 2, the time parametrisation and the
 # segment rules, and each target's goal. The workcell bounds and the yaw limit are in
 # workcell.yaml; the joint limits in ur10.yaml; the TCP speed limit is the tcp_speed_limit arg.
 rate_hz: 50.0          # the scheduler checks and plans at this rate (sim time)

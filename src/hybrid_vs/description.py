@@ -26,6 +26,7 @@ import numpy as np
 
 from hybrid_vs.config import URDF_DIR, ConfigError, load_config
 from hybrid_vs.transforms import look_at_rotation, matrix_to_rpy, rpy_to_matrix
+from hybrid_vs.types import Vector
 
 TOOLS = ("touch", "pointer", "straw", "gripper")
 WORKCELL_URDF = URDF_DIR / "workcell.urdf"
@@ -36,7 +37,7 @@ FRAME_MASS_KG = 0.01  # nominal mass of frame-only links
 LINK_T_OPTICAL_RPY = (-math.pi / 2, 0.0, -math.pi / 2)
 
 
-def _fmt(values: Sequence[float]) -> str:
+def _fmt(values: Vector) -> str:
     return " ".join(f"{float(v):.15g}" for v in values)
 
 
@@ -47,7 +48,7 @@ class _Builder:
         self.robot = ET.Element("robot", name=name)
         self._materials: set[str] = set()
 
-    def material(self, name: str, rgba: Sequence[float]) -> str:
+    def material(self, name: str, rgba: Vector) -> str:
         if name not in self._materials:
             mat = ET.SubElement(self.robot, "material", name=name)
             ET.SubElement(mat, "color", rgba=_fmt(rgba))
@@ -86,8 +87,8 @@ class _Builder:
         return link
 
     def joint(self, name: str, kind: str, parent: str, child: str,
-              xyz: Sequence[float] = (0, 0, 0), rpy: Sequence[float] = (0, 0, 0),
-              axis: Sequence[float] | None = None, limit: dict | None = None) -> ET.Element:
+              xyz: Vector = (0, 0, 0), rpy: Vector = (0, 0, 0),
+              axis: Vector | None = None, limit: dict | None = None) -> ET.Element:
         joint = ET.SubElement(self.robot, "joint", name=name, type=kind)
         ET.SubElement(joint, "parent", link=parent)
         ET.SubElement(joint, "child", link=child)

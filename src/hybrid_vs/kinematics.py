@@ -16,11 +16,13 @@ import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import PyKDL
 import yaml
+
+from hybrid_vs.types import Vector
 
 from .transforms import invert
 from .urdf_chain import UrdfModel, frame_to_matrix, kdl_chain, matrix_to_frame
@@ -149,14 +151,14 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
     ])
 
 
-def _joint_vector(q: Sequence[float]) -> np.ndarray:
+def _joint_vector(q: Vector) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (N_JOINTS,):
         raise ValueError(f"expected {N_JOINTS} joint values, got shape {q.shape}")
     return q
 
 
-def forward_kinematics(q: Sequence[float], model: Optional[URModel] = None) -> np.ndarray:
+def forward_kinematics(q: Vector, model: Optional[URModel] = None) -> np.ndarray:
     """4x4 pose of ``tool0`` in the UR ``base`` frame (m) for joint angles ``q`` (6, rad)."""
     model = default_ur_model() if model is None else model
     q = _joint_vector(q)
@@ -227,11 +229,11 @@ def analytic_ik(base_T_tool0: np.ndarray, model: Optional[URModel] = None,
     return np.array(solutions, dtype=float).reshape(-1, N_JOINTS)
 
 
-def _angular_distance(q_a: Sequence[float], q_b: Sequence[float]) -> float:
+def _angular_distance(q_a: Vector, q_b: Vector) -> float:
     return max(abs(_wrap_angle(x - y)) for x, y in zip(q_a, q_b))
 
 
-def wrap_to_limits(q: Sequence[float], seed: Sequence[float],
+def wrap_to_limits(q: Vector, seed: Vector,
                    model: Optional[URModel] = None) -> Optional[np.ndarray]:
     """Per joint, the equivalent ``q + 2 pi k`` inside the limits closest to ``seed`` (rad).
 
@@ -284,7 +286,7 @@ class IKSolver:
 
     def __init__(self, model: UrdfModel, root_link: str = "world", tip_link: str = "tip",
                  ur_model: Optional[URModel] = None, base_link: str = "base", tool_link: str = "tool0",
-                 weights: Optional[Sequence[float]] = None, polish: bool = False,
+                 weights: Optional[Vector] = None, polish: bool = False,
                  position_tolerance: float = DEFAULT_POSITION_TOLERANCE,
                  orientation_tolerance: float = DEFAULT_ORIENTATION_TOLERANCE,
                  consistency_tolerance: float = DEFAULT_CONSISTENCY_TOLERANCE,
@@ -350,7 +352,7 @@ class IKSolver:
         """The six UR joint names, in chain order."""
         return self.ur_model.joint_names
 
-    def fk(self, q: Sequence[float]) -> np.ndarray:
+    def fk(self, q: Vector) -> np.ndarray:
         """4x4 pose of the tip in the root frame (m) through KDL, for joint angles ``q`` (6, rad)."""
         frame = PyKDL.Frame()
         status = self._fk_solver.JntToCart(_to_jnt_array(_joint_vector(q)), frame)
@@ -380,7 +382,7 @@ class IKSolver:
             T = T @ links[:, i]
         return T @ self.tool0_T_tip
 
-    def pose_and_jacobian(self, q: Sequence[float]) -> Tuple[np.ndarray, np.ndarray]:
+    def pose_and_jacobian(self, q: Vector) -> Tuple[np.ndarray, np.ndarray]:
         """The tip pose (4x4, root frame, m) and its 6x6 geometric Jacobian (as :meth:`jacobian`)
         from the DH table in one numpy pass: several times faster than KDL through Python, for
         the planner's inner loop. Agrees with :meth:`fk` / :meth:`jacobian` (tested)."""
@@ -401,7 +403,7 @@ class IKSolver:
         jac[3:] = axes.T
         return T, jac
 
-    def jacobian(self, q: Sequence[float]) -> np.ndarray:
+    def jacobian(self, q: Vector) -> np.ndarray:
         """6x6 geometric Jacobian of the tip (reference point: tip origin) in the root frame;
         rows: linear velocity (m/s) then angular velocity (rad/s), per joint rate (rad/s)."""
         jac = PyKDL.Jacobian(N_JOINTS)
@@ -415,7 +417,7 @@ class IKSolver:
         diff = np.asarray(q, dtype=float) - np.asarray(seed, dtype=float)
         return float(math.sqrt(float(np.dot(self.weights, diff * diff))))
 
-    def candidates(self, root_T_tip: np.ndarray, seed: Sequence[float]) -> List[np.ndarray]:
+    def candidates(self, root_T_tip: np.ndarray, seed: Vector) -> List[np.ndarray]:
         """All closed-form solutions for the tip goal (4x4, m), wrapped into the limits closest to
         ``seed`` (rad), sorted by weighted distance to the seed."""
         seed = _joint_vector(seed)
@@ -434,7 +436,7 @@ class IKSolver:
             return q
         return polished
 
-    def solve(self, root_T_tip: np.ndarray, seed: Sequence[float]) -> Optional[np.ndarray]:
+    def solve(self, root_T_tip: np.ndarray, seed: Vector) -> Optional[np.ndarray]:
         """Joint angles (6, rad) within the limits reaching the tip goal ``root_T_tip`` (4x4, m),
         the closed-form solution closest to ``seed`` (rad); None when unreachable."""
         root_T_tip = np.asarray(root_T_tip, dtype=float)

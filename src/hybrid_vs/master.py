@@ -97,7 +97,7 @@ class MasterStateMachine:
         """The mode and the selected target at ``now_s`` (sim s)."""
         p = self.params
         einh_fresh = self._fresh(self._einh, now_s, p.einh_max_age_s)
-        distance = self._einh.frustum_distance_m if einh_fresh else None
+        distance = self._einh.frustum_distance_m if einh_fresh and self._einh is not None else None
         previous = self.mode
         if p.mode == "kinect_only":
             self.mode, reason = ETOH, "kinect_only mode"

@@ -6,9 +6,10 @@ quaternions are (x, y, z, w) as in geometry_msgs.
 from __future__ import annotations
 
 import math
-from typing import Sequence
 
 import numpy as np
+
+from hybrid_vs.types import Vector
 
 
 def rot_x(angle_rad: float) -> np.ndarray:
@@ -29,7 +30,7 @@ def rot_z(angle_rad: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
+def rpy_to_matrix(rpy: Vector) -> np.ndarray:
     """3x3 rotation of URDF roll-pitch-yaw (rad)."""
     roll, pitch, yaw = (float(v) for v in rpy)
     return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
@@ -48,7 +49,7 @@ def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def make_transform(rotation: np.ndarray | None = None, translation: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+def make_transform(rotation: np.ndarray | None = None, translation: Vector = (0.0, 0.0, 0.0)) -> np.ndarray:
     """4x4 transform from a 3x3 rotation (identity if None) and a translation (m)."""
     out = np.eye(4)
     if rotation is not None:
@@ -57,7 +58,7 @@ def make_transform(rotation: np.ndarray | None = None, translation: Sequence[flo
     return out
 
 
-def transform_from_xyz_rpy(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
+def transform_from_xyz_rpy(xyz: Vector, rpy: Vector) -> np.ndarray:
     """4x4 transform of a URDF origin (xyz in m, rpy in rad)."""
     return make_transform(rpy_to_matrix(rpy), xyz)
 
@@ -77,7 +78,7 @@ def transform_points(a_T_b: np.ndarray, points_b: np.ndarray) -> np.ndarray:
     return pts @ a_T_b[:3, :3].T + a_T_b[:3, 3]
 
 
-def look_at_rotation(forward: Sequence[float], up: Sequence[float]) -> np.ndarray:
+def look_at_rotation(forward: Vector, up: Vector) -> np.ndarray:
     """3x3 rotation whose x axis is ``forward`` and whose z axis is as close to ``up`` as possible."""
     x = np.asarray(forward, dtype=float)
     x = x / np.linalg.norm(x)
@@ -110,7 +111,7 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     return -quat if quat[3] < 0.0 else quat
 
 
-def matrix_from_quaternion(quat_xyzw: Sequence[float]) -> np.ndarray:
+def matrix_from_quaternion(quat_xyzw: Vector) -> np.ndarray:
     """3x3 rotation of a quaternion (x, y, z, w); normalises it (ValueError if zero)."""
     x, y, z, w = (float(v) for v in quat_xyzw)
     norm = math.sqrt(x * x + y * y + z * z + w * w)

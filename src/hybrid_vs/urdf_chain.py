@@ -13,12 +13,13 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import PyKDL
 
 from hybrid_vs.transforms import transform_from_xyz_rpy
+from hybrid_vs.types import Vector
 
 __all__ = [
     "UrdfJoint",
@@ -58,7 +59,7 @@ def matrix_to_frame(T: np.ndarray) -> PyKDL.Frame:
     return PyKDL.Frame(rotation, PyKDL.Vector(T[0, 3], T[1, 3], T[2, 3]))
 
 
-def _floats(text: Optional[str], default: Sequence[float], what: str) -> Tuple[float, ...]:
+def _floats(text: Optional[str], default: Vector, what: str) -> Tuple[float, ...]:
     if text is None:
         return tuple(float(v) for v in default)
     try:

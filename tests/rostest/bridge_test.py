@@ -5,6 +5,7 @@ import threading
 import time
 import unittest
 
+import fuzz  # tests/rostest/fuzz.py
 import numpy as np
 import rospy
 import rostest
@@ -17,14 +18,12 @@ from std_msgs.msg import Float64MultiArray
 from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from hybrid_vs import conversions as conv
+from hybrid_vs.arm.trajectory import ArmLimits
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver, load_ur_model
-from hybrid_vs.sim.arm_controller import ArmLimits
+from hybrid_vs.ros import conversions as conv
 from hybrid_vs.urdf_chain import UrdfModel
-
-import fuzz  # tests/rostest/fuzz.py
 
 NAMES = list(load_ur_model().joint_names)
 SCENARIO = load_config("scenarios")["scenarios"]["idle"]
@@ -130,7 +129,8 @@ class BridgeTest(unittest.TestCase):
         self.assertGreater(disparity.max_disparity, disparity.min_disparity)
 
     def test_02_tf_gives_the_arm_and_sensor_frames(self):
-        for frame in ["tip", "tool0", "base", "stereo_optical_frame"] + [f"kinect{i}_rgb_optical_frame" for i in range(1, 5)]:
+        kinects = [f"kinect{i}_rgb_optical_frame" for i in range(1, 5)]
+        for frame in ["tip", "tool0", "base", "stereo_optical_frame"] + kinects:
             self.tf_buffer.lookup_transform("world", frame, rospy.Time(0), rospy.Duration(WALL_TIMEOUT_S))
 
     def test_03_executes_a_trajectory_to_within_1_mrad(self):

@@ -15,8 +15,7 @@ import rospy
 import rostest
 import yaml
 
-from hybrid_vs import analysis
-from hybrid_vs.experiments import cli
+from hybrid_vs.experiments import analysis, cli
 
 SUMMARY_KEYS = {"scenario", "mode", "runner", "trials", "seed", "success_rate", "median_time_to_goal_s",
                 "median_iterations", "median_error_mm", "sim_time_s", "wall_time_s"}
@@ -84,7 +83,8 @@ class ExperimentTest(unittest.TestCase):
         # "Where we fall short"); the strict success rates are logged above.
         def converged(folder):
             rows = list(csv.DictReader((folder / "trials.csv").open()))
-            return np.mean([r["time_to_goal_s"] != "" and (r["success"] == "1" or r["note"].startswith("pushed the ball"))
+            return np.mean([r["time_to_goal_s"] != ""
+                            and (r["success"] == "1" or r["note"].startswith("pushed the ball"))
                             for r in rows])
         ros_ok, inproc_ok = converged(out), converged(inprocess_dir)
         rospy.loginfo("converged: ros %.2f, in-process %.2f", ros_ok, inproc_ok)

@@ -49,7 +49,8 @@ def point(frame, xyz, ahead_s=0.0):
 def image(frame, encoding, width, height, channels_bytes, data_bytes=None, ahead_s=0.0):
     step = width * channels_bytes
     size = step * height if data_bytes is None else data_bytes
-    return Image(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)), height=height, width=width, encoding=encoding, is_bigendian=0, step=step,
+    return Image(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)), height=height, width=width,
+                 encoding=encoding, is_bigendian=0, step=step,
                  data=bytes(size))
 
 
@@ -254,12 +255,14 @@ class MalformedInputTest(unittest.TestCase):
                     # Well apart: the subscribers keep short queues (images: 2 of about 1 MB).
                     time.sleep(0.3 if cls in (Image, DisparityImage) else 0.1)
         rospy.loginfo("malformed_test: sent %d malformed messages on %d topics", sent, len(all_cases))
-        missing = lambda: sorted((n, t) for t, n_all in need.items() for n in n_all if not self._refused(n, t))
+        def missing():
+            return sorted((n, t) for t, n_all in need.items() for n in n_all if not self._refused(n, t))
         self._wait(lambda: not missing(), lambda: f"a refusal line from each subscriber; none yet from {missing()}",
                    timeout_s=60.0)
         # Every malformed message was refused, not just the first on each topic: the counts.
-        short = lambda: {n: (self.refused_by(n) - refused_before[n], expected[n]) for n in subscribers
-                         if self.refused_by(n) - refused_before[n] < expected[n]}
+        def short():
+            return {n: (self.refused_by(n) - refused_before[n], expected[n]) for n in subscribers
+                    if self.refused_by(n) - refused_before[n] < expected[n]}
         self._wait(lambda: not short(), lambda: f"the refusals on /diagnostics (counted, sent): {short()}",
                    timeout_s=30.0)
         with self.lock:

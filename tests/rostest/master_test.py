@@ -17,7 +17,7 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Bool, String
 
-from hybrid_vs import conversions as conv
+from hybrid_vs.ros import conversions as conv
 
 WALL_TIMEOUT_S = 20.0
 K = np.array([[869.0, 0.0, 360.0], [0.0, 869.0, 240.0], [0.0, 0.0, 1.0]])

@@ -4,6 +4,7 @@ import threading
 import time
 import unittest
 
+import fuzz  # tests/rostest/fuzz.py
 import numpy as np
 import rospy
 import rostest
@@ -12,14 +13,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from hybrid_vs import conversions as conv
+from hybrid_vs.arm.trajectory import ArmLimits, Trajectory, check_trajectory
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory, check_trajectory
+from hybrid_vs.ros import conversions as conv
 from hybrid_vs.urdf_chain import UrdfModel
-
-import fuzz  # tests/rostest/fuzz.py
 
 LIMITS = ArmLimits.from_config(0.25)
 NAMES = list(LIMITS.joint_names)
@@ -104,7 +103,7 @@ class SafetyTest(unittest.TestCase):
         self.wait(lambda: "refused_trajectory_commands" in self.diag, "the safety node's diagnostics")
         with self.lock:
             handled0 = int(self.diag["refused_trajectory_commands"]) + int(self.diag["forwarded_trajectory_commands"])
-        for i in range(FUZZ_MESSAGES):
+        for _ in range(FUZZ_MESSAGES):
             kind = rng.choice([k for k in fuzz.KINDS if k != "valid_small"])
             self.traj_pub.publish(fuzz.trajectory(rng, kind, NAMES, HOME, LIMITS.lower, LIMITS.upper, LIMITS.velocity,
                                                    OUTSIDE))

@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
+from hybrid_vs.arm.trajectory import ArmLimits, CommandRefused, Trajectory, check_trajectory, trajectory_from_points
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver, load_ur_model
-from hybrid_vs.sim.arm_controller import (ArmController, ArmLimits, CommandRefused, Trajectory,
-                                          trajectory_from_points)
+from hybrid_vs.sim.arm_controller import ArmController
 from hybrid_vs.urdf_chain import UrdfModel
 
 UR = load_ur_model()
@@ -217,7 +217,7 @@ def test_trajectory_sample_interpolation_modes():
 
 
 def test_rest_to_rest_respects_every_limit(tip_of):
-    from hybrid_vs.sim.arm_controller import check_trajectory, rest_to_rest
+    from hybrid_vs.arm.trajectory import check_trajectory, rest_to_rest
     limits = make_limits()
     goal = HOME + np.array([0.6, -0.3, 0.4, 0.5, -0.5, 1.2])
     traj = rest_to_rest(HOME, goal, limits, tip_of, fraction=0.8)
@@ -225,3 +225,41 @@ def test_rest_to_rest_respects_every_limit(tip_of):
     slow = rest_to_rest(HOME, goal, limits, tip_of, fraction=0.8, max_tip_speed=0.05)
     assert slow.duration > traj.duration
     np.testing.assert_allclose(slow.sample(slow.duration)[0], goal)
+
+
+@pytest.mark.parametrize("kind", ["linear", "cubic", "quintic"])
+def test_sample_many_equals_sample_at_each_time(kind):
+    rng = np.random.default_rng(3)
+    times = np.array([0.0, 0.4, 1.1, 2.0])
+    pos = HOME + rng.normal(0.0, 0.1, (4, 6))
+    vel = None if kind == "linear" else rng.normal(0.0, 0.2, (4, 6))
+    acc = rng.normal(0.0, 0.5, (4, 6)) if kind == "quintic" else None
+    traj = Trajectory(times, pos, vel, acc)
+    ts = np.concatenate([[-0.1, 0.0], np.linspace(0.0, 2.0, 57), [2.0, 2.5]])
+    qs, qds = traj.sample_many(ts)
+    for t, q, qd in zip(ts, qs, qds):
+        q1, qd1 = traj.sample(float(t))
+        np.testing.assert_allclose(q, q1, atol=1e-12)
+        np.testing.assert_allclose(qd, qd1, atol=1e-12)
+
+
+@pytest.mark.parametrize("tip_xyz", [(-0.15, 0.0, 0.12), None])
+def test_the_batched_tip_check_agrees_with_the_per_sample_one(solver, tip_xyz):
+    """Given tips_of (all samples in one forward-kinematics pass), check_trajectory refuses and
+    passes what it does with the tip computed per sample, with the same reason."""
+    goal = HOME + np.array([0.05, -0.04, 0.03, 0.05, -0.05, 0.08])
+    if tip_xyz is not None:
+        pose = solver.fk(HOME)
+        pose[:3, 3] = tip_xyz
+        goal = solver.solve(pose, HOME)
+    traj = trajectory_from_points(NAMES, NAMES, [HOME.tolist(), goal.tolist()], [0.0, 30.0])
+    limits = make_limits()
+    outcomes = []
+    for batch in (None, lambda qs: solver.fk_batch(qs)[:, :3, 3]):
+        try:
+            check_trajectory(traj, limits, lambda q: solver.fk(q)[:3, 3], tips_of=batch)
+            outcomes.append("passed")
+        except CommandRefused as err:
+            outcomes.append(str(err))
+    assert outcomes[0] == outcomes[1]
+    assert ("bounds" in outcomes[0]) == (tip_xyz is not None)

@@ -4,7 +4,7 @@ import json
 import pytest
 from conftest import paper_sim_config
 
-from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import ConfigError
 from hybrid_vs.experiments import builds, cli
 from hybrid_vs.sim.errors import with_world

@@ -9,16 +9,16 @@ import pybullet as pb
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hybrid_vs.calibration_io import expected_frames, load_calibration, nominal_calibration, save_calibration
+from hybrid_vs.calibration import procedure as cr
+from hybrid_vs.calibration.io import expected_frames, load_calibration, nominal_calibration, save_calibration
+from hybrid_vs.calibration.solve import AprilGrid, fit_sphere, fit_sphere_on_ray, hand_eye, procrustes, similarity_scale
 from hybrid_vs.kinematics import IKSolver, pose_error
-from hybrid_vs.perception.calibration import (AprilGrid, fit_sphere, fit_sphere_on_ray, hand_eye, procrustes,
-                                              similarity_scale)
-from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.perception.segmentation import load_profiles
+from hybrid_vs.sim import calibration_cell as simcell
+from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim.calibration_props import add_aprilgrid, make_marker
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
-from hybrid_vs import calibration_run as cr
 
 
 def random_transform(rng, angle=math.pi, scale=1.0):
@@ -259,7 +259,7 @@ SMALL = cr.CalibrationParams(motion="jump", kinect=cr.KinectCalibrationParams(n_
 def calibrated():
     sim = Simulation("idle", tcp_speed_limit=0.25, render_workers=0)
     try:
-        yield sim, cr.calibrate(sim, SMALL)
+        yield sim, simcell.calibrate_sim(sim, SMALL)
     finally:
         sim.close()
 
@@ -311,7 +311,7 @@ def test_result_is_saved_as_a_calibration_file(calibrated, tmp_path):
 
 def test_the_arm_moves_by_trajectory_within_the_limits(calibrated):
     sim, _ = calibrated
-    cell = cr.SimCell(sim)
+    cell = simcell.SimCell(sim)
     goal = sim.controller.q + np.array([0.05, -0.04, 0.03, 0.0, 0.05, -0.05])
     started = sim.time
     cr.move_arm(cell, goal, cr.CalibrationParams())
@@ -327,7 +327,7 @@ def test_marker_measurement_in_one_kinect_frame(calibrated):
     assert sim.world.props["marker"].name == "marker"
     location = np.array([0.2, 0.1, 0.5])
     sim.world.place("marker", location)
-    cell = cr.SimCell(sim)
+    cell = simcell.SimCell(sim)
     frame = cell.frames_after(["kinect1"], sim.time, 1, 1.0)["kinect1"][0]
     fit, why = cr.marker_in_kinect(frame, cell.intrinsics["kinect1"], load_profiles()["marker"], 0.05,
                                    cr.MarkerFitParams())
@@ -342,5 +342,5 @@ def test_marker_measurement_in_one_kinect_frame(calibrated):
 
 def test_cli_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit):
-        cr.main(["--poses", "0"])
+        simcell.main(["--poses", "0"])
     assert "--poses" in capsys.readouterr().err

@@ -7,8 +7,8 @@ from geometry_msgs.msg import PointStamped, Pose
 from sensor_msgs.msg import Image
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from hybrid_vs import conversions as conv
 from hybrid_vs.kinematics import load_ur_model
+from hybrid_vs.ros import conversions as conv
 from hybrid_vs.transforms import make_transform, rpy_to_matrix
 
 NAMES = list(load_ur_model().joint_names)
@@ -101,7 +101,7 @@ def test_camera_info_intrinsics():
 
 
 def test_joint_trajectory_round_trip_keeps_every_field():
-    from hybrid_vs.sim.arm_controller import Trajectory
+    from hybrid_vs.arm.trajectory import Trajectory
     names = ["a", "b", "c", "d", "e", "f"]
     rng = np.random.default_rng(2)
     traj = Trajectory(np.array([0.0, 0.1, 0.25]), rng.normal(size=(3, 6)), rng.normal(size=(3, 6)),
@@ -200,7 +200,8 @@ def test_camera_info_and_image_size_checks_against_the_sensor():
     k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
     first = conv.camera_info_msg(512, 424, k, 1.0, "kinect1_rgb_optical_frame")
     assert conv.check_camera_info(first, "kinect1_rgb_optical_frame")[:2] == (512, 424)
-    with pytest.raises(conv.MessageError, match="in frame 'kinect1_rgb_optical_frame', expected 'kinect2_rgb_optical_frame'"):
+    with pytest.raises(conv.MessageError,
+                       match="in frame 'kinect1_rgb_optical_frame', expected 'kinect2_rgb_optical_frame'"):
         conv.check_camera_info(first, "kinect2_rgb_optical_frame")
     other = conv.camera_info_msg(640, 480, k, 2.0, "kinect1_rgb_optical_frame")
     conv.check_camera_info(other, "kinect1_rgb_optical_frame")  # no sensor size known yet

@@ -29,7 +29,8 @@ def test_loop_returns_to_the_start():
 
 
 @pytest.mark.parametrize("waypoints, speed, pause", [
-    ([[0.0, 0.0]], 0.1, 1.0), ([[0.0, float("nan"), 0.0]], 0.1, 1.0), ([[0, 0, 0]], 0.0, 1.0), ([[0, 0, 0]], 0.1, -1.0)])
+    ([[0.0, 0.0]], 0.1, 1.0), ([[0.0, float("nan"), 0.0]], 0.1, 1.0), ([[0, 0, 0]], 0.0, 1.0),
+    ([[0, 0, 0]], 0.1, -1.0)])
 def test_bad_specs_are_refused(waypoints, speed, pause):
     with pytest.raises(ValueError):
         Demonstrator(np.array(waypoints, dtype=float), speed, pause)

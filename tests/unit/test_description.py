@@ -6,15 +6,23 @@ import pybullet as pb
 import pytest
 
 from hybrid_vs.config import ConfigError, load_config
-from hybrid_vs.description import (TOOLS, WORKCELL_URDF, generate_urdf, render_urdf, select_tool,
-                                   static_links, workcell_urdf)
+from hybrid_vs.description import (
+    TOOLS,
+    WORKCELL_URDF,
+    generate_urdf,
+    render_urdf,
+    select_tool,
+    static_links,
+    workcell_urdf,
+)
 from hybrid_vs.kinematics import IKSolver, forward_kinematics, load_ur_model
 from hybrid_vs.sim.world import SimWorld
 from hybrid_vs.transforms import invert
 from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform
 
 UR = load_ur_model()
-MOUNT_ERROR = {"seed": 0, "kinect_translation": 0.0, "kinect_rotation": 0.0, "stereo_translation": 0.0, "stereo_rotation": 0.0}
+MOUNT_ERROR = {"seed": 0, "kinect_translation": 0.0, "kinect_rotation": 0.0, "stereo_translation": 0.0,
+               "stereo_rotation": 0.0}
 
 
 def test_committed_urdf_is_what_the_generator_makes():
@@ -89,7 +97,7 @@ def test_static_links_are_those_that_never_move():
 
 
 def _cylinders(xml, link_name):
-    link = next(l for l in ET.fromstring(xml).findall("link") if l.get("name") == link_name)
+    link = next(lk for lk in ET.fromstring(xml).findall("link") if lk.get("name") == link_name)
     return [(float(v.find("geometry/cylinder").get("length")), v.find("origin").get("xyz"))
             for v in link.findall("visual") if v.find("geometry/cylinder") is not None]
 
@@ -108,7 +116,7 @@ def test_render_layers_split_the_geometry():
     dynamic = ET.fromstring(render_urdf(urdf, "dynamic"))
 
     def has_geometry(root, name):
-        link = next(l for l in root.findall("link") if l.get("name") == name)
+        link = next(lk for lk in root.findall("link") if lk.get("name") == name)
         return bool(link.findall("visual") or link.findall("collision"))
 
     assert has_geometry(static, "table") and not has_geometry(dynamic, "table")
@@ -119,7 +127,7 @@ def test_render_layers_split_the_geometry():
 
 def test_kinects_see_the_waypoint_box():
     """Every ball waypoint projects inside every Kinect's image (design poses)."""
-    from hybrid_vs.calibration_io import nominal_calibration
+    from hybrid_vs.calibration.io import nominal_calibration
     sim = load_config("sim")["kinect"]
     waypoints = np.asarray(load_config("scenarios")["scenarios"]["ball"]["demonstrator"]["waypoints"])
     cal = nominal_calibration()

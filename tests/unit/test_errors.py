@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import paper_sim_config
 
-from hybrid_vs.calibration_io import Calibration, nominal_calibration
+from hybrid_vs.calibration.io import Calibration, nominal_calibration
 from hybrid_vs.config import ConfigError
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver, load_ur_model
@@ -184,7 +184,8 @@ def test_edge_fattening_spreads_the_nearer_disparity():
     z[:, 300:420] = 0.3
     plain = stereo(StereoErrors()).apply(z)
     fat = stereo(StereoErrors(fattening_px=7)).apply(z)
-    width = lambda d: (d[240] > 0).sum()
+    def width(d):
+        return (d[240] > 0).sum()
     assert width(fat) - width(plain) == pytest.approx(14, abs=2)
 
 
@@ -280,8 +281,8 @@ def test_paper_world_simulation_applies_the_arm_timing_and_hand_sources():
 
 @pytest.mark.parametrize("yields", [True, False])
 def test_the_ball_yields_to_the_tip_and_the_push_is_measured(yields):
-    from hybrid_vs.sim.simulation import Simulation
     from hybrid_vs.sim import props
+    from hybrid_vs.sim.simulation import Simulation
     cfg = with_world(paper_sim_config(), "ideal")
     if yields:
         cfg = with_world(cfg, "paper", tuple(s for s in SOURCES if s != "ball_yields"))
@@ -335,7 +336,8 @@ def test_the_walking_person_passes_through_the_lane():
         walk = sim.errors["person_walks"]
         stands = [sim.idle_pose(t)[1] for t in np.arange(0.0, 60.0, 0.05)]
         ys = np.array([s[1] for s in stands])
-        assert ys.max() == pytest.approx(walk["reach_y_m"], abs=0.02) and ys.min() == pytest.approx(-walk["reach_y_m"], abs=0.02)
+        assert ys.max() == pytest.approx(walk["reach_y_m"], abs=0.02)
+        assert ys.min() == pytest.approx(-walk["reach_y_m"], abs=0.02)
         assert {round(s[0], 3) for s in stands} == {round(walk["lane_x_m"], 3), round(sim.idle_pose(0.0)[1][0], 3)}
         speeds = np.abs(np.diff(ys)) / 0.05
         assert speeds.max() == pytest.approx(walk["speed_mps"], rel=0.05)

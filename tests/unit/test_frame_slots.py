@@ -8,7 +8,6 @@ import pytest
 
 from hybrid_vs.sim.frame_slots import FrameSlots
 
-
 WRITER = """
 import pickle, sys
 import numpy as np

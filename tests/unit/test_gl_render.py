@@ -92,7 +92,8 @@ def test_gl_frame_matches_tinyrenderer(ball_scene, camera):
     frames = scene_mesh.link_frames(world.client, gl.shapes)
     b1, z1, s1 = gl.render(frames, spec.intrinsics, pose, spec.near_m, spec.far_m)
     gl.release()
-    considered = np.ones(z0.shape, bool) if camera == "stereo" else (z0 >= KINECT_MIN_RANGE_M) & (z1 >= KINECT_MIN_RANGE_M)
+    considered = (np.ones(z0.shape, bool) if camera == "stereo"
+                  else (z0 >= KINECT_MIN_RANGE_M) & (z1 >= KINECT_MIN_RANGE_M))
     assert considered.mean() > 0.7
     assert (np.abs(z0 - z1)[considered] < 0.001).mean() >= 0.99
     for body in [p.body_id for p in world.props.values()] + [world.person.body_id]:

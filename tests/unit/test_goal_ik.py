@@ -4,8 +4,8 @@ import pytest
 
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
-from hybrid_vs.goal_ik import Eq2Weights, solve_eq2
 from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.planning.eq2 import Eq2Weights, solve_eq2
 from hybrid_vs.urdf_chain import UrdfModel
 
 UR = load_ur_model()

@@ -18,7 +18,7 @@ from hybrid_vs.kinematics import (
     pose_error,
     wrap_to_limits,
 )
-from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform, kdl_chain, frame_to_matrix
+from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform, frame_to_matrix, kdl_chain
 
 REPO = Path(__file__).resolve().parents[2]
 WORKCELL_URDF = REPO / "urdf" / "workcell.urdf"

@@ -13,7 +13,7 @@ TRUTH = re.compile(r"\b(kinect_pose|stereo_pose|_?mount_error|build_seed|prop_po
                    r"target_truth|goal_truth|TruthSample|world_T_target_true)\b|\.truth\(")
 # The simulator, the experiments (scoring and fault injection), the bag's scoring, and the two
 # nodes that stand for the simulator and the scoring in the graph.
-ALLOWED = ("src/hybrid_vs/sim/", "src/hybrid_vs/experiments/", "src/hybrid_vs/analysis.py",
+ALLOWED = ("src/hybrid_vs/sim/", "src/hybrid_vs/experiments/",
            "scripts/pybullet_bridge", "scripts/experiment_runner")
 
 

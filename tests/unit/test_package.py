@@ -26,7 +26,7 @@ def test_every_script_is_executable():
 
 def test_setup_py_lists_every_subpackage():
     setup = (ROOT / "setup.py").read_text()
-    listed = set(re.search(r"packages=\[(.*?)\]", setup, re.S).group(1).replace('"', "").replace(" ", "").split(","))
+    listed = set(re.sub(r'[\s"]', "", re.search(r"packages=\[(.*?)\]", setup, re.S).group(1)).split(","))
     found = {".".join(p.parent.relative_to(ROOT / "src").parts) for p in (ROOT / "src").rglob("__init__.py")}
     assert found == listed - {""}
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic import pixel_grid, sphere_depth_m
 
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import (
     CentroidParams,
     centroid,
@@ -15,8 +17,6 @@ from hybrid_vs.perception.points import (
     robust_centroid,
     target_centroid,
 )
-from hybrid_vs.perception.camera import PinholeIntrinsics
-from synthetic import pixel_grid, sphere_depth_m
 
 INTR = PinholeIntrinsics(160, 120, 150.0, 140.0, 77.3, 61.8)   # off-centre, non-square pixels
 F_PX, BASELINE_M = 869.1, 0.06

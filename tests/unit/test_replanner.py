@@ -3,11 +3,11 @@ the parallel planning/execution of Fig. 4 against a kinematic arm."""
 import numpy as np
 import pytest
 
+from hybrid_vs.arm.trajectory import ArmLimits, check_trajectory
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.replanner import ReplannerConfig, ScenarioGoal, SegmentPlanner, SegmentScheduler
-from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
+from hybrid_vs.planning.replanner import ReplannerConfig, ScenarioGoal, SegmentPlanner, SegmentScheduler
 from hybrid_vs.urdf_chain import UrdfModel
 
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
@@ -53,7 +53,7 @@ def test_goal_config_is_checked(bad):
 
 def test_every_target_of_the_scenarios_has_a_goal():
     spec = load_config("replanner")
-    for name, scen in load_config("scenarios")["scenarios"].items():
+    for scen in load_config("scenarios")["scenarios"].values():
         ReplannerConfig.from_dict(spec, scen["target"])  # raises for a missing goal
     with pytest.raises(ConfigError, match="no goal for target"):
         ReplannerConfig.from_dict(spec, "teapot")
@@ -162,7 +162,7 @@ def test_a_segment_that_never_executes_is_replanned_from_the_measured_state(solv
 
 @pytest.mark.parametrize("axis", [[1.0, 0.0, 0.0], [np.cos(0.7), np.sin(0.7), 0.0], [0.0, 0.0, -1.0]])
 def test_goal_pose_points_its_z_along_the_axis(axis):
-    from hybrid_vs.replanner import goal_pose
+    from hybrid_vs.planning.replanner import goal_pose
     pose = goal_pose(BALL, np.array(axis))
     R = pose[:3, :3]
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid_vs.config import ConfigError
-from hybrid_vs.replanner_goal import GoalParams, discount, goal_position, goal_yaw, tool_axis
+from hybrid_vs.planning.eq1 import GoalParams, discount, goal_position, goal_yaw, tool_axis
 
 P = GoalParams.from_dict({})
 

@@ -147,7 +147,8 @@ def test_profile_matches_nothing_else(name):
 def segment_whole_image(bgr, profile):
     """The paper's procedure on the whole image, as the reference."""
     mask = threshold_lab(bgr, profile)
-    kernel = lambda n: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (n, n))
+    def kernel(n):
+        return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (n, n))
     if profile.open_px > 1:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel(profile.open_px))
     if profile.close_px > 1:
@@ -239,8 +240,8 @@ def test_profiles_on_simulator_renders(sim_world):
     w.place("hand", (0.0, 0.35, 0.45), yaw_quat(0.5))
     w.place("cube", (0.2, -0.3, 0.02), yaw_quat(0.3))
     hand, cube, ball_id = (w.props[n].body_id for n in ("hand", "cube", "ball"))
-    wanted = {"ball": lambda b, l: b == ball_id, "glove": lambda b, l: b == hand,
-              "palm": lambda b, l: (b == hand) & (l == 5), "cube": lambda b, l: b == cube}
+    wanted = {"ball": lambda b, link: b == ball_id, "glove": lambda b, link: b == hand,
+              "palm": lambda b, link: (b == hand) & (link == 5), "cube": lambda b, link: b == cube}
     found = {name: 0 for name in wanted}
     for camera in ("kinect1", "kinect3"):
         bgr, body, link = render_with_links(w, camera)

@@ -8,7 +8,7 @@ import pytest
 from hybrid_vs.experiments import cli
 from hybrid_vs.experiments.report import figures_table, plot_bars
 from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
-from hybrid_vs.replanner import ScenarioGoal
+from hybrid_vs.planning.replanner import ScenarioGoal
 
 GOAL = ScenarioGoal(kind="sphere_surface", radius_m=0.04, tolerance_m=0.005)
 BALL = np.array([0.2, 0.0, 0.5])
@@ -119,9 +119,9 @@ def test_an_interrupted_run_resumes_with_its_finished_trials(tmp_path):
 def test_a_set_up_the_arm_refuses_is_a_failed_trial_and_the_run_goes_on(monkeypatch):
     """As the bridge does for the ROS runner: the refused set-up is abandoned, the trial fails
     with the reason, and the next trial runs."""
+    from hybrid_vs.arm.trajectory import CommandRefused
     from hybrid_vs.experiments.servoing import run_trials
     from hybrid_vs.sim import staging
-    from hybrid_vs.sim.arm_controller import CommandRefused
     from hybrid_vs.sim.simulation import Simulation
     begin = staging.StaticStage.begin
 

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from hybrid_vs.calibration_io import nominal_calibration
+from hybrid_vs.arm.trajectory import CommandRefused, trajectory_from_points
+from hybrid_vs.calibration.io import nominal_calibration
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.kinematics import load_ur_model
-from hybrid_vs.sim.arm_controller import CommandRefused, trajectory_from_points
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, rotation_angle
 
@@ -121,7 +121,7 @@ def test_workers_render_what_inline_renders():
 
 
 def test_a_grasped_prop_follows_the_tip_and_falls_when_released():
-    from hybrid_vs.sim.arm_controller import rest_to_rest
+    from hybrid_vs.arm.trajectory import rest_to_rest
     sim = Simulation("hand", 0.25, seed=1, enable_cameras=False)
     try:
         tip = sim.world.link_pose("tip")[:3, 3]

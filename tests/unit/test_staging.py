@@ -4,8 +4,8 @@ import pytest
 
 from hybrid_vs.config import ConfigError
 from hybrid_vs.sim import props as props_mod
-from hybrid_vs.sim.staging import STATIC_SETTLE_S, HandStage, StaticStage, StrawStage, make_stage, stage_class
 from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.sim.staging import STATIC_SETTLE_S, HandStage, StaticStage, StrawStage, make_stage, stage_class
 
 
 def run(sim, stage, max_s=60.0):

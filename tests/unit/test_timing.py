@@ -5,11 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from hybrid_vs.arm.trajectory import ArmLimits, check_trajectory
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.sim.arm_controller import ArmLimits, check_trajectory
-from hybrid_vs.timing import TimingParams, path_limits, time_line
+from hybrid_vs.planning.timing import TimingParams, path_limits, time_line
 from hybrid_vs.urdf_chain import UrdfModel
 
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
@@ -96,7 +96,7 @@ def test_params_are_checked():
 
 
 def test_a_stop_decelerates_within_the_limits_and_ends_at_rest(solver):
-    from hybrid_vs.timing import stop_trajectory
+    from hybrid_vs.planning.timing import stop_trajectory
     lim = limits()
     qd = np.array([0.4, -0.3, 0.5, 0.2, -0.1, 0.3])
     stop = stop_trajectory(HOME, qd, lim)

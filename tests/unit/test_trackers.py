@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from synthetic import sphere_depth_m
 
-from hybrid_vs.calibration_io import load_calibration, shipped_calibration_file
+from hybrid_vs.calibration.io import load_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.segmentation import load_profiles
 from hybrid_vs.perception.trackers import (
     NO_DETECTION_REASONS,
@@ -21,9 +23,7 @@ from hybrid_vs.perception.trackers import (
     load_tracker_params,
     with_measured_offset,
 )
-from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.transforms import make_transform, rpy_to_matrix, transform_points
-from synthetic import sphere_depth_m
 
 PROFILES = load_profiles()
 BALL = PROFILES["ball"]

@@ -60,7 +60,8 @@ def markdown(result: dict) -> str:
     def change(v: Optional[float]) -> str:
         return "" if v is None else f" ({v:+.1f})"
 
-    lines = [f"| median error, builds {', '.join(map(str, result['builds']))} | EtoH tracking (mm) | EinH tracking (mm) |",
+    builds = ", ".join(map(str, result["builds"]))
+    lines = [f"| median error, builds {builds} | EtoH tracking (mm) | EinH tracking (mm) |",
              "|---|---|---|"]
     for r in result["rows"]:
         lines.append(f"| {r['row']} | {mm(r.get('tracking_etoh'))}{change(r.get('tracking_etoh_change_mm'))} | "

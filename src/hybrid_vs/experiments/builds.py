@@ -2,7 +2,7 @@
 
 A build is what ``mount_error.seed`` draws (config/sim.yaml): the sensors' mounts and their
 systematic errors. Running on build N means calibrating build N first, with the same procedure a
-user runs on a real cell (hybrid_vs.calibration_run), and servoing on that calibration. The
+user runs on a real cell (hybrid_vs.calibration.procedure), and servoing on that calibration. The
 calibration is cached per build and per simulator configuration (a hash of both and of the
 procedure's parameters), so it runs once:
 
@@ -24,7 +24,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-from hybrid_vs.calibration_io import Calibration, load_calibration, save_calibration, shipped_calibration_file
+from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.sim.errors import with_world
 
@@ -52,7 +52,7 @@ def cache_dir() -> Path:
 
 
 def _procedure_params() -> dict:
-    from hybrid_vs.calibration_run import CalibrationParams
+    from hybrid_vs.calibration.procedure import CalibrationParams
     return asdict(CalibrationParams())
 
 
@@ -69,11 +69,12 @@ def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
 
 
 def _calibrate_in_sim(sim_cfg: dict) -> Calibration:
-    from hybrid_vs.calibration_run import CalibrationParams, calibrate
+    from hybrid_vs.calibration.procedure import CalibrationParams
+    from hybrid_vs.sim.calibration_cell import calibrate_sim
     from hybrid_vs.sim.simulation import Simulation
     sim = Simulation("idle", tcp_speed_limit=0.25, sim_cfg=sim_cfg, render_workers=0)
     try:
-        return calibrate(sim, CalibrationParams()).calibration()
+        return calibrate_sim(sim, CalibrationParams()).calibration()
     finally:
         sim.close()
 
@@ -94,8 +95,9 @@ def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not path.exists():
             save_calibration(calibrate(cfg), path,
-                             header=f"# Calibration of build {build} (mount_error.seed), measured in the simulated cell\n"
-                                    "# by hybrid_vs.calibration_run; cached by hybrid_vs.experiments.builds.\n")
+                             header=f"# Calibration of build {build} (mount_error.seed), measured in the "
+                                    "simulated cell\n"
+                                    "# by hybrid_vs.calibration.procedure; cached by hybrid_vs.experiments.builds.\n")
     return load_calibration(path), path
 
 

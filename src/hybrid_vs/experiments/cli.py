@@ -11,7 +11,7 @@ from typing import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from hybrid_vs.calibration_io import load_calibration
+from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
@@ -48,7 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (default: %(default)s)")
     parser.add_argument("--out", required=True, help="results folder")
     parser.add_argument("--waypoints", help="YAML/JSON list of target positions [x, y, z] (world, m)")
-    parser.add_argument("--workers", type=int, default=None, help="render worker processes (default: config/sim.yaml; 0 inline)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="render worker processes (default: config/sim.yaml; 0 inline)")
     parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the finished trials in --out (same scenario, mode, seed) and run the rest")

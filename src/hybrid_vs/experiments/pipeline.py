@@ -14,7 +14,7 @@ from typing import Optional
 
 import numpy as np
 
-from hybrid_vs.calibration_io import Calibration, load_calibration, shipped_calibration_file
+from hybrid_vs.calibration.io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver
@@ -79,7 +79,8 @@ class PerceptionPipeline:
         trackers_cfg = load_config("targets").get("trackers", {})
         etoh_name = sim.scenario["etoh_profile"]
         einh_name = sim.scenario["einh_profile"]
-        self.kinect_tracker = KinectTracker(profiles[etoh_name], TrackerParams.from_dict(trackers_cfg.get(etoh_name, {})))
+        self.kinect_tracker = KinectTracker(profiles[etoh_name],
+                                            TrackerParams.from_dict(trackers_cfg.get(etoh_name, {})))
         self.stereo_tracker = StereoTracker(profiles[einh_name], with_measured_offset(
             TrackerParams.from_dict(trackers_cfg.get(einh_name, {})), "stereo",
             self.calibration.center_offset("stereo", einh_name)))

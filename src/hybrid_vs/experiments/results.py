@@ -76,7 +76,7 @@ def read_trials(path: Path) -> list[TrialResult]:
         if set(TRIAL_FIELDS) - set(row):
             raise ValueError(f"{path}: row {i + 1} lacks {sorted(set(TRIAL_FIELDS) - set(row))}")
 
-        def num(key, kind=float):
+        def num(key, kind=float, row=row):
             return kind(float(row[key])) if row[key] != "" else None
         trials.append(TrialResult(int(row["trial"]), row["success"] == "1", num("time_to_goal_s"),
                                   num("iterations", int), num("error_mm"), num("time_etoh_s") or 0.0,

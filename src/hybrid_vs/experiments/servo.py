@@ -8,13 +8,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional
 
+from hybrid_vs.arm.trajectory import CommandRefused
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
 from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
-from hybrid_vs.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
-from hybrid_vs.sim.arm_controller import CommandRefused
+from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
 if TYPE_CHECKING:

@@ -24,14 +24,14 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.calibration_io import Calibration
+from hybrid_vs.arm.trajectory import CommandRefused
+from hybrid_vs.calibration.io import Calibration
 from hybrid_vs.experiments.faults import Fault
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH, ETOH
-from hybrid_vs.replanner import ScenarioGoal
-from hybrid_vs.sim.arm_controller import CommandRefused
+from hybrid_vs.planning.replanner import ScenarioGoal
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.sim.staging import Stage, make_stage
 

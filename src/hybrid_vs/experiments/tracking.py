@@ -16,13 +16,13 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from hybrid_vs.calibration_io import Calibration, load_calibration, shipped_calibration_file
+from hybrid_vs.arm.trajectory import Trajectory, rest_to_rest
+from hybrid_vs.calibration.io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.sim.arm_controller import Trajectory, rest_to_rest
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
 from hybrid_vs.urdf_chain import UrdfModel
@@ -78,7 +78,8 @@ def run_tracking(sim: Simulation, trials: int, progress=None,
     (if given) is called with the results so far after each trial. ``calibration``: the
     sensors' extrinsics (default config/calibration.yaml)."""
     name = sim.scenario_name
-    calibration = calibration if calibration is not None else load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
+    if calibration is None:
+        calibration = load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
     pipe = PerceptionPipeline(sim, calibration)
     truth = TimeSeries()
     tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")

@@ -47,7 +47,7 @@ class FusionResult:
 def _as_point(value: Iterable[float], what: str) -> np.ndarray:
     p = np.asarray(value, dtype=np.float64).reshape(-1)
     if p.shape != (3,):
-        raise ValueError(f"{what}: expected a point (3,), got shape {np.shape(value)}")
+        raise ValueError(f"{what}: expected a point (3,), got shape {np.asarray(value).shape}")
     return p
 
 

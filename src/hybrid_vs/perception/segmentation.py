@@ -32,8 +32,9 @@ class LabProfile:
     def from_dict(cls, name: str, spec: Mapping) -> "LabProfile":
         where = f"targets.{name}"
         reject_unknown(spec, PROFILE_KEYS, where)
-        lab_min = tuple(int(v) for v in as_vector(spec["lab_min"], f"{where}.lab_min", 3))
-        lab_max = tuple(int(v) for v in as_vector(spec["lab_max"], f"{where}.lab_max", 3))
+        lo3 = [int(v) for v in as_vector(spec["lab_min"], f"{where}.lab_min", 3)]
+        hi3 = [int(v) for v in as_vector(spec["lab_max"], f"{where}.lab_max", 3)]
+        lab_min, lab_max = (lo3[0], lo3[1], lo3[2]), (hi3[0], hi3[1], hi3[2])
         if any(lo > hi or lo < 0 or hi > 255 for lo, hi in zip(lab_min, lab_max)):
             raise ConfigError(f"{where}: lab_min {lab_min} / lab_max {lab_max} must be 0 <= min <= max <= 255")
         return cls(name, lab_min, lab_max,

@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping, Optional, Union
 import numpy as np
 
 from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import (
     CentroidParams,
     points_from_depth,
@@ -31,8 +32,6 @@ from hybrid_vs.perception.points import (
     target_centroid,
 )
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
-
-from hybrid_vs.perception.camera import PinholeIntrinsics
 
 __all__ = [
     "NO_DETECTION_REASONS",
@@ -442,7 +441,8 @@ class Frustum:
         the four lines joining them, for display."""
         th, tv = math.tan(0.5 * self.hfov_rad), math.tan(0.5 * self.vfov_rad)
         signs = ((-1, -1), (1, -1), (1, 1), (-1, 1))
-        near, far = ([np.array([sx * z * th, sy * z * tv, z]) for sx, sy in signs] for z in (self.z_min_m, self.z_max_m))
+        near, far = ([np.array([sx * z * th, sy * z * tv, z]) for sx, sy in signs]
+                     for z in (self.z_min_m, self.z_max_m))
         ring = [(a[i], a[(i + 1) % 4]) for a in (near, far) for i in range(4)]
         return np.array(ring + [(near[i], far[i]) for i in range(4)])
 

@@ -13,8 +13,8 @@ import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from hybrid_vs import conversions as conv
 from hybrid_vs.config import ConfigError, load_config
+from hybrid_vs.ros import conversions as conv
 
 
 def scenario_profile(scenario: str, key: str, override: str = "") -> str:

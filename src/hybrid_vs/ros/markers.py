@@ -17,7 +17,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker
 
-from hybrid_vs import conversions as conv
+from hybrid_vs.ros import conversions as conv
 
 COLOURS = {
     "kinect1": (1.0, 0.35, 0.35, 0.9),

@@ -1,295 +1,40 @@
-"""The simulated arm's controllers, as the UR driver offers them, and the checks every command
-passes before it moves the arm.
+"""The simulated arm's controllers, as the UR driver offers them.
 
 - ``scaled_pos_joint_traj_controller``: executes a joint trajectory; a new one replaces the one
   executing (spliced at the current state, as ros_control's JointTrajectoryController does).
 - ``joint_group_vel_controller``: joint velocities; the arm stops when the last command is older
   than ``velocity_timeout_s``.
 
-Safety policy (the same for every command, whoever sent it): a command that breaks a limit is
-**refused whole** and the arm carries on with what it was doing. Checked: joint names and sizes,
-finite values, increasing times, joint position limits, joint velocity limits (given and implied
-by the points), joint acceleration limits (given, and implied by the spline between points), the
-TCP speed limit, and the tip path against the workcell bounds. Joint acceleration is also
+Every command passes ``hybrid_vs.arm.trajectory``'s checks first. Joint acceleration is also
 enforced while executing: the executed motion is rate-limited to the velocity and acceleration
 limits, which only smooths corners of a linearly interpolated trajectory.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.config import load_config
-from hybrid_vs.kinematics import URModel, load_ur_model
-
-TipFunction = Callable[[np.ndarray], np.ndarray]  # q (6,) -> tip position in world (3,), m
-
-
-@dataclass(frozen=True)
-class ArmLimits:
-    """Joint limits (rad, rad/s, rad/s^2), the tip's bounds in world (m) and the TCP speed limit."""
-
-    joint_names: tuple[str, ...]
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    bounds_lower: np.ndarray
-    bounds_upper: np.ndarray
-    tcp_speed_limit: float  # m/s
-
-    @classmethod
-    def from_config(cls, tcp_speed_limit: float, ur_model: Optional[URModel] = None,
-                    bounds: Optional[dict] = None) -> "ArmLimits":
-        """The UR10's limits (config/ur10.yaml, or ``ur_model``), the workcell bounds
-        (config/workcell.yaml, or ``bounds``) and ``tcp_speed_limit`` (m/s)."""
-        ur = load_ur_model() if ur_model is None else ur_model
-        bounds = load_config("workcell")["bounds"] if bounds is None else bounds
-        return cls(joint_names=tuple(ur.joint_names), lower=np.asarray(ur.lower), upper=np.asarray(ur.upper),
-                   velocity=np.asarray(ur.velocity_limit), acceleration=np.asarray(ur.acceleration_limit),
-                   bounds_lower=np.asarray(bounds["lower"], dtype=float),
-                   bounds_upper=np.asarray(bounds["upper"], dtype=float), tcp_speed_limit=float(tcp_speed_limit))
-
-    def within_bounds(self, tip_world: np.ndarray, margin: float = 0.0) -> bool:
-        """True when the tip position (m) is inside the workcell bounds (less ``margin``)."""
-        return bool(np.all(tip_world >= self.bounds_lower + margin) and np.all(tip_world <= self.bounds_upper - margin))
-
-
-@dataclass(frozen=True)
-class ValidationTolerances:
-    """Slack of the checks: numbers of the UR driver's order, not of the limits themselves."""
-
-    position_rad: float = 1e-6        # beyond a position limit
-    rate_fraction: float = 0.02       # beyond a velocity/acceleration/TCP limit (2 %)
-    start_jump_rad: float = 0.01      # first point at t=0 away from the current position
-    path_sample_s: float = 0.02       # the tip path is checked every 20 ms
-    bounds_m: float = 1e-3            # the tip may touch the bounds by 1 mm
-
-
-@dataclass
-class Trajectory:
-    """A joint trajectory in the arm's joint order: times (N,) s from ``start_time``, positions
-    (N, 6) rad, optional velocities (N, 6) rad/s and accelerations (N, 6) rad/s^2."""
-
-    times: np.ndarray
-    positions: np.ndarray
-    velocities: Optional[np.ndarray] = None
-    accelerations: Optional[np.ndarray] = None
-    start_time: float = 0.0
-
-    @property
-    def duration(self) -> float:
-        return float(self.times[-1])
-
-    def sample(self, t_rel: float) -> tuple[np.ndarray, np.ndarray]:
-        """(q, qd) at ``t_rel`` s after the start: quintic with accelerations, cubic with velocities,
-        linear with positions only; held at the ends."""
-        times = self.times
-        if t_rel <= times[0]:
-            return self.positions[0].copy(), np.zeros_like(self.positions[0]) if self.velocities is None \
-                else self.velocities[0].copy()
-        if t_rel >= times[-1]:
-            end_v = np.zeros_like(self.positions[-1])
-            return self.positions[-1].copy(), end_v
-        i = int(np.searchsorted(times, t_rel, side="right")) - 1
-        t0, t1 = times[i], times[i + 1]
-        h = t1 - t0
-        s = (t_rel - t0) / h
-        p0, p1 = self.positions[i], self.positions[i + 1]
-        if self.velocities is None:
-            return p0 + s * (p1 - p0), (p1 - p0) / h
-        v0, v1 = self.velocities[i] * h, self.velocities[i + 1] * h
-        if self.accelerations is None:
-            h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-            d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-            q = h00 * p0 + h10 * v0 + h01 * p1 + h11 * v1
-            qd = (d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1) / h
-            return q, qd
-        a0, a1 = self.accelerations[i] * h * h, self.accelerations[i + 1] * h * h
-        coeffs = _quintic_coefficients(p0, v0, a0, p1, v1, a1)
-        powers = np.array([1.0, s, s**2, s**3, s**4, s**5])
-        dpowers = np.array([0.0, 1.0, 2 * s, 3 * s**2, 4 * s**3, 5 * s**4])
-        return powers @ coeffs, (dpowers @ coeffs) / h
-
-
-def _quintic_coefficients(p0, v0, a0, p1, v1, a1) -> np.ndarray:
-    """(6, n) coefficients of the quintic on s in [0, 1] with the given end states (scaled by h)."""
-    c0, c1, c2 = p0, v0, a0 / 2.0
-    c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-    c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-    c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-    return np.vstack([c0, c1, c2, c3, c4, c5])
-
-
-def rest_to_rest(q_start: np.ndarray, q_goal: np.ndarray, limits: ArmLimits, tip_of: TipFunction,
-                 fraction: float, max_tip_speed: Optional[float] = None, samples: int = 41) -> Trajectory:
-    """A cubic joint trajectory from rest at ``q_start`` to rest at ``q_goal`` (rad), as short as
-    keeps its peaks within ``fraction`` of the joint velocity and acceleration limits and of the
-    TCP speed limit (and under ``max_tip_speed``, m/s, if given).
-
-    A rest-to-rest cubic peaks at 1.5 dq/T in velocity and 6 dq/T^2 in acceleration; the tip's
-    peak speed is sampled along the path and scales as 1/T."""
-    q_start = np.asarray(q_start, dtype=float)
-    q_goal = np.asarray(q_goal, dtype=float)
-    dq = np.abs(q_goal - q_start)
-    duration = max(0.2, float(np.max(1.5 * dq / (fraction * limits.velocity))),
-                   float(np.sqrt(np.max(6.0 * dq / (fraction * limits.acceleration)))))
-    traj = Trajectory(np.array([0.0, duration]), np.vstack([q_start, q_goal]), velocities=np.zeros((2, len(dq))))
-    ts = np.linspace(0.0, duration, samples)
-    tips = np.array([tip_of(traj.sample(t)[0]) for t in ts])
-    peak = float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1))) / (ts[1] - ts[0])
-    tip_limit = fraction * limits.tcp_speed_limit
-    if max_tip_speed is not None:
-        tip_limit = min(tip_limit, max_tip_speed)
-    if peak > tip_limit:
-        traj.times = np.array([0.0, duration * peak / tip_limit])
-    return traj
-
-
-class CommandRefused(ValueError):
-    """A command was refused whole; the message says why."""
-
-
-def trajectory_from_points(joint_names: Sequence[str], point_names: Sequence[str],
-                           positions: Sequence[Sequence[float]], times: Sequence[float],
-                           velocities: Sequence[Sequence[float]] | None = None,
-                           accelerations: Sequence[Sequence[float]] | None = None) -> Trajectory:
-    """Reorder a trajectory given in ``point_names`` order into ``joint_names`` order.
-
-    Raises CommandRefused for unknown, missing or repeated names, ragged points, non-finite
-    values and times that do not increase.
-    """
-    names = list(point_names)
-    if len(set(names)) != len(names):
-        raise CommandRefused(f"repeated joint names {names}")
-    unknown = sorted(set(names) - set(joint_names))
-    missing = sorted(set(joint_names) - set(names))
-    if unknown or missing:
-        raise CommandRefused(f"joint names: unknown {unknown}, missing {missing}")
-    order = [names.index(n) for n in joint_names]
-    if len(positions) == 0:
-        raise CommandRefused("trajectory has no points")
-    if len(times) != len(positions):
-        raise CommandRefused(f"{len(times)} times for {len(positions)} points")
-
-    def table(rows, what: str) -> np.ndarray | None:
-        if rows is None:
-            return None
-        if len(rows) != len(positions):
-            raise CommandRefused(f"{what}: {len(rows)} rows for {len(positions)} points")
-        for k, row in enumerate(rows):
-            if len(row) != len(names):
-                raise CommandRefused(f"point {k}: {len(row)} {what} for {len(names)} joints")
-        arr = np.asarray(rows, dtype=float)[:, order]
-        if not np.all(np.isfinite(arr)):
-            raise CommandRefused(f"{what}: non-finite value")
-        return arr
-
-    pos = table(positions, "positions")
-    vel = table(velocities, "velocities")
-    acc = table(accelerations, "accelerations")
-    if acc is not None and vel is None:
-        raise CommandRefused("accelerations given without velocities")
-    t = np.asarray(times, dtype=float)
-    if not np.all(np.isfinite(t)) or t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
-        raise CommandRefused(f"time_from_start must be finite, >= 0 and strictly increasing, got {t.tolist()}")
-    return Trajectory(times=t, positions=pos, velocities=vel, accelerations=acc)
-
-
-def splice(traj: Trajectory, q_now: np.ndarray, qd_now: np.ndarray, tol: ValidationTolerances) -> Trajectory:
-    """Start ``traj`` at the current state: prepend (q_now, qd_now) at t = 0 unless its first
-    point is already there (CommandRefused if a first point at t = 0 is elsewhere)."""
-    if traj.times[0] <= 0.0:
-        jump = float(np.max(np.abs(traj.positions[0] - q_now)))
-        if jump > tol.start_jump_rad:
-            raise CommandRefused(f"first point at t=0 is {jump:.4f} rad from the current position")
-        return traj
-    times = np.concatenate([[0.0], traj.times])
-    pos = np.vstack([q_now, traj.positions])
-    vel = None if traj.velocities is None else np.vstack([qd_now, traj.velocities])
-    acc = None if traj.accelerations is None else np.vstack([np.zeros_like(q_now), traj.accelerations])
-    return Trajectory(times=times, positions=pos, velocities=vel, accelerations=acc, start_time=traj.start_time)
-
-
-def check_trajectory(traj: Trajectory, limits: ArmLimits, tip_of: TipFunction,
-                     tol: ValidationTolerances = ValidationTolerances()) -> None:
-    """Raise CommandRefused naming the first limit ``traj`` breaks (see the module docstring)."""
-    pos = traj.positions
-    low_bad = pos < limits.lower - tol.position_rad
-    high_bad = pos > limits.upper + tol.position_rad
-    if np.any(low_bad | high_bad):
-        k, j = np.argwhere(low_bad | high_bad)[0]
-        raise CommandRefused(f"point {k}: {limits.joint_names[j]} = {pos[k, j]:.4f} rad is beyond its limits "
-                             f"[{limits.lower[j]:.4f}, {limits.upper[j]:.4f}]")
-    vmax = limits.velocity * (1.0 + tol.rate_fraction)
-    amax = limits.acceleration * (1.0 + tol.rate_fraction)
-    if traj.velocities is not None:
-        over = np.abs(traj.velocities) > vmax
-        if np.any(over):
-            k, j = np.argwhere(over)[0]
-            raise CommandRefused(f"point {k}: {limits.joint_names[j]} velocity {traj.velocities[k, j]:.3f} rad/s "
-                                 f"exceeds {limits.velocity[j]:.3f}")
-    if traj.accelerations is not None:
-        over = np.abs(traj.accelerations) > amax
-        if np.any(over):
-            k, j = np.argwhere(over)[0]
-            raise CommandRefused(f"point {k}: {limits.joint_names[j]} acceleration {traj.accelerations[k, j]:.3f} "
-                                 f"rad/s^2 exceeds {limits.acceleration[j]:.3f}")
-    # Sample the trajectory as it will execute: velocities, accelerations, TCP speed and bounds.
-    n = max(2, int(np.ceil(traj.duration / tol.path_sample_s)) + 1)
-    ts = np.linspace(0.0, traj.duration, n)
-    dt = ts[1] - ts[0] if n > 1 else 1.0
-    samples = [traj.sample(t) for t in ts]
-    qs = np.array([s[0] for s in samples])
-    qds = np.array([s[1] for s in samples])
-    over = np.abs(qds) > vmax
-    if np.any(over):
-        k, j = np.argwhere(over)[0]
-        raise CommandRefused(f"at t={ts[k]:.3f} s: {limits.joint_names[j]} moves at {qds[k, j]:.3f} rad/s, "
-                             f"limit {limits.velocity[j]:.3f}")
-    if traj.velocities is not None and n > 2:
-        qdds = np.diff(qds, axis=0) / dt
-        over = np.abs(qdds) > amax
-        if np.any(over):
-            k, j = np.argwhere(over)[0]
-            raise CommandRefused(f"at t={ts[k]:.3f} s: {limits.joint_names[j]} accelerates at {qdds[k, j]:.3f} "
-                                 f"rad/s^2, limit {limits.acceleration[j]:.3f}")
-    tips = np.array([tip_of(q) for q in qs])
-    for k, tip in enumerate(tips):
-        if not limits.within_bounds(tip, margin=-tol.bounds_m):
-            raise CommandRefused(f"at t={ts[k]:.3f} s the tip would be at {np.round(tip, 3).tolist()} m, "
-                                 f"outside the workcell bounds")
-    if n > 1:
-        speeds = np.linalg.norm(np.diff(tips, axis=0), axis=1) / dt
-        k = int(np.argmax(speeds))
-        if speeds[k] > limits.tcp_speed_limit * (1.0 + tol.rate_fraction) + 1e-9:
-            raise CommandRefused(f"at t={ts[k]:.3f} s the tip would move at {speeds[k]:.3f} m/s, "
-                                 f"TCP speed limit {limits.tcp_speed_limit:.3f}")
-
-
-def check_velocity_command(velocities: Sequence[float], limits: ArmLimits,
-                           tol: ValidationTolerances = ValidationTolerances()) -> np.ndarray:
-    """The command as an array, or CommandRefused for a wrong size, non-finite or over-limit value."""
-    n = len(limits.joint_names)
-    if len(velocities) != n:
-        raise CommandRefused(f"velocity command has {len(velocities)} values for {n} joints")
-    v = np.asarray(velocities, dtype=float)
-    if not np.all(np.isfinite(v)):
-        raise CommandRefused("velocity command has a non-finite value")
-    over = np.abs(v) > limits.velocity * (1.0 + tol.rate_fraction)
-    if np.any(over):
-        j = int(np.argmax(over))
-        raise CommandRefused(f"{limits.joint_names[j]} velocity {v[j]:.3f} rad/s exceeds {limits.velocity[j]:.3f}")
-    return v
+from hybrid_vs.arm.trajectory import (
+    ArmLimits,
+    CommandRefused,
+    TipFunction,
+    TipsFunction,
+    Trajectory,
+    ValidationTolerances,
+    check_trajectory,
+    check_velocity_command,
+    splice,
+)
 
 
 @dataclass
 class ArmController:
     """Executes trajectories and velocity commands on a joint state (q, qd), within the limits.
 
-    ``tip_of`` maps joint positions to the tip position in world (m), for the bounds checks.
+    ``tip_of`` maps joint positions to the tip position in world (m), for the bounds checks;
+    ``tips_of``, when given, maps many at once (the trajectory check's samples).
     """
 
     limits: ArmLimits
@@ -297,6 +42,7 @@ class ArmController:
     q: np.ndarray
     velocity_timeout_s: float = 0.1
     tolerances: ValidationTolerances = field(default_factory=ValidationTolerances)
+    tips_of: Optional[TipsFunction] = None
     qd: np.ndarray = field(init=False)
     refusals: dict = field(init=False, default_factory=dict)
     trajectory: Optional[Trajectory] = field(init=False, default=None)
@@ -321,7 +67,7 @@ class ArmController:
         """Replace what is executing with ``traj`` (starting at ``now``, s); CommandRefused if unsafe."""
         try:
             spliced = splice(traj, self.q, self.qd, self.tolerances)
-            check_trajectory(spliced, self.limits, self.tip_of, self.tolerances)
+            check_trajectory(spliced, self.limits, self.tip_of, self.tolerances, self.tips_of)
         except CommandRefused as err:
             raise self.refuse("trajectory", str(err)) from None
         spliced.start_time = now

@@ -1,5 +1,5 @@
 """The calibration targets in the simulated cell: the orange spherical marker and the AprilGrid
-lying on the table top (hybrid_vs.perception.calibration.AprilGrid).
+lying on the table top (hybrid_vs.calibration.solve.AprilGrid).
 
 Both are meshes written as OBJ files: pybullet's ``GEOM_SPHERE`` is drawn as a coarse polyhedron
 (its faces lie on average 2.2 mm inside a 5 cm sphere, which biases a known-radius fit by ~3 mm),
@@ -16,13 +16,13 @@ from typing import Sequence
 import cv2
 import pybullet as pb
 
-from hybrid_vs.perception.calibration import AprilGrid
+from hybrid_vs.calibration.procedure import MARKER_RADIUS_M  # the marker as made: the radius the procedure knows
+from hybrid_vs.calibration.solve import AprilGrid
 from hybrid_vs.sim.props import Prop
 
 __all__ = ["MARKER_RADIUS_M", "MARKER_RGBA", "MARKER_SEGMENTS", "make_marker", "sphere_obj", "add_aprilgrid",
            "make_aprilgrid", "aprilgrid_obj"]
 
-MARKER_RADIUS_M = 0.05                    # the spherical marker's radius (m)
 MARKER_RGBA = (1.0, 0.5, 0.05, 1.0)       # orange: config/targets.yaml profile `marker`
 _BOARD_PX_PER_CELL = 16                   # texture resolution: px per 1/8 of a tag edge
 MARKER_SEGMENTS = (64, 32)                # sphere mesh: segments around, from pole to pole

@@ -104,7 +104,8 @@ def context(threads: int = 0):
     return _CONTEXT
 
 
-def clip_coefficients(intr: PinholeIntrinsics, near_m: float, far_m: float) -> tuple[tuple[float, ...], tuple[float, float]]:
+def clip_coefficients(intr: PinholeIntrinsics, near_m: float,
+                      far_m: float) -> tuple[tuple[float, ...], tuple[float, float]]:
     """(proj, depth) of the vertex shader: pixel (u, v) centre maps to window (u + 0.5, v + 0.5)."""
     if not 0.0 < near_m < far_m:
         raise ValueError(f"clip_coefficients: need 0 < near_m < far_m, got {near_m}, {far_m}")

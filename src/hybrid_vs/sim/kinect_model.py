@@ -11,10 +11,21 @@ import numpy as np
 
 from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.sim.sensor_noise import (
-    _BILINEAR_STD_GAIN, _BYTE_LEVELS, _MAX_VALID_DEPTH_M, _MIN_VALID_DEPTH_M, _MM_PER_M, _NORMAL_TABLE,
-    _SOBEL3_GAIN_INV, _Scratch, _check, _check_nonneg, _check_prob, _params_from_dict, _probability_threshold,
-    _random_bytes)
-
+    _BILINEAR_STD_GAIN,
+    _BYTE_LEVELS,
+    _MAX_VALID_DEPTH_M,
+    _MIN_VALID_DEPTH_M,
+    _MM_PER_M,
+    _NORMAL_TABLE,
+    _SOBEL3_GAIN_INV,
+    _check,
+    _check_nonneg,
+    _check_prob,
+    _params_from_dict,
+    _probability_threshold,
+    _random_bytes,
+    _Scratch,
+)
 
 
 @dataclass(frozen=True)

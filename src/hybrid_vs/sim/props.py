@@ -179,7 +179,7 @@ def make_hand(client: int) -> Prop:
     """A pink-gloved hand, palm up, with a blue circle on the palm (the EinH target)."""
     pink = (0.95, 0.45, 0.70, 1.0)
     parts = [{"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": list(PALM_HALF_M)}}]
-    for k, y in enumerate((-0.03, -0.01, 0.01, 0.03)):
+    for y in (-0.03, -0.01, 0.01, 0.03):
         parts.append({"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": [0.035, 0.008, 0.008]},
                       "xyz": (-0.085, y, 0.004)})
     parts.append({"kind": pb.GEOM_BOX, "rgba": pink, "shape": {"halfExtents": [0.025, 0.009, 0.009]},

@@ -154,7 +154,8 @@ def scene_shapes(client: int) -> list[Shape]:
             _, link, geometry, dims, mesh_file, pos, orn, rgba = data[:8]
             texture = data[8] if len(data) > 8 else -1
             if geometry == pb.GEOM_MESH or mesh_file:
-                raise UnsupportedScene(f"body {body} link {link}: a mesh shape ({mesh_file.decode(errors='replace')!r})")
+                mesh_name = mesh_file.decode(errors="replace")
+                raise UnsupportedScene(f"body {body} link {link}: a mesh shape ({mesh_name!r})")
             if texture is not None and texture >= 0:
                 raise UnsupportedScene(f"body {body} link {link}: a textured shape")
             vertices, triangles, normals = primitive_mesh(geometry, dims)

@@ -15,16 +15,17 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
 from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
+from hybrid_vs.sim import props as props_mod
+from hybrid_vs.sim.arm_controller import ArmController
 from hybrid_vs.sim.arm_truth import ArmResponse, deviate_joints, draw_joint_deviations, quantise_joints
-from hybrid_vs.sim.arm_controller import ArmController, ArmLimits, Trajectory
 from hybrid_vs.sim.demonstrator import Demonstrator, HandTremor, demonstrator_from_config
 from hybrid_vs.sim.errors import active_errors, stream_rng, validate_errors
 from hybrid_vs.sim.rendering import RENDERERS, CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
-from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.world import PARKED_POSITION, SimWorld, quat_of
 from hybrid_vs.transforms import invert, make_transform, rot_z, transform_points
 from hybrid_vs.urdf_chain import UrdfModel
@@ -157,7 +158,8 @@ class Simulation:
             true_urdf = UrdfModel.from_string(deviate_joints(workcell_urdf(self.tool), arm_deviation))
             # forward kinematics only: the arm as built is not the DH table
             self._true_tip_solver = IKSolver(true_urdf, "world", "tip", consistency_tolerance=float("inf"))
-        world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=list(self.scenario["props"]) + [p for p in extra_props if p not in self.scenario["props"]],
+        prop_names = list(self.scenario["props"]) + [p for p in extra_props if p not in self.scenario["props"]]
+        world_kwargs = dict(tool=self.tool, joint_names=list(self.ur.joint_names), prop_names=prop_names,
                             mount_error=self.sim_cfg["mount_error"], seed=self.seed, physics_dt=self.dt,
                             floor_z=-float(cell["table"]["height"]), person=self.sim_cfg.get("person"), gui=gui,
                             arm_deviation=arm_deviation)
@@ -165,9 +167,11 @@ class Simulation:
         self.limits = ArmLimits.from_config(tcp_speed_limit, self.ur, cell["bounds"])
         home_q = np.asarray(self.scenario.get("home_q", scen_all["defaults"]["home_q"]), dtype=float)
         self.controller = ArmController(self.limits, self.tip_position, home_q,
-                                        velocity_timeout_s=float(self.sim_cfg["velocity_timeout"]))
+                                        velocity_timeout_s=float(self.sim_cfg["velocity_timeout"]),
+                                        tips_of=self.tip_positions)
         if not self.limits.within_bounds(self.tip_position(home_q)):
-            raise ConfigError(f"home_q puts the tip at {self.tip_position(home_q).round(3).tolist()}, outside the bounds")
+            tip = self.tip_position(home_q).round(3).tolist()
+            raise ConfigError(f"home_q puts the tip at {tip}, outside the bounds")
         self.world.set_arm(home_q)
         response = self.errors.get("arm_response")
         self.response = None if response is None else ArmResponse(home_q, self.dt, response["latency_s"],
@@ -245,6 +249,11 @@ class Simulation:
         """Tip position (m, world) at joint positions q (rad), by the nominal kinematics (what
         the planner and the controller's checks use)."""
         return self.tip_solver.fk(q)[:3, 3]
+
+    def tip_positions(self, qs: np.ndarray) -> np.ndarray:
+        """Tip positions (N, 3) m, world, at joint positions ``qs`` (N, 6) rad, by the nominal
+        kinematics in one pass."""
+        return self.tip_solver.fk_batch(qs)[:, :3, 3]
 
     def true_tip_position(self) -> np.ndarray:
         """Where the tip really is now (m, world): the arm as built, at its actual joints."""

@@ -29,10 +29,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from hybrid_vs.arm.trajectory import rest_to_rest
 from hybrid_vs.config import ConfigError
-from hybrid_vs.replanner import goal_pose
+from hybrid_vs.planning.replanner import goal_pose
 from hybrid_vs.sim import props as props_mod
-from hybrid_vs.sim.arm_controller import rest_to_rest
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, make_transform, rot_z

@@ -10,9 +10,20 @@ import cv2
 import numpy as np
 
 from hybrid_vs.sim.sensor_noise import (
-    _BILINEAR_STD_GAIN, _BYTE_LEVELS, _HALF, _NORMAL_TABLE_F64, _SOBEL3_GAIN_INV, _Scratch, _check, _check_nonneg, _check_pos,
-    _check_prob, _params_from_dict, _probability_threshold, _random_bytes)
-
+    _BILINEAR_STD_GAIN,
+    _BYTE_LEVELS,
+    _HALF,
+    _NORMAL_TABLE_F64,
+    _SOBEL3_GAIN_INV,
+    _check,
+    _check_nonneg,
+    _check_pos,
+    _check_prob,
+    _params_from_dict,
+    _probability_threshold,
+    _random_bytes,
+    _Scratch,
+)
 
 # focal length (px) of the 720 px wide, 45 deg horizontal field-of-view left camera
 _STEREO_DEFAULT_F_PX = 0.5 * 720 / math.tan(0.5 * math.radians(45.0))

@@ -17,8 +17,8 @@ import pybullet as pb
 
 from hybrid_vs.description import KINECT_NAMES, render_urdf, workcell_urdf
 from hybrid_vs.sim import calibration_props
-from hybrid_vs.sim.arm_truth import deviate_joints
 from hybrid_vs.sim import props as props_mod
+from hybrid_vs.sim.arm_truth import deviate_joints
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix, rot_x, rot_y, rot_z
 
 PROP_BUILDERS = {

@@ -5,10 +5,10 @@ A segment k goes from q*_{k-1} to q*_k:
 
 1. the goal position y*_k follows eq. 1 from where the segment starts toward the scenario's goal
    point s_{k-1} (the ball's surface point facing the tip, the bulls-eye's centre, ...), clamped to
-   the workcell bounds; the tool axis a*_k follows the yaw limit (:mod:`hybrid_vs.replanner_goal`);
-2. q*_k minimises eq. 2 from q*_{k-1} within the joint limits (:mod:`hybrid_vs.goal_ik`);
+   the workcell bounds; the tool axis a*_k follows the yaw limit (:mod:`hybrid_vs.planning.eq1`);
+2. q*_k minimises eq. 2 from q*_{k-1} within the joint limits (:mod:`hybrid_vs.planning.eq2`);
 3. the joint-space line q*_{k-1} -> q*_k is time-parametrised under the joint and TCP limits
-   (:mod:`hybrid_vs.timing`).
+   (:mod:`hybrid_vs.planning.timing`).
 
 :class:`SegmentScheduler` runs planning and execution in parallel: while segment k executes,
 segment k+1 is planned from k's expected end state q*_k with the newest target estimate
@@ -24,12 +24,12 @@ from typing import Mapping, Optional
 
 import numpy as np
 
+from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
 from hybrid_vs.config import ConfigError, as_float, checked_fields, choice_of, float_in, reject_unknown, vector_of
-from hybrid_vs.goal_ik import Eq2Result, Eq2Weights, solve_eq2
 from hybrid_vs.kinematics import IKSolver
-from hybrid_vs.replanner_goal import GoalParams, goal_position, goal_yaw, tool_axis
-from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
-from hybrid_vs.timing import TimingParams, stop_trajectory, time_line
+from hybrid_vs.planning.eq1 import GoalParams, goal_position, goal_yaw, tool_axis
+from hybrid_vs.planning.eq2 import Eq2Result, Eq2Weights, solve_eq2
+from hybrid_vs.planning.timing import TimingParams, stop_trajectory, time_line
 
 GOAL_KINDS = ("point", "sphere_surface")
 AXIS_MODES = ("horizontal", "down")
@@ -238,7 +238,8 @@ class SegmentPlanner:
         if eq2.position_error_m > cfg.segments.max_goal_error_m:
             return outcome("unreachable", None,
                            f"y* = {np.round(y_goal, 3).tolist()} m is out of reach: eq. 2 ends "
-                           f"{eq2.position_error_m * 1e3:.0f} mm from it (axis {math.degrees(eq2.axis_error_rad):.0f} deg off)")
+                           f"{eq2.position_error_m * 1e3:.0f} mm from it "
+                           f"(axis {math.degrees(eq2.axis_error_rad):.0f} deg off)")
         trajectory = time_line(q_start, eq2.q, self.limits, self.tips, cfg.timing)
         if trajectory is None:
             return outcome("hold", None, "q* equals the start")
@@ -267,7 +268,7 @@ class SegmentScheduler:
 
     Call :meth:`tick` periodically with the time (s), the measured joint positions (rad) and the
     latest target estimate, or None to hold the arm: no new segment, and a segment executing is
-    replaced by a stop (:func:`hybrid_vs.timing.stop_trajectory`). It returns what to send now,
+    replaced by a stop (:func:`hybrid_vs.planning.timing.stop_trajectory`). It returns what to send now,
     if anything."""
 
     def __init__(self, planner: SegmentPlanner) -> None:
@@ -313,7 +314,7 @@ class SegmentScheduler:
     def _stop(self, now_s: float, q_measured: np.ndarray) -> Optional[Segment]:
         """Replace the segment executing with a deceleration to rest along its path."""
         seg = self.executing
-        if seg.kind == "stop":
+        if seg is None or seg.kind == "stop":
             return None
         _, qd_expected = seg.trajectory.sample(now_s - self.started_s)
         stop = stop_trajectory(q_measured, qd_expected, self.planner.limits, self.planner.config.timing,
@@ -328,7 +329,8 @@ class SegmentScheduler:
         self.status.stops += 1
         return segment
 
-    def tick(self, now_s: float, q_measured: np.ndarray, target: Optional[tuple[float, np.ndarray]]) -> Optional[Segment]:
+    def tick(self, now_s: float, q_measured: np.ndarray,
+             target: Optional[tuple[float, np.ndarray]]) -> Optional[Segment]:
         """``target``: (stamp s, position m world) of the newest estimate, or None to hold."""
         q_measured = np.asarray(q_measured, dtype=float)
         done = self._execution_done(now_s, q_measured)
@@ -343,6 +345,7 @@ class SegmentScheduler:
                 float(np.max(np.abs(nxt.q_start - q_from))) > REPLAN_START_TOL_RAD:
             nxt = self.next = self._plan(q_from, target_world, stamp_s)
         if not done:
+            assert self.executing is not None   # done is True when nothing executes
             self.status.state = f"executing segment {self.executing.index}"
             return None
         if nxt.status != "planned":
@@ -355,6 +358,7 @@ class SegmentScheduler:
                 self.next = nxt
                 return None
         segment = nxt.segment
+        assert segment is not None   # a planned outcome has its segment
         segment.index = self.status.segments_sent
         self.status.segments_sent += 1
         self.executing, self.started_s = segment, now_s

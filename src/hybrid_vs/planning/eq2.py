@@ -9,12 +9,13 @@ weights (config/replanner.yaml). No ROS here.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
 from hybrid_vs.config import ConfigError, as_float, as_vector, reject_unknown
 from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.types import Vector
 
 
 @dataclass(frozen=True)
@@ -71,27 +72,27 @@ def _residual(solver: IKSolver, q: np.ndarray, y_goal: np.ndarray, a_goal: np.nd
     return r, J, world_T_tip
 
 
-def solve_eq2(solver: IKSolver, y_goal: Sequence[float], a_goal: Sequence[float], q_seed: Sequence[float],
-              lower: Sequence[float], upper: Sequence[float], weights: Eq2Weights = Eq2Weights()) -> Eq2Result:
+def solve_eq2(solver: IKSolver, y_goal: Vector, a_goal: Vector, q_seed: Vector,
+              lower: Vector, upper: Vector, weights: Eq2Weights = Eq2Weights()) -> Eq2Result:
     """q*_k minimising eq. 2 within [lower, upper] (rad), from ``q_seed`` (the previous goal).
 
     ``y_goal`` (m) and ``a_goal`` (unit vector) are in the solver's root frame (world)."""
-    y_goal = np.asarray(y_goal, dtype=float)
-    a_goal = np.asarray(a_goal, dtype=float)
-    a_goal = a_goal / np.linalg.norm(a_goal)
+    y = np.asarray(y_goal, dtype=float)
+    a = np.asarray(a_goal, dtype=float)
+    a = a / np.linalg.norm(a)
     q_seed = np.asarray(q_seed, dtype=float)
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     sw1, sw2, sc = (np.sqrt(np.asarray(w, dtype=float)) for w in (weights.w1, weights.w2, weights.c))
     q = np.clip(q_seed.copy(), lower, upper)
-    r, J, _ = _residual(solver, q, y_goal, a_goal, q_seed, sw1, sw2, sc)
+    r, J, _ = _residual(solver, q, y, a, q_seed, sw1, sw2, sc)
     cost = float(r @ r)
     lam = weights.damping
     iterations = 0
-    for iterations in range(1, weights.max_iterations + 1):
+    for iterations in range(1, weights.max_iterations + 1):  # noqa: B007  (the count is reported)
         H = J.T @ J
         step = -np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), J.T @ r)
         q_new = np.clip(q + step, lower, upper)
-        r_new, J_new, _ = _residual(solver, q_new, y_goal, a_goal, q_seed, sw1, sw2, sc)
+        r_new, J_new, _ = _residual(solver, q_new, y, a, q_seed, sw1, sw2, sc)
         cost_new = float(r_new @ r_new)
         if cost_new <= cost:
             moved = float(np.max(np.abs(q_new - q)))
@@ -105,6 +106,6 @@ def solve_eq2(solver: IKSolver, y_goal: Sequence[float], a_goal: Sequence[float]
             if lam > 1e6:
                 break
     world_T_tip = solver.fk_batch(q)[0]
-    axis_cos = float(np.clip(world_T_tip[:3, 2] @ a_goal, -1.0, 1.0))
-    return Eq2Result(q, cost, float(np.linalg.norm(world_T_tip[:3, 3] - y_goal)), float(np.arccos(axis_cos)),
+    axis_cos = float(np.clip(world_T_tip[:3, 2] @ a, -1.0, 1.0))
+    return Eq2Result(q, cost, float(np.linalg.norm(world_T_tip[:3, 3] - y)), float(np.arccos(axis_cos)),
                      iterations)

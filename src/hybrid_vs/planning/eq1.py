@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -39,7 +39,7 @@ class GoalParams:
         workcell's config unless ``spec`` gives them."""
         reject_unknown(spec, cls.__dataclass_fields__, where)
         bounds = (load_config("workcell") if cell is None else cell)["bounds"]
-        values = {"bounds_lower": tuple(bounds["lower"]), "bounds_upper": tuple(bounds["upper"]),
+        values: dict[str, Any] = {"bounds_lower": tuple(bounds["lower"]), "bounds_upper": tuple(bounds["upper"]),
                   "yaw_limit_rad": float(bounds["yaw_limit"])}
         for key in ("alpha", "alpha_near"):
             if key in spec:

@@ -26,6 +26,7 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from hybrid_vs.transforms import make_transform
+from hybrid_vs.types import Rows, Vector
 
 __all__ = [
     "SphereFit",
@@ -98,7 +99,7 @@ def _refine_sphere(q: np.ndarray, seed: np.ndarray, radius: Optional[float]) -> 
 
 
 def fit_sphere(points: np.ndarray, radius_m: Optional[float] = None,
-               viewpoint: Optional[Sequence[float]] = None) -> SphereFit:
+               viewpoint: Optional[Vector] = None) -> SphereFit:
     """Fit a sphere to surface points (N, 3) (m): algebraic least squares (|p|^2 = 2 c.p + d,
     linear in c and d), then geometric refinement of sum (|p_i - c| - r)^2.
 
@@ -171,8 +172,8 @@ def fit_sphere(points: np.ndarray, radius_m: Optional[float] = None,
                      rms_m=float(np.sqrt(np.mean(res * res))), n=n)
 
 
-def fit_sphere_on_ray(points: np.ndarray, radius_m: float, direction: Sequence[float],
-                      origin: Sequence[float] = (0.0, 0.0, 0.0)) -> SphereFit:
+def fit_sphere_on_ray(points: np.ndarray, radius_m: float, direction: Vector,
+                      origin: Vector = (0.0, 0.0, 0.0)) -> SphereFit:
     """Fit a sphere of known radius ``radius_m`` (m) whose centre lies on the ray ``origin +
     t direction`` (t > 0; e.g. the camera centre and the ray through the marker's centre in the
     colour image) to surface points (N, 3) (m): only the range t is fitted (least squares on
@@ -378,7 +379,7 @@ class AprilGrid:
 
     def board(self) -> cv2.aruco.Board:
         """The OpenCV board of the tags (object points in the board frame)."""
-        return cv2.aruco.Board(self.object_points.astype(np.float32), self._dict(), self.ids.astype(np.int32))
+        return cv2.aruco.Board(list(self.object_points.astype(np.float32)), self._dict(), self.ids.astype(np.int32))
 
     def detector(self, refinement: str = "apriltag") -> cv2.aruco.ArucoDetector:
         """An ArucoDetector for the grid's dictionary; ``refinement`` of the corners: 'apriltag'
@@ -457,7 +458,7 @@ class HandEyeFit:
     scale: float = 1.0
 
 
-def skew(v: Sequence[float]) -> np.ndarray:
+def skew(v: Vector) -> np.ndarray:
     """3x3 cross-product matrix [v]x (skew(v) @ w = v x w)."""
     x, y, z = (float(c) for c in v)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
@@ -482,8 +483,8 @@ def _hand_eye_system(world_T_tool0: np.ndarray, p: np.ndarray, rot: np.ndarray, 
     return res.reshape(-1), jac.reshape(3 * n, jac.shape[2])
 
 
-def hand_eye(world_T_tool0_list: Sequence[np.ndarray], marker_in_optical_list: Sequence[Sequence[float]],
-             initial_tool0_T_optical: np.ndarray, initial_marker_world: Optional[Sequence[float]] = None,
+def hand_eye(world_T_tool0_list: Sequence[np.ndarray], marker_in_optical_list: Rows,
+             initial_tool0_T_optical: np.ndarray, initial_marker_world: Optional[Vector] = None,
              max_condition: float = 1e8, estimate_scale: bool = False) -> HandEyeFit:
     """Solve ``world_T_tool0_i @ tool0_T_optical @ p_i = X`` for the sensor's mount
     ``tool0_T_optical`` (6 dof) and the still marker's world position X (3) jointly, by

@@ -64,9 +64,9 @@ class Calibration:
         raise KeyError(child)
 
     def to_dict(self) -> dict:
-        out = {"source": self.source, "frames": {}}
+        out: dict = {"source": self.source, "frames": {}}
         for f in self.frames:
-            entry = {"parent": f.parent,
+            entry: dict = {"parent": f.parent,
                      "xyz": [float(v) for v in f.parent_T_child[:3, 3]],
                      "quat_xyzw": [float(v) for v in quaternion_from_matrix(f.parent_T_child[:3, :3])]}
             if f.residual_m is not None:
@@ -149,7 +149,7 @@ def nominal_calibration() -> Calibration:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.calibration_io",
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.calibration.io",
                                      description="Write the nominal (design-pose) calibration file.")
     parser.add_argument("--nominal", action="store_true", required=True,
                         help="write the URDF's design poses (no calibration measured)")

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional, Sequence
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 import ruckig
 
+from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
 from hybrid_vs.config import as_float, checked_fields, float_in, vector_of
-from hybrid_vs.sim.arm_controller import ArmLimits, Trajectory
+from hybrid_vs.types import Vector
 
 TipsFunction = Callable[[np.ndarray], np.ndarray]  # qs (N, 6) rad -> tip positions in world (N, 3), m
 MIN_JOINT_MOVE_RAD = 1e-9
@@ -77,7 +78,7 @@ def path_limits(q_start: np.ndarray, q_goal: np.ndarray, limits: ArmLimits, tips
     return PathLimits(v, a, j, binding)
 
 
-def time_line(q_start: Sequence[float], q_goal: Sequence[float], limits: ArmLimits, tips_of: TipsFunction,
+def time_line(q_start: Vector, q_goal: Vector, limits: ArmLimits, tips_of: TipsFunction,
               params: TimingParams = TimingParams()) -> Optional[Trajectory]:
     """The rest-to-rest trajectory along the joint-space line from ``q_start`` to ``q_goal`` (rad),
     time-optimal under the limits (see the module docstring); None when the two coincide.
@@ -116,7 +117,7 @@ def time_line(q_start: Sequence[float], q_goal: Sequence[float], limits: ArmLimi
 STOP_FRACTION = 0.5  # a stop decelerates at half the planning fraction of the limits
 
 
-def stop_trajectory(q: Sequence[float], qd: Sequence[float], limits: ArmLimits,
+def stop_trajectory(q: Vector, qd: Vector, limits: ArmLimits,
                     params: TimingParams = TimingParams(), from_current_state: bool = False) -> Optional[Trajectory]:
     """Bring the arm from (q rad, qd rad/s) to rest at constant deceleration along its current
     direction; None when it is at rest.

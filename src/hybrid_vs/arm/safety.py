@@ -10,12 +10,22 @@ ROS-free. Joint positions in rad, velocities in rad/s, times in s.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
 
-from hybrid_vs.sim.arm_controller import (ArmLimits, CommandRefused, TipFunction, Trajectory,
-                                          ValidationTolerances, check_trajectory, check_velocity_command, splice)
+from hybrid_vs.arm.trajectory import (
+    ArmLimits,
+    CommandRefused,
+    TipFunction,
+    TipsFunction,
+    Trajectory,
+    ValidationTolerances,
+    check_trajectory,
+    check_velocity_command,
+    splice,
+)
+from hybrid_vs.types import Vector
 
 
 @dataclass
@@ -27,6 +37,7 @@ class SafetyGate:
     tip_of: TipFunction
     state_timeout_s: float = 0.1
     tolerances: ValidationTolerances = field(default_factory=ValidationTolerances)
+    tips_of: Optional[TipsFunction] = None   # many tips at once, for the trajectory check's samples
     refusals: dict = field(default_factory=dict)
     passed: dict = field(default_factory=dict)
     last_refusal: str = ""
@@ -34,7 +45,7 @@ class SafetyGate:
     _qd: Optional[np.ndarray] = None
     _stamp_s: float = -np.inf
 
-    def joint_state(self, stamp_s: float, q: Sequence[float], qd: Optional[Sequence[float]] = None) -> None:
+    def joint_state(self, stamp_s: float, q: Vector, qd: Optional[Vector] = None) -> None:
         """The arm's measured state at ``stamp_s`` (s)."""
         q = np.asarray(q, dtype=float)
         qd = np.zeros_like(q) if qd is None or len(qd) != len(q) else np.asarray(qd, dtype=float)
@@ -43,7 +54,7 @@ class SafetyGate:
         self._q, self._qd, self._stamp_s = q, qd, float(stamp_s)
 
     def _state(self, now_s: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
-        if self._q is None:
+        if self._q is None or self._qd is None:
             raise self.refuse(kind, "no joint state yet")
         if now_s - self._stamp_s > self.state_timeout_s:
             raise self.refuse(kind, f"the joint state is {now_s - self._stamp_s:.2f} s old "
@@ -61,13 +72,13 @@ class SafetyGate:
         q, qd = self._state(now_s, "trajectory")
         try:
             spliced = splice(traj, q, qd, self.tolerances)
-            check_trajectory(spliced, self.limits, self.tip_of, self.tolerances)
+            check_trajectory(spliced, self.limits, self.tip_of, self.tolerances, self.tips_of)
         except CommandRefused as err:
             raise self.refuse("trajectory", str(err)) from None
         self.passed["trajectory"] = self.passed.get("trajectory", 0) + 1
         return spliced
 
-    def velocity(self, velocities: Sequence[float], now_s: float) -> np.ndarray:
+    def velocity(self, velocities: Vector, now_s: float) -> np.ndarray:
         """The velocity command (rad/s) if it is safe; CommandRefused if not. Besides the joint
         velocity limits, the joint positions, the tip's bounds and its speed are checked over
         ``VELOCITY_HORIZON_S`` of motion at these velocities from the measured state."""
@@ -76,7 +87,7 @@ class SafetyGate:
             v = check_velocity_command(velocities, self.limits, self.tolerances)
             ahead = Trajectory(times=np.array([0.0, VELOCITY_HORIZON_S]),
                                positions=np.vstack([q, q + v * VELOCITY_HORIZON_S]))
-            check_trajectory(ahead, self.limits, self.tip_of, self.tolerances)
+            check_trajectory(ahead, self.limits, self.tip_of, self.tolerances, self.tips_of)
         except CommandRefused as err:
             raise self.refuse("velocity", str(err)) from None
         self.passed["velocity"] = self.passed.get("velocity", 0) + 1

@@ -1,4 +1,4 @@
-"""The sensors' extrinsic calibration, run in the simulated cell as the paper does it.
+"""The sensors' extrinsic calibration as the paper does it, on any cell (simulated or real).
 
 1. Kinects (eye-to-hand): the arm is stowed out of view, the spherical marker is placed at
    locations spread across the workspace; at each, every Kinect's colour image is segmented
@@ -10,7 +10,7 @@
 2. Stereo (eye-in-hand): with the marker still in front of the arm, the arm visits poses that
    keep it in the stereo sensor's range; the marker's centre from the disparity image and the
    arm's forward kinematics (joint states through the URDF) give ``tool0_T_optical``
-   (:func:`hybrid_vs.perception.calibration.hand_eye`).
+   (:func:`hybrid_vs.calibration.solve.hand_eye`).
 
 Only what a real cell gives is used: camera images, the cameras' intrinsics (camera_info), the
 stereo driver's f, T and disparity range, joint states and the URDF; the simulator's true sensor
@@ -19,16 +19,13 @@ systematic distortion, the stereo's factory baseline): a rigid registration abso
 shift along the optical axis; the report gives each scale (truth-free) and, for the Kinects, a
 check against the AprilGrid where they see it.
 
-    python -m hybrid_vs.calibration_run --output config/calibration.yaml --seed 7 --report
+    python -m hybrid_vs.sim.calibration_cell --output config/calibration.yaml --seed 7 --report
 """
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import math
-import sys
-from collections import deque
-import dataclasses
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Optional, Sequence
@@ -37,24 +34,29 @@ import cv2
 import numpy as np
 from scipy.stats import qmc
 
-from hybrid_vs.calibration_io import CALIBRATION_FILE, CalibratedFrame, Calibration, save_calibration
+from hybrid_vs.arm.trajectory import CommandRefused, rest_to_rest
+from hybrid_vs.calibration.cell import CalibrationError, Cell, CellFrame, DisparityGeometry
+from hybrid_vs.calibration.io import CalibratedFrame, Calibration, save_calibration
+from hybrid_vs.calibration.solve import (
+    AprilGrid,
+    AprilGridDetection,
+    HandEyeFit,
+    SphereFit,
+    fit_sphere,
+    fit_sphere_on_ray,
+    hand_eye,
+    procrustes,
+    similarity_scale,
+)
+from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.kinematics import IKSolver, pose_error
-from hybrid_vs.perception.calibration import (AprilGrid, AprilGridDetection, HandEyeFit, SphereFit, fit_sphere,
-                                              fit_sphere_on_ray, hand_eye, procrustes, similarity_scale)
-from hybrid_vs.config import load_config
+from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import points_from_depth, points_from_disparity
-from hybrid_vs.perception.trackers import Detection, StereoTracker, TrackerParams
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, load_profiles, segment
-from hybrid_vs.sim.arm_controller import CommandRefused, rest_to_rest
-from hybrid_vs.sim.calibration_props import MARKER_RADIUS_M, make_aprilgrid, make_marker
-from hybrid_vs.sim.camera_models import PinholeIntrinsics, StereoDisparityModel
-from hybrid_vs.sim.rendering import Frame
-from hybrid_vs.sim.simulation import JointStateSample, Simulation
-from hybrid_vs.sim.errors import WORLDS, with_world
-from hybrid_vs.sim.props import BALL_RADIUS_M
-from hybrid_vs.sim.world import quat_of
+from hybrid_vs.perception.trackers import Detection, StereoTracker, TrackerParams
 from hybrid_vs.transforms import invert, make_transform, rot_y, rot_z
+from hybrid_vs.types import Vector
 from hybrid_vs.urdf_chain import chain_fixed_transform
 
 __all__ = [
@@ -71,27 +73,21 @@ __all__ = [
     "marker_in_kinect",
     "marker_in_stereo",
     "robust_marker_fit",
-    "prepare_cell",
-    "SimCell",
     "move_arm",
     "calibrate",
-    "run",
+    "board_pose",
     "residual_table",
-    "main",
+    "write_result",
 ]
 
 REFERENCE_KINECT = "kinect1"
 STEREO = "stereo"
 # glossy targets whose stereo centre offset calibration measures, and their radii (m, as made)
 GLOSSY_PROFILES = ("ball",)
-GLOSSY_RADII_M = {"ball": BALL_RADIUS_M}
+MARKER_RADIUS_M = 0.05   # the spherical marker's radius as made (m); the simulator builds it so
 # The arm folded up under the gantry (tip at about (-0.09, 0.15, 1.05) m in world), out of the
 # Kinects' views of the workspace (rad).
 STOW_Q = (-0.98, 1.06, -2.52, -0.17, 0.73, -1.15)
-
-
-class CalibrationError(RuntimeError):
-    """The procedure could not produce a calibration (too few observations, nothing detected)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -201,7 +197,8 @@ class StereoCalibrationParams:
     scale factor of the sensor (a wrong factory baseline); False writes the rigid mount, which
     absorbs a scale error into its translation and so stays consistent with the driver's
     disparity-to-depth conversion near the calibration distance; True writes the mount of the
-    fit with the scale (nearer the true mount, but the tracker then needs that scale). fit: the marker fit ('sphere': the tool tip hides part of the marker, see MarkerFitParams;
+    fit with the scale (nearer the true mount, but the tracker then needs that scale). fit: the
+    marker fit ('sphere': the tool tip hides part of the marker, see MarkerFitParams;
     far more points than a Kinect gets). frame_timeout_s: simulated time to wait
     for a fresh frame or the end of a move (s).
     """
@@ -296,7 +293,7 @@ class CalibrationResult:
     reference Kinect, each sensor's result, the reference's board detection and pose, the marker
     locations (world, m) and which each Kinect measured, rejections by reason, simulated time (s)."""
 
-    seed: int
+    seed: Optional[int]
     reference: str
     kinects: dict[str, KinectResult]
     stereo: StereoResult
@@ -366,7 +363,7 @@ def marker_locations(params: KinectCalibrationParams) -> np.ndarray:
     return lo + unit * (hi - lo)
 
 
-def stereo_views(marker_world: Sequence[float], home_world_T_optical: np.ndarray,
+def stereo_views(marker_world: Vector, home_world_T_optical: np.ndarray,
                  n: int) -> list[np.ndarray]:
     """The first ``n`` of :data:`STEREO_VIEWS` as planned ``world_T_optical`` poses (4x4) of the
     stereo sensor that see the marker at ``marker_world`` (m); orientations relative to the
@@ -455,124 +452,63 @@ def _measure(seg: Optional[Segmentation], points_of: Callable[[np.ndarray], np.n
     return fit, why
 
 
-def marker_in_kinect(frame: Frame, intr: PinholeIntrinsics, profile: LabProfile, radius_m: float,
+def marker_in_kinect(frame: CellFrame, intr: PinholeIntrinsics, profile: LabProfile, radius_m: float,
                      params: MarkerFitParams) -> tuple[Optional[SphereFit], str]:
     """The marker's centre (m, the Kinect's optical frame) in one Kinect frame: the colour image
     segmented with ``profile``, its depth pixels (depth_mm > 0 under the eroded mask)
     back-projected with ``intr``, then :func:`robust_marker_fit`. (fit, '') or (None, why)."""
-    return _measure(segment(frame.bgr, profile), lambda mask: points_from_depth(frame.depth_mm, mask, intr),
+    depth_mm = frame.depth_mm
+    if depth_mm is None:
+        return None, "no_depth"
+    return _measure(segment(frame.bgr, profile), lambda mask: points_from_depth(depth_mm, mask, intr),
                     intr, radius_m, params)
 
 
-def marker_in_stereo(frame: Frame, intr: PinholeIntrinsics, model: StereoDisparityModel, profile: LabProfile,
+def marker_in_stereo(frame: CellFrame, intr: PinholeIntrinsics, model: DisparityGeometry, profile: LabProfile,
                      radius_m: float, params: MarkerFitParams) -> tuple[Optional[SphereFit], str]:
     """The marker's centre (m, the left optical frame) in one stereo frame: the left image
     segmented, its disparities back-projected (z = f T / d for d in [min_disparity,
     max_disparity], 0 invalid; f, T from ``model``, cx, cy from ``intr``), then the fit."""
+    disparity = frame.disparity
+    if disparity is None:
+        return None, "no_disparity"
+
     def points_of(mask: np.ndarray) -> np.ndarray:
-        return points_from_disparity(frame.disparity, mask, model.f_px, model.baseline_m, intr.cx, intr.cy,
+        return points_from_disparity(disparity, mask, model.f_px, model.baseline_m, intr.cx, intr.cy,
                                      model.min_disparity, model.max_disparity)
     return _measure(segment(frame.bgr, profile), points_of, intr, radius_m, params)
 
 
-# ----------------------------------------------------------------------------------------------
-# Driving the simulator
-# ----------------------------------------------------------------------------------------------
-
-class SimCell:
-    """The simulation as a real cell would be used: step it, collect frames and joint states."""
-
-    def __init__(self, sim: Simulation) -> None:
-        self.sim = sim
-        self.joint_states: deque[JointStateSample] = deque(maxlen=256)
-        self.intrinsics = {c.name: c.intrinsics for c in sim.cameras}
-
-    def step(self) -> list[Frame]:
-        out = self.sim.step()
-        if out.joint_state is not None:
-            self.joint_states.append(out.joint_state)
-        return out.frames
-
-    def frames_after(self, cameras: Sequence[str], since: float, count: int, timeout_s: float) -> dict[str, list[Frame]]:
-        """Step until each of ``cameras`` has delivered ``count`` frames captured after ``since``
-        (s, simulated); CalibrationError after ``timeout_s`` of simulated time."""
-        got: dict[str, list[Frame]] = {c: [] for c in cameras}
-        deadline = self.sim.time + timeout_s
-        while any(len(v) < count for v in got.values()):
-            if self.sim.time > deadline:
-                missing = [c for c, v in got.items() if len(v) < count]
-                raise CalibrationError(f"no fresh frames from {missing} within {timeout_s} s")
-            for f in self.step():
-                if f.camera in got and f.capture_time > since + 1e-9 and len(got[f.camera]) < count:
-                    got[f.camera].append(f)
-        return got
-
-    def joint_state_at(self, stamp: float) -> np.ndarray:
-        """Arm joint positions (rad) of the latest joint state at or before ``stamp`` (s)."""
-        names = list(self.sim.ur.joint_names)
-        for js in reversed(self.joint_states):
-            if js.stamp <= stamp + 1e-9:
-                return np.array([js.positions[js.names.index(n)] for n in names])
-        raise CalibrationError(f"no joint state at or before t = {stamp:.3f} s")
-
-    def wait_until_still(self, timeout_s: float) -> None:
-        deadline = self.sim.time + timeout_s
-        while self.sim.controller.busy:
-            if self.sim.time > deadline:
-                raise CalibrationError(f"the arm did not come to rest within {timeout_s} s")
-            self.step()
-
-
-def _world_T_board(params: CalibrationParams) -> np.ndarray:
-    """Where the board frame is in world: on the table top (z = 0) raised by its thickness."""
+def board_pose(params: CalibrationParams) -> np.ndarray:
+    """world_T_board: the AprilGrid on the table top (z = 0), raised by its thickness."""
     x, y = params.board_xy_m
     return make_transform(rot_z(params.board_yaw_rad), (x, y, params.grid.thickness_m))
 
 
-def prepare_cell(sim: Simulation, params: CalibrationParams) -> None:
-    """Bring the calibration targets into the cell and clear it: the marker (kept in
-    ``sim.world.props['marker']``, parked), the AprilGrid (``sim.world.props['aprilgrid']``) on
-    the table at the board pose of ``params``, every other prop parked and the demonstrator
-    stepped away (out of every view). Props of those names that the scenario already has are
-    used as they are (an 'aprilgrid' must then be of ``params.grid``)."""
-    world = sim.world
-    if "marker" not in world.props:
-        world.props["marker"] = make_marker(world.client, params.marker_radius_m)
-    if "aprilgrid" not in world.props:
-        world.props["aprilgrid"] = make_aprilgrid(world.client, params.grid)
-    board = _world_T_board(params)
-    world.place("aprilgrid", board[:3, 3], quat_of(board[:3, :3]))
-    for name in world.props:
-        if name != "aprilgrid":
-            world.park(name)
-    world.park_person()
-    sim.target_hidden_until = math.inf   # the scenario's target stays out of the cell
-
-
-def _glossy_offsets(cell: SimCell, params: CalibrationParams, stereo: StereoResult,
+def _glossy_offsets(cell: Cell, params: CalibrationParams, stereo: StereoResult,
                     tracked: Sequence[str] = GLOSSY_PROFILES) -> tuple[dict, dict]:
     """The stereo tracker's centre offset for each glossy target in ``tracked`` (the ball), as a
     user measures it on the cell: the target sits on the marker's stand in place of the marker
     (its centre lower by the difference of the radii), the arm shows it to the sensor from the
     hand-eye poses, and for each view the offset is the known centre's distance beyond the
     visible surface's centroid along the viewing ray (the calibrated mount, the arm's nominal
-    kinematics), averaged over ``offset_frames`` frames (a glossy surface's bias comes and goes). Returns ({'stereo': {profile: median m}}, {profile: [m per view]}); a profile whose
+    kinematics), averaged over ``offset_frames`` frames (a glossy surface's bias comes and goes).
+    Returns ({'stereo': {profile: median m}}, {profile: [m per view]}); a profile whose
     prop the cell lacks, or that fewer than ``min_poses`` views saw, is left out."""
-    sim = cell.sim
     sp = params.stereo
-    tool0_solver = IKSolver(sim.urdf, "world", "tool0")
-    model = sim.stereo_model()
+    tool0_solver = IKSolver(cell.urdf, "world", "tool0")
+    model = cell.stereo_geometry()
     intr = cell.intrinsics[STEREO]
     profiles = load_profiles()
     trackers_cfg = load_config("targets").get("trackers", {})
     offsets: dict = {}
     views: dict = {}
     for name in tracked:
-        if name not in sim.world.props:
+        if not cell.has_target(name):
             continue
-        radius = GLOSSY_RADII_M[name]
+        radius = glossy_radius_m(name)
         centre_world = np.asarray(stereo.fit.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius]
-        sim.world.place(name, np.asarray(sp.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius])
+        cell.place_target(name, np.asarray(sp.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius])
         tracker_params = dataclasses.replace(TrackerParams.from_dict(trackers_cfg.get(name, {})).for_sensor(STEREO),
                                              center_offset_m=0.0)
         tracker = StereoTracker(profiles[name], tracker_params)
@@ -580,7 +516,10 @@ def _glossy_offsets(cell: SimCell, params: CalibrationParams, stereo: StereoResu
         for q_goal in stereo.joint_positions:
             move_arm(cell, q_goal, params)
             per_frame = []
-            for frame in cell.frames_after([STEREO], sim.time, sp.offset_frames, sp.frame_timeout_s * sp.offset_frames)[STEREO]:
+            frames = cell.frames_after([STEREO], cell.time, sp.offset_frames, sp.frame_timeout_s * sp.offset_frames)
+            for frame in frames[STEREO]:
+                if frame.disparity is None:
+                    continue
                 q = cell.joint_state_at(frame.capture_time)
                 world_T_optical = tool0_solver.fk(q) @ stereo.fit.tool0_T_optical
                 det = tracker.process(frame.bgr, frame.disparity, model.f_px, model.baseline_m, intr.cx, intr.cy,
@@ -592,17 +531,18 @@ def _glossy_offsets(cell: SimCell, params: CalibrationParams, stereo: StereoResu
                 per_frame.append(float(np.dot(known - seen, seen / np.linalg.norm(seen))))
             if per_frame:
                 found.append(float(np.mean(per_frame)))   # the pose's mean over its frames
-        sim.world.park(name)
+        cell.remove_target(name)
         views[name] = found
         if len(found) >= sp.min_poses:
             offsets.setdefault("stereo", {})[name] = float(np.median(found))
     return offsets, views
 
 
-def _board_views(cell: SimCell, params: CalibrationParams, cameras: Sequence[str]) -> dict[str, Optional[AprilGridDetection]]:
+def _board_views(cell: Cell, params: CalibrationParams,
+                 cameras: Sequence[str]) -> dict[str, Optional[AprilGridDetection]]:
     """The AprilGrid in each Kinect's colour image (``board_frames`` frames averaged), or None."""
     n = max(1, params.kinect.board_frames)
-    frames = cell.frames_after(cameras, cell.sim.time, n, params.kinect.frame_timeout_s)
+    frames = cell.frames_after(cameras, cell.time, n, params.kinect.frame_timeout_s)
     out: dict[str, Optional[AprilGridDetection]] = {}
     for name in cameras:
         image = np.mean([f.bgr.astype(np.float32) for f in frames[name]], axis=0)
@@ -611,7 +551,8 @@ def _board_views(cell: SimCell, params: CalibrationParams, cameras: Sequence[str
     return out
 
 
-def _register(src: np.ndarray, dst: np.ndarray, min_pairs: int, max_residual_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _register(src: np.ndarray, dst: np.ndarray, min_pairs: int,
+              max_residual_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Procrustes dst_T_src, dropping the worst pair while one exceeds ``max_residual_m``.
     Returns (dst_T_src, residuals (M,), kept index (M,))."""
     keep = np.arange(len(src))
@@ -623,28 +564,27 @@ def _register(src: np.ndarray, dst: np.ndarray, min_pairs: int, max_residual_m: 
         keep = np.delete(keep, worst)
 
 
-def _calibrate_kinects(cell: SimCell, params: CalibrationParams, profile: LabProfile
+def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfile
                        ) -> tuple[dict[str, KinectResult], AprilGridDetection, np.ndarray, np.ndarray,
                                   dict[str, list[bool]], dict[str, dict[str, int]]]:
     kp = params.kinect
     names = list(KINECT_NAMES)
     if kp.reference not in names:
         raise ValueError(f"reference: {kp.reference!r} is not one of {names}")
-    world = cell.sim.world
-    world.park("marker")
+    cell.remove_target("marker")
     boards = _board_views(cell, params, names)
     board = boards[kp.reference]
     if board is None:
         raise CalibrationError(f"the AprilGrid is not seen by {kp.reference}")
-    world_T_board = _world_T_board(params)
+    world_T_board = board_pose(params)
     world_T_ref = world_T_board @ invert(board.camera_T_board)
 
     locations = marker_locations(kp)
     centres = {n: np.full((len(locations), 3), np.nan) for n in names}
     rejected: dict[str, dict[str, int]] = {n: {} for n in names}
     for k, loc in enumerate(locations):
-        world.place("marker", loc)
-        frames = cell.frames_after(names, cell.sim.time, kp.frames_per_location, kp.frame_timeout_s)
+        cell.place_target("marker", loc)
+        frames = cell.frames_after(names, cell.time, kp.frames_per_location, kp.frame_timeout_s)
         for name in names:
             fits = []
             for frame in frames[name]:
@@ -655,7 +595,7 @@ def _calibrate_kinects(cell: SimCell, params: CalibrationParams, profile: LabPro
                     fits.append(fit.centre)
             if fits:
                 centres[name][k] = np.mean(fits, axis=0)
-    world.park("marker")
+    cell.remove_target("marker")
     seen = {n: [bool(v) for v in np.all(np.isfinite(centres[n]), axis=1)] for n in names}
 
     results: dict[str, KinectResult] = {}
@@ -685,19 +625,18 @@ def _calibrate_kinects(cell: SimCell, params: CalibrationParams, profile: LabPro
     return ordered, board, world_T_ref, locations, seen, rejected
 
 
-def move_arm(cell: SimCell, q_goal: Sequence[float], params: CalibrationParams) -> None:
+def move_arm(cell: Cell, q_goal: Vector, params: CalibrationParams) -> None:
     """Bring the arm to rest at ``q_goal`` (rad): a rest-to-rest cubic joint trajectory whose
     duration keeps its peaks within ``speed_fraction`` of the limits (longer when the
     controller refuses it), or, with motion 'jump', set there."""
-    sim = cell.sim
     q_goal = np.asarray(q_goal, dtype=float)
     if params.motion == "jump":
-        sim.teleport_arm(q_goal)
+        cell.jump_arm(q_goal)
         return
-    traj = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, params.speed_fraction)
+    traj = rest_to_rest(cell.joint_positions(), q_goal, cell.limits, cell.tip_position, params.speed_fraction)
     for _ in range(4):
         try:
-            sim.command_trajectory(traj)
+            cell.command_trajectory(traj)
             break
         except CommandRefused as err:
             refusal = err
@@ -708,16 +647,15 @@ def move_arm(cell: SimCell, q_goal: Sequence[float], params: CalibrationParams) 
     cell.wait_until_still(duration + params.move_timeout_s)
 
 
-def _calibrate_stereo(cell: SimCell, params: CalibrationParams, profile: LabProfile,
+def _calibrate_stereo(cell: Cell, params: CalibrationParams, profile: LabProfile,
                       q_home: np.ndarray) -> tuple[StereoResult, dict[str, int]]:
     sp = params.stereo
-    sim = cell.sim
-    tool0_T_design = chain_fixed_transform(sim.urdf, "tool0", "stereo_nominal_optical_frame")
-    tool0_solver = IKSolver(sim.urdf, "world", "tool0")
-    model = sim.stereo_model()
+    tool0_T_design = chain_fixed_transform(cell.urdf, "tool0", "stereo_nominal_optical_frame")
+    tool0_solver = IKSolver(cell.urdf, "world", "tool0")
+    model = cell.stereo_geometry()
     intr = cell.intrinsics[STEREO]
     home_view = tool0_solver.fk(q_home) @ tool0_T_design
-    sim.world.place("marker", sp.marker_world)
+    cell.place_target("marker", sp.marker_world)
     move_arm(cell, q_home, params)
     rejected: dict[str, int] = {}
     poses, points, joints = [], [], []
@@ -733,7 +671,7 @@ def _calibrate_stereo(cell: SimCell, params: CalibrationParams, profile: LabProf
             rejected["refused"] = rejected.get("refused", 0) + 1
             continue
         seed = q_goal
-        frame = cell.frames_after([STEREO], sim.time, 1, sp.frame_timeout_s)[STEREO][0]
+        frame = cell.frames_after([STEREO], cell.time, 1, sp.frame_timeout_s)[STEREO][0]
         fit, why = marker_in_stereo(frame, intr, model, profile, params.marker_radius_m, sp.fit)
         if fit is None:
             rejected[why] = rejected.get(why, 0) + 1
@@ -746,42 +684,32 @@ def _calibrate_stereo(cell: SimCell, params: CalibrationParams, profile: LabProf
         raise CalibrationError(f"stereo: only {len(poses)} usable arm poses (need {max(3, sp.min_poses)})")
     rigid = hand_eye(poses, points, tool0_T_design)
     scaled = hand_eye(poses, points, tool0_T_design, estimate_scale=True)
-    sim.world.park("marker")
+    cell.remove_target("marker")
     return StereoResult(scaled if sp.use_depth_scale else rigid, rigid, scaled, len(poses), joints), rejected
 
 
-def calibrate(sim: Simulation, params: CalibrationParams = CalibrationParams(),
+def calibrate(cell: Cell, params: CalibrationParams = CalibrationParams(),
               profile: Optional[LabProfile] = None) -> CalibrationResult:
-    """Run the whole procedure on ``sim`` (built with ``render_workers=0``: the calibration
-    targets exist only in its own world) and return the result. The arm starts at its home
-    pose (the stereo views are planned from it), is stowed for the Kinects, and ends at the last
-    stereo pose. ``profile`` defaults to ``params.profile`` of config/targets.yaml."""
-    if sim.pool is None or sim.pool.workers > 0:
-        raise ValueError("calibrate: the Simulation must render inline (render_workers=0) with cameras enabled")
+    """Run the whole procedure on ``cell``, made ready for it (the AprilGrid on the table at
+    :func:`board_pose`, the marker at hand, nothing else in view), and return the result. The
+    arm starts at its home pose (the stereo views are planned from it), is stowed for the
+    Kinects, and ends at the last stereo pose. ``profile`` defaults to ``params.profile`` of
+    config/targets.yaml."""
     profile = profile if profile is not None else load_profiles()[params.profile]
-    prepare_cell(sim, params)
-    cell = SimCell(sim)
-    q_home = sim.controller.q.copy()
+    q_home = cell.joint_positions().copy()
     if params.kinect.stow_q is not None:
         move_arm(cell, params.kinect.stow_q, params)
     kinects, board, world_T_ref, locations, seen, rejected = _calibrate_kinects(cell, params, profile)
     stereo, stereo_rejected = _calibrate_stereo(cell, params, profile, q_home)
     rejected[STEREO] = stereo_rejected
     offsets, offset_views = _glossy_offsets(cell, params, stereo)
-    return CalibrationResult(sim.seed, params.kinect.reference, kinects, stereo, board, world_T_ref, locations,
-                             seen, rejected, sim.time, offsets, offset_views)
+    return CalibrationResult(cell.seed, params.kinect.reference, kinects, stereo, board, world_T_ref, locations,
+                             seen, rejected, cell.time, offsets, offset_views)
 
 
-def run(seed: Optional[int] = None, params: CalibrationParams = CalibrationParams(),
-        world: Optional[str] = None) -> CalibrationResult:
-    """Build the idle cell (seed: config/sim.yaml's unless given; ``world``: config/sim.yaml's
-    unless given), calibrate, close."""
-    sim = Simulation("idle", tcp_speed_limit=0.25, seed=seed, render_workers=0,
-                     sim_cfg=with_world(load_config("sim"), world))
-    try:
-        return calibrate(sim, params)
-    finally:
-        sim.close()
+def glossy_radius_m(name: str) -> float:
+    """The radius (m) of the glossy target ``name``, as config/replanner.yaml's goals give it."""
+    return float(load_config("replanner")["goals"][name]["radius_m"])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -810,52 +738,21 @@ def residual_table(result: CalibrationResult) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.calibration_run") -> int:
-    """The CLI (scripts/calibrate): run the procedure in the simulator and write the calibration."""
-    parser = argparse.ArgumentParser(prog=prog, description="Calibrate the Kinects' and the stereo sensor's "
-                                     "extrinsics in the simulated cell (marker, AprilGrid, hand-eye).")
-    parser.add_argument("--output", default=str(CALIBRATION_FILE), help="calibration YAML to write (default: %(default)s)")
-    parser.add_argument("--seed", type=int, default=None, help="simulator seed (default: config/sim.yaml's)")
-    parser.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
-                        help="also write a JSON report of the residuals (default FILE: next to --output, .json)")
-    parser.add_argument("--locations", type=int, default=KinectCalibrationParams.n_locations,
-                        help="marker locations for the Kinects (default: %(default)s)")
-    parser.add_argument("--poses", type=int, default=StereoCalibrationParams.n_poses,
-                        help=f"arm poses for the stereo sensor (default: %(default)s, at most {len(STEREO_VIEWS)})")
-    parser.add_argument("--pattern-seed", type=int, default=KinectCalibrationParams.pattern_seed,
-                        help="seed of the marker location pattern (default: %(default)s)")
-    parser.add_argument("--world", choices=WORLDS, default=None,
-                        help="the simulated world to calibrate in (default: config/sim.yaml's)")
-    parser.add_argument("--motion", choices=("trajectory", "jump"), default=CalibrationParams.motion,
-                        help="how the arm moves: joint trajectories, or set at each pose (default: %(default)s)")
-    parser.add_argument("--stereo-depth-scale", action="store_true",
-                        help="write the stereo mount fitted with a depth scale factor (nearer the true mount; "
-                             "the stereo tracker then needs that scale, see the report) instead of the rigid one")
-    args = parser.parse_args(argv)
-    if not 1 <= args.poses <= len(STEREO_VIEWS):
-        parser.error(f"--poses must be in [1, {len(STEREO_VIEWS)}]")
-    params = CalibrationParams(
-        motion=args.motion,
-        kinect=KinectCalibrationParams(n_locations=args.locations, pattern_seed=args.pattern_seed),
-        stereo=StereoCalibrationParams(n_poses=args.poses, use_depth_scale=args.stereo_depth_scale))
-    try:
-        result = run(args.seed, params, args.world)
-    except CalibrationError as err:
-        print(f"calibration failed: {err}", file=sys.stderr)
-        return 1
-    output = Path(args.output)
+def write_result(result: CalibrationResult, params: CalibrationParams, output: Path,
+                 report: Optional[str] = None) -> None:
+    """Write the calibration to ``output``, print its residual table and, when ``report`` is not
+    None, a JSON report (to ``report``, or next to ``output`` when it is '')."""
     save_calibration(result.calibration(), output,
                      header="# Sensor extrinsics published on /tf_static. source: calibrated = measured by\n"
                             "# scripts/calibrate (marker + AprilGrid + hand-eye); residual_m per frame.\n")
     print(residual_table(result))
     print(f"wrote {output}")
-    if args.report is not None:
-        report_path = Path(args.report) if args.report else output.with_suffix(".json")
-        report = result.report()
-        report["params"] = _jsonable(asdict(params))
-        report_path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    if report is not None:
+        report_path = Path(report) if report else output.with_suffix(".json")
+        data = result.report()
+        data["params"] = _jsonable(asdict(params))
+        report_path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
         print(f"wrote {report_path}")
-    return 0
 
 
 def _jsonable(value: object) -> object:
@@ -868,6 +765,3 @@ def _jsonable(value: object) -> object:
         return value.item()
     return value
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -16,7 +16,7 @@ from std_msgs.msg import Header
 from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from hybrid_vs.sim.arm_controller import CommandRefused, Trajectory, trajectory_from_points
+from hybrid_vs.arm.trajectory import CommandRefused, Trajectory, trajectory_from_points
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
 
 ENCODINGS = {  # encoding -> (numpy dtype, channels)
@@ -112,7 +112,8 @@ def check_camera_info(info: CameraInfo, expect_frame: str,
     check_frame(info.header, expect_frame, "camera_info")
     intrinsics = intrinsics_from_camera_info(info)
     if sensor is not None and (info.width, info.height) != (sensor.width, sensor.height):
-        raise MessageError(f"camera_info of {info.width}x{info.height}; this sensor's is {sensor.width}x{sensor.height}")
+        raise MessageError(f"camera_info of {info.width}x{info.height}; "
+                           f"this sensor's is {sensor.width}x{sensor.height}")
     return intrinsics
 
 
@@ -231,7 +232,8 @@ def joint_positions_from_msg(msg: JointState, joint_names: Sequence[str],
         raise MessageError(f"joint state has a non-finite position {q.tolist()}")
     if lower_rad is not None and upper_rad is not None:
         lower, upper = np.asarray(lower_rad, dtype=float), np.asarray(upper_rad, dtype=float)
-        beyond = [n for n, v, lo, hi in zip(joint_names, q, lower, upper) if not lo - margin_rad <= v <= hi + margin_rad]
+        beyond = [n for n, v, lo, hi in zip(joint_names, q, lower, upper)
+                  if not lo - margin_rad <= v <= hi + margin_rad]
         if beyond:
             raise MessageError(f"joint state puts {beyond} beyond the joint limits ({q.round(3).tolist()} rad)")
     return q

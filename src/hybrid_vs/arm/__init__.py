@@ -1,0 +1,1 @@
+"""The arm: its controller model (trajectory, limits, checks) and the safety gate."""

@@ -1,0 +1,1 @@
+"""Calibration: the marker and board fits, the procedure and the calibration file."""

@@ -1,0 +1,193 @@
+"""Recompute an experiment's results from its bag (``record:=true``), with the pure-Python
+``rosbags`` library and no ROS master:
+
+    python -m hybrid_vs.analysis BAG --out DIR
+
+writes DIR/summary.json, DIR/trials.csv and the plots, as the runners do. The trials are
+replayed with the runner's own rules (hybrid_vs.experiments.servoing.TrialMonitor) from what
+the bag holds: /experiment/info (scenario, mode, seed, trials) and /experiment/trial (each
+trial's start), /joint_states (the tip, by forward kinematics), /sim/goal_truth,
+/master/target, /master/target_lost, /master/mode, the segments sent
+(/scaled_pos_joint_traj_controller/command), /sim/demonstrator/arrived and the stage's verdicts
+(/sim/trial/outcome). Times are the bag's (sim time).
+"""
+from __future__ import annotations
+
+import argparse
+import bisect
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from hybrid_vs.config import load_config
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
+from hybrid_vs.experiments.results import summarise, write_summary, write_trials
+from hybrid_vs.experiments.servo import replanner_config
+from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules, with_outcome
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.master import ETOH
+from hybrid_vs.planning.replanner import goal_axis
+from hybrid_vs.sim.staging import stage_class
+from hybrid_vs.urdf_chain import UrdfModel
+
+TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/master/target",
+          "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
+          "/sim/demonstrator/arrived", "/sim/trial/outcome")
+SAMPLE_RATE_HZ = 50.0  # as experiment_runner
+
+
+class BagError(ValueError):
+    """The bag lacks what an experiment's replay needs."""
+
+
+@dataclass
+class Series:
+    """Values over time (s), the latest at or before a time."""
+
+    times: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+
+    def add(self, t: float, value) -> None:
+        self.times.append(t)
+        self.values.append(value)
+
+    def latest(self, t: float, default=None):
+        i = bisect.bisect_right(self.times, t)
+        return self.values[i - 1] if i else default
+
+    def count(self, t: float) -> int:
+        """How many values came at or before t."""
+        return bisect.bisect_right(self.times, t)
+
+
+def read_bag(path: Path) -> dict:
+    """The experiment topics of a bag as Series (positions as arrays)."""
+    from rosbags.rosbag1 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    series = {topic: Series() for topic in TOPICS}
+    with Reader(path) as reader:
+        connections = [c for c in reader.connections if c.topic in TOPICS]
+        joint_names = None
+        for conn, stamp_ns, raw in reader.messages(connections=connections):
+            msg = store.deserialize_ros1(raw, conn.msgtype)
+            t = stamp_ns * 1e-9
+            topic = conn.topic
+            if topic == "/joint_states":
+                if joint_names is None:
+                    joint_names = list(msg.name)
+                value = np.asarray(msg.position, dtype=float)
+            elif topic in ("/master/target", "/sim/demonstrator/arrived", "/sim/goal_truth"):
+                value = np.array([msg.point.x, msg.point.y, msg.point.z])
+            elif topic in ("/master/mode", "/experiment/info"):
+                value = msg.data
+            elif topic == "/sim/trial/outcome":
+                value = json.loads(msg.data)
+            elif topic == "/master/target_lost":
+                value = bool(msg.data)
+            elif topic == "/experiment/trial":
+                value = int(msg.data)
+            else:
+                value = 1
+            series[topic].add(t, value)
+    series["joint_names"] = joint_names
+    return series
+
+
+def replay(series: dict) -> tuple[dict, list]:
+    """The experiment's info and its trials' results, replayed from the bag's series."""
+    if not series["/experiment/info"].values:
+        raise BagError("no /experiment/info: was the bag recorded with experiment.launch record:=true?")
+    info = json.loads(series["/experiment/info"].values[-1])
+    starts = series["/experiment/trial"]
+    if not starts.times or not series["/joint_states"].times:
+        raise BagError("no /experiment/trial or /joint_states in the bag")
+    scenario = load_config("scenarios")["scenarios"][info["scenario"]]
+    stage = stage_class(info["scenario"])
+    outcomes = {int(o["trial"]): (bool(o["ok"]), str(o["why"])) for o in series["/sim/trial/outcome"].values}
+    config = replanner_config(scenario["target"])
+    rules = TrialRules.of(scenario)
+    solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")
+    order = [list(series["joint_names"]).index(n) for n in solver.joint_names]
+    modes = series["/master/mode"]
+    switch_times = [t for i, t in enumerate(modes.times) if i and modes.values[i] != modes.values[i - 1]]
+    arrivals = series["/sim/demonstrator/arrived"]
+    segments = series["/scaled_pos_joint_traj_controller/command"]
+    results = []
+    end_of_bag = max(series["/joint_states"].times[-1], starts.times[-1])
+    for start, k in zip(starts.times, starts.values):  # a resumed run's first trial is not 0
+        monitor = TrialMonitor(k, start, config.goal, lambda y, tg: goal_axis(config.goal, config.eq1, y, tg), rules,
+                               segments.count(start), bisect.bisect_right(switch_times, start),
+                               success_on_convergence=stage.success_on_convergence)
+        arrivals0 = arrivals.count(start)
+        first = start == starts.times[0]
+        t, last = start, start
+        while t < end_of_bag:
+            t += 1.0 / SAMPLE_RATE_HZ
+            q = series["/joint_states"].latest(t)
+            truth = series["/sim/goal_truth"].latest(t)
+            if q is None or truth is None:
+                continue
+            tip = solver.fk(q[order])[:3, 3]
+            lost = series["/master/target_lost"].latest(t, False)
+            estimate = series["/master/target"].latest(t)
+            arrived = not stage.moving_target or (first and k == 0) or arrivals.count(t) > arrivals0
+            done = monitor.update(t, t - last, tip, truth, None if lost else estimate, modes.latest(t, ETOH),
+                                  arrived, segments.count(t), bisect.bisect_right(switch_times, t))
+            last = t
+            if done:
+                break
+        if monitor.last is not None:
+            results.append(with_outcome(monitor.result(), *outcomes.get(k, (True, ""))))
+    return info, results
+
+
+def analyse(bag: Path, out: Path) -> dict:
+    """Replay ``bag`` and write DIR's summary, trials and plots; returns the summary."""
+    wall0 = time.perf_counter()
+    series = read_bag(bag)
+    info, results = replay(series)
+    out.mkdir(parents=True, exist_ok=True)
+    sim_span = series["/joint_states"].times[-1] - series["/joint_states"].times[0]
+    rules = TrialRules.of(load_config("scenarios")["scenarios"][info["scenario"]])
+    summary = summarise(info["scenario"], info["mode"], "ros", int(info["seed"]), results, sim_span,
+                        time.perf_counter() - wall0, extra={"source": str(bag)}, timeout_s=rules.timeout_s)
+    write_trials(out / "trials.csv", results)
+    write_summary(out / "summary.json", summary)
+    histories = [r.history for r in results if r.history]
+    if histories:
+        tolerance = replanner_config(load_config("scenarios")["scenarios"][info["scenario"]]["target"]).goal.tolerance_m
+        plot_distances(histories, out / "distance.png", tolerance)
+        rests = np.asarray(series["/sim/demonstrator/arrived"].values or
+                           load_config("scenarios")["scenarios"][info["scenario"]].get("locations", []),
+                           dtype=float).reshape(-1, 3)
+        plot_paths(rests, histories, out / "paths.png")
+    plot_bars([summary], out / "paper.png")
+    return summary
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hybrid_vs.analysis", description=__doc__.splitlines()[0])
+    parser.add_argument("bag", help="a bag recorded with experiment.launch record:=true")
+    parser.add_argument("--out", required=True, help="results folder")
+    args = parser.parse_args(argv)
+    bag = Path(args.bag)
+    if not bag.is_file():
+        parser.error(f"{bag}: no such file")
+    try:
+        summary = analyse(bag, Path(args.out))
+    except BagError as err:
+        parser.error(str(err))
+    print(json.dumps(summary, indent=2))
+    print(figures_table(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
