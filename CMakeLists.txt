@@ -1,11 +1,17 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(hybrid_vs)
 
-find_package(catkin REQUIRED)
+find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
 
 catkin_python_setup()
 
-catkin_package()
+# The package's own messages (msg/): the Master's selection and the stereo's estimate.
+add_message_files(FILES MasterSelection.msg StereoEstimate.msg)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
+
+catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
+
+include_directories(${catkin_INCLUDE_DIRS})
 
 # Preloaded by env.sh while ROS stays on loopback: binds to "any address" go to loopback
 # (roscpp's XML-RPC server ignores ROS_HOSTNAME).

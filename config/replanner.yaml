@@ -2,6 +2,11 @@
 # segment rules, and each target's goal. The workcell bounds and the yaw limit are in
 # workcell.yaml; the joint limits in ur10.yaml; the TCP speed limit is the tcp_speed_limit arg.
 rate_hz: 50.0          # the scheduler checks and plans at this rate (sim time)
+# When the arm holds (hybrid_vs.planning.hold): an older joint state, or a target received longer
+# ago, holds it. Both are a few times their topic's period (joint states at 125 Hz, the Master at 30 Hz).
+hold:
+  joint_state_timeout_s: 0.5
+  target_timeout_s: 1.0
 eq1:
   alpha: 0.8            # the paper's discount
   alpha_near: 1.0       # ... once the goal is closer than near_m

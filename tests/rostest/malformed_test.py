@@ -6,7 +6,7 @@ subscriber, which logs a line that names the topic; no callback raises (no trace
 /rosout); no node dies or restarts; the servo goes on, and every trial is written and touches
 the ball.
 
-The Bool topics (/master/target_lost, /replanner/enable, /replanner/enabled) are left out: a Bool
+The Bool topics (/master/target_lost, /replanner/enabled) are left out: a Bool
 has no malformed value."""
 import csv
 import math
@@ -26,6 +26,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, Header, Int32, String
 from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hybrid_vs.msg import MasterSelection, StereoEstimate
 
 JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
           "wrist_3_joint"]
@@ -86,18 +88,41 @@ POINT_CASES = [("a wrong frame", lambda: point("base_link", (0.3, 0.0, 0.5))),
                ("a stamp in the future", lambda: point("world", (0.3, 0.0, 0.5), FUTURE_S))]
 
 
+def estimate(frame, world, optical=(0.0, 0.0, 0.3), distance=0.05, ahead_s=0.0):
+    msg = StereoEstimate(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)),
+                         frustum_distance_m=distance)
+    msg.position_world.x, msg.position_world.y, msg.position_world.z = world
+    msg.position_optical.x, msg.position_optical.y, msg.position_optical.z = optical
+    return msg
+
+
+def selection(frame, xyz, mode="EtoH", ahead_s=0.0):
+    msg = MasterSelection(header=header(frame, rospy.Time.now() + rospy.Duration(ahead_s)), mode=mode,
+                          has_target=True, source="etoh", target_lost=False)
+    msg.position.x, msg.position.y, msg.position.z = xyz
+    return msg
+
+
+ESTIMATE_CASES = [("a wrong frame", lambda: estimate("base_link", (0.3, 0.0, 0.5))),
+                  ("NaN", lambda: estimate("world", (NAN, 0.0, 0.5))),
+                  ("an optical point out of range", lambda: estimate("world", (0.3, 0.0, 0.5), (0.0, 0.0, -400.0))),
+                  ("a NaN distance", lambda: estimate("world", (0.3, 0.0, 0.5), distance=NAN)),
+                  ("a stamp in the future", lambda: estimate("world", (0.3, 0.0, 0.5), ahead_s=FUTURE_S))]
+SELECTION_CASES = [("a wrong frame", lambda: selection("base_link", (0.3, 0.0, 0.5))),
+                   ("NaN", lambda: selection("world", (NAN, 0.0, 0.5))),
+                   ("an unknown mode", lambda: selection("world", (0.3, 0.0, 0.5), mode="Both")),
+                   ("a stamp in the future", lambda: selection("world", (0.3, 0.0, 0.5), ahead_s=FUTURE_S))]
+
+
 def cases():
     """(topic, message class, [(what, message factory)], the nodes that must refuse it)."""
     out = []
     for cam in KINECTS:
         out.append((f"/{cam}/target", PointStamped, POINT_CASES, ["/etoh_fusion", "/master"]))
-    for topic in ("/etoh/target", "/einh/target"):
-        out.append((topic, PointStamped, POINT_CASES, ["/master"]))
-    out.append(("/einh/target_optical", PointStamped,
-                [("a wrong frame", lambda: point("world", (0.0, 0.0, 0.3))),
-                 ("NaN", lambda: point("stereo_optical_frame", (0.0, NAN, 0.3))),
-                 ("out of range", lambda: point("stereo_optical_frame", (0.0, 0.0, -40.0)))], ["/master"]))
-    out.append(("/master/target", PointStamped, POINT_CASES, ["/replanner", "/experiment_runner"]))
+    out.append(("/etoh/target", PointStamped, POINT_CASES, ["/master"]))
+    out.append(("/einh/estimate", StereoEstimate, ESTIMATE_CASES, ["/master"]))
+    out.append(("/master/target", PointStamped, POINT_CASES, ["/experiment_runner"]))
+    out.append(("/master/selection", MasterSelection, SELECTION_CASES, ["/replanner"]))
     out.append(("/sim/goal_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
     out.append(("/sim/demonstrator/arrived", PointStamped, POINT_CASES, ["/experiment_runner"]))
     k1 = "kinect1_rgb_optical_frame"
@@ -135,7 +160,7 @@ def cases():
                 [("an unknown camera", lambda: String(data="kinect1,kinect9")), ("empty", lambda: String(data=""))],
                 ["/etoh_fusion"]))
     out.append(("/master/mode", String, [("an unknown mode", lambda: String(data="EyeToNowhere"))],
-                ["/replanner", "/experiment_runner"]))
+                ["/experiment_runner"]))
     out.append(("/sim/trial/outcome", String,
                 [("not JSON", lambda: String(data="{trial: one")),
                  ("a wrong field", lambda: String(data='{"trial": "x", "ok": true, "why": ""}'))],

@@ -2,8 +2,10 @@
 """rostest (tests/master*.test): the Master node alone, fed mocked estimates.
 
 The stereo sensor's camera_info and estimates place the target deep inside the EinH frustum,
-then outside it; the Kinects agree except kinect3. Checks /master/mode (latched), /master/target
-and its source, the tf frame `target`, /master/etoh_cameras and /master/target_lost. With
+then outside it (hybrid_vs/StereoEstimate on /einh/estimate, with its frustum distance); the
+Kinects agree except kinect3. Checks /master/mode (latched), /master/target and its source,
+/master/selection (mode, target and source in one message), the tf frame `target`,
+/master/etoh_cameras and /master/target_lost. With
 ~expect_einh false (mode:=kinect_only) the Master must stay in EtoH throughout."""
 import threading
 import time
@@ -17,6 +19,10 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Bool, String
 
+from hybrid_vs.config import load_config
+from hybrid_vs.msg import MasterSelection, StereoEstimate
+from hybrid_vs.perception.camera import PinholeIntrinsics
+from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.ros import conversions as conv
 
 WALL_TIMEOUT_S = 20.0
@@ -28,15 +34,19 @@ class MasterTest(unittest.TestCase):
     def setUp(self):
         rospy.init_node("master_test")
         self.lock = threading.Lock()
-        self.got = {"mode": [], "source": [], "cameras": [], "lost": [], "target": []}
+        self.got = {"mode": [], "source": [], "cameras": [], "lost": [], "target": [], "selection": []}
+        rospy.Subscriber("/master/selection", MasterSelection, self._on_selection, queue_size=50)
         rospy.Subscriber("/master/mode", String, self._store, callback_args="mode")
         rospy.Subscriber("/master/target_source", String, self._store, callback_args="source")
         rospy.Subscriber("/master/etoh_cameras", String, self._store, callback_args="cameras")
         rospy.Subscriber("/master/target_lost", Bool, self._store, callback_args="lost")
         rospy.Subscriber("/master/target", PointStamped, self._store, callback_args="target")
         self.pubs = {name: rospy.Publisher(name, PointStamped, queue_size=10) for name in
-                     ["/etoh/target", "/einh/target", "/einh/target_optical"] +
-                     [f"/kinect{i}/target" for i in range(1, 5)]}
+                     ["/etoh/target"] + [f"/kinect{i}/target" for i in range(1, 5)]}
+        self.estimate_pub = rospy.Publisher("/einh/estimate", StereoEstimate, queue_size=10)
+        near, far = load_config("workcell")["stereo"]["range"]
+        self.frustum = Frustum.from_intrinsics(PinholeIntrinsics(720, 480, K[0, 0], K[1, 1], K[0, 2], K[1, 2]),
+                                               near, far)
         self.info_pub = rospy.Publisher("/stereo/left/camera_info", CameraInfo, queue_size=1, latch=True)
         self.tf = tf2_ros.Buffer()
         tf2_ros.TransformListener(self.tf)
@@ -44,6 +54,10 @@ class MasterTest(unittest.TestCase):
     def _store(self, msg, key):
         with self.lock:
             self.got[key].append(msg.data if hasattr(msg, "data") else conv.point_from_msg(msg))
+
+    def _on_selection(self, msg):
+        with self.lock:
+            self.got["selection"].append((msg.mode, msg.has_target, msg.source, msg.target_lost))
 
     def _wait(self, predicate, what):
         deadline = time.monotonic() + WALL_TIMEOUT_S
@@ -63,9 +77,8 @@ class MasterTest(unittest.TestCase):
             self.pubs[f"/kinect{i}/target"].publish(conv.point_stamped_msg(TARGET + offset, now, "world"))
         self.pubs["/etoh/target"].publish(conv.point_stamped_msg(TARGET + [0.01, 0.0, 0.0], now, "world"))
         if self.stereo_optical is not None:
-            self.pubs["/einh/target_optical"].publish(conv.point_stamped_msg(self.stereo_optical, now,
-                                                                             "stereo_optical_frame"))
-            self.pubs["/einh/target"].publish(conv.point_stamped_msg(TARGET, now, "world"))
+            distance = self.frustum.signed_distance(self.stereo_optical)
+            self.estimate_pub.publish(conv.stereo_estimate_msg(TARGET, self.stereo_optical, distance, now))
 
     def test_switching_and_outputs(self):
         expect_einh = rospy.get_param("~expect_einh")
@@ -86,6 +99,8 @@ class MasterTest(unittest.TestCase):
         if expect_einh:
             self._wait(lambda g: g["mode"][-1] == "EinH", "the switch to EinH")
             self._wait(lambda g: g["source"][-1] == "einh", "EinH estimates on /master/target")
+            self._wait(lambda g: g["selection"] and g["selection"][-1][:3] == ("EinH", True, "einh"),
+                       "an EinH selection on /master/selection")
             # Just outside the far plane: back to EtoH at once.
             self.stereo_optical = np.array([0.0, 0.0, 0.41])
             self._wait(lambda g: g["mode"][-1] == "EtoH", "the switch back to EtoH")
@@ -105,6 +120,8 @@ class MasterTest(unittest.TestCase):
             time.sleep(0.1)
         with self.lock:
             self.assertTrue(self.got["lost"] and self.got["lost"][-1], f"target_lost: {self.got['lost']}")
+            self.assertIn(("EtoH", True, "etoh", False), self.got["selection"])
+            self.assertTrue(self.got["selection"][-1][3], "the selection does not say the target is lost")
 
 
 if __name__ == "__main__":

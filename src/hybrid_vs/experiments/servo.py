@@ -14,6 +14,7 @@ from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
 from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
+from hybrid_vs.planning.hold import ServoInputs
 from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
@@ -67,7 +68,8 @@ class ServoLoop:
         self._next_replan = 0.0
         self.kinect_latest: dict[str, Sighting] = {}
         self.decision: Optional[Decision] = None
-        self.last_q = sim.controller.q.copy()
+        self.inputs = ServoInputs(self.config.hold)
+        self.inputs.joint_state(sim.time, sim.controller.q)
         self.paused = False
         self.refused: list[tuple[float, str]] = []   # (sim s, why) of each segment the arm refused
 
@@ -96,7 +98,7 @@ class ServoLoop:
         if self.fault is not None:
             out.frames = self.fault.frames(out.frames, self.sim.time, self)
         if out.joint_state is not None:
-            self.last_q = out.joint_state.positions
+            self.inputs.joint_state(out.joint_state.stamp, out.joint_state.positions)
         estimates = self.pipeline.feed(out)
         for est in estimates:
             self._on_estimate(est)
@@ -105,14 +107,18 @@ class ServoLoop:
         if now >= self._next_master - 1e-9:
             self._next_master = now + self.master_period
             self.decision = decided = self.master.decide(now)
+            # the Master's selection, as the replanner node hears it on /master/selection
+            target = decided.target
+            self.inputs.selection(now, target is not None, target.stamp_s if target is not None else now,
+                                  target.position_world if target is not None else (0.0, 0.0, 0.0),
+                                  decided.target_lost)
             self.pipeline.allowed_kinects = set(select_etoh_cameras(self.kinect_latest, now, self.master.params,
                                                                     KINECT_NAMES))
         sent = None
         if now >= self._next_replan - 1e-9 and self.decision is not None and not self.paused:
             self._next_replan = now + self.replanner_period
-            d = self.decision
-            target = None if d.target_lost or d.target is None else (d.target.stamp_s, d.target.position_world)
-            sent = self.scheduler.tick(now, self.last_q, target)
+            inputs = self.inputs.tick(now)
+            sent = self.scheduler.tick(now, inputs.q, inputs.target)
             if sent is not None:
                 try:
                     self.sim.command_trajectory(sent.trajectory)

@@ -29,6 +29,7 @@ from hybrid_vs.config import ConfigError, as_float, checked_fields, choice_of, f
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.eq1 import GoalParams, goal_position, goal_yaw, tool_axis
 from hybrid_vs.planning.eq2 import Eq2Result, Eq2Weights, solve_eq2
+from hybrid_vs.planning.hold import HoldRules
 from hybrid_vs.planning.timing import TimingParams, stop_trajectory, time_line
 
 GOAL_KINDS = ("point", "sphere_surface")
@@ -107,12 +108,13 @@ class ReplannerConfig:
     segments: SegmentParams
     goal: ScenarioGoal
     rate_hz: float = 50.0
+    hold: HoldRules = HoldRules()
 
     @classmethod
     def from_dict(cls, spec: Mapping, goal_name: str, where: str = "replanner",
                   cell: Mapping | None = None) -> "ReplannerConfig":
         """Parse the replanner config; ``goal_name`` picks the entry of ``goals`` (a target)."""
-        reject_unknown(spec, ("eq1", "eq2", "timing", "segments", "goals", "rate_hz"), where)
+        reject_unknown(spec, ("eq1", "eq2", "timing", "segments", "goals", "rate_hz", "hold"), where)
 
         def name(key: str) -> str:  # "replanner.eq1", or "~eq1" for a node's private params
             return where + key if where.endswith("~") else f"{where}.{key}"
@@ -121,7 +123,7 @@ class ReplannerConfig:
         if not isinstance(goals, Mapping) or goal_name not in goals:
             raise ConfigError(f"{name('goals')}: no goal for target {goal_name!r}")
         sections = {}
-        for key in ("eq1", "eq2", "timing", "segments"):
+        for key in ("eq1", "eq2", "timing", "segments", "hold"):
             sections[key] = spec.get(key, {})
             if not isinstance(sections[key], Mapping):
                 raise ConfigError(f"{name(key)}: expected a mapping, got {sections[key]!r}")
@@ -130,7 +132,8 @@ class ReplannerConfig:
                    timing=TimingParams.from_dict(sections["timing"], name("timing")),
                    segments=SegmentParams.from_dict(sections["segments"], name("segments")),
                    goal=ScenarioGoal.from_dict(goals[goal_name], f"{name('goals')}.{goal_name}"),
-                   rate_hz=as_float(spec.get("rate_hz", 50.0), name("rate_hz"), 1.0, 500.0))
+                   rate_hz=as_float(spec.get("rate_hz", 50.0), name("rate_hz"), 1.0, 500.0),
+                   hold=HoldRules.from_dict(sections["hold"], name("hold")))
 
 
 @dataclass

@@ -17,6 +17,7 @@ from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hybrid_vs.arm.trajectory import CommandRefused, Trajectory, trajectory_from_points
+from hybrid_vs.msg import MasterSelection, StereoEstimate
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
 
 ENCODINGS = {  # encoding -> (numpy dtype, channels)
@@ -278,13 +279,62 @@ def point_from_msg(msg: PointStamped, expect_frame: Optional[str] = None,
         check_frame(msg.header, expect_frame, "point")
     if now_s is not None:
         check_stamp(msg.header, now_s, "point")
-    values = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
+    return _checked_point(msg.point, msg.header.frame_id, "point", max_range_m)
+
+
+def _checked_point(point: Point, frame_id: str, what: str, max_range_m: float = MAX_POINT_RANGE_M) -> np.ndarray:
+    values = np.array([point.x, point.y, point.z], dtype=float)
     if not np.all(np.isfinite(values)):
-        raise MessageError(f"point has a non-finite value {values.tolist()}")
+        raise MessageError(f"{what} has a non-finite value {values.tolist()}")
     if float(np.linalg.norm(values)) > max_range_m:
-        raise MessageError(f"point {values.round(3).tolist()} is {np.linalg.norm(values):.1f} m from "
-                           f"{msg.header.frame_id!r}'s origin, beyond {max_range_m:g} m")
+        raise MessageError(f"{what} {values.round(3).tolist()} is {np.linalg.norm(values):.1f} m from "
+                           f"{frame_id!r}'s origin, beyond {max_range_m:g} m")
     return values
+
+
+def stereo_estimate_msg(position_world: Sequence[float], position_optical: Sequence[float],
+                        frustum_distance_m: float, stamp_s: float) -> StereoEstimate:
+    """The stereo tracker's estimate (m; world and the left optical frame), stamped as its image."""
+    return StereoEstimate(header=header(stamp_s, "world"), position_world=Point(*[float(v) for v in position_world]),
+                          position_optical=Point(*[float(v) for v in position_optical]),
+                          frustum_distance_m=float(frustum_distance_m))
+
+
+def stereo_estimate_from_msg(msg: StereoEstimate, now_s: Optional[float] = None) -> tuple[float, np.ndarray, float]:
+    """(stamp s, position in world (3,) m, signed frustum distance m), checked: frame world,
+    finite values within range, a stamp not from the future."""
+    check_frame(msg.header, "world", "stereo estimate")
+    if now_s is not None:
+        check_stamp(msg.header, now_s, "stereo estimate")
+    world = _checked_point(msg.position_world, "world", "stereo estimate position_world")
+    _checked_point(msg.position_optical, "the stereo optical frame", "stereo estimate position_optical")
+    if not math.isfinite(msg.frustum_distance_m):
+        raise MessageError(f"stereo estimate frustum_distance_m is {msg.frustum_distance_m}")
+    return msg.header.stamp.to_sec(), world, float(msg.frustum_distance_m)
+
+
+def master_selection_msg(mode: str, stamp_s: float, position_world: Optional[Sequence[float]], source: str,
+                         target_lost: bool) -> MasterSelection:
+    """The Master's decision in one message; ``position_world`` None when it has no target
+    (``stamp_s`` is then the decision's time)."""
+    has = position_world is not None
+    return MasterSelection(header=header(stamp_s, "world"), mode=mode, has_target=has,
+                           position=Point(*[float(v) for v in position_world]) if has else Point(),
+                           source=source if has else "", target_lost=bool(target_lost))
+
+
+def master_selection_from_msg(msg: MasterSelection, modes: Iterable[str],
+                              now_s: Optional[float] = None) -> tuple[float, Optional[np.ndarray], str, bool]:
+    """(stamp s, target in world (3,) m or None, mode, target_lost), checked: frame world, a
+    known mode, a finite target within range, a stamp not from the future."""
+    check_frame(msg.header, "world", "master selection")
+    if now_s is not None:
+        check_stamp(msg.header, now_s, "master selection")
+    modes = tuple(modes)
+    if msg.mode not in modes:
+        raise MessageError(f"master selection mode {msg.mode!r} is not one of {list(modes)}")
+    target = _checked_point(msg.position, "world", "master selection position") if msg.has_target else None
+    return msg.header.stamp.to_sec(), target, msg.mode, bool(msg.target_lost)
 
 
 def transform_stamped_msg(a_T_b: np.ndarray, parent: str, child: str, stamp_s: float) -> TransformStamped:

@@ -1,0 +1,97 @@
+"""When the servo holds: the replanner's inputs and the rules that stop it from planning on them.
+
+The replanner node and the in-process servo loop both keep their latest inputs in a
+:class:`ServoInputs` and ask it, at each tick, what to plan on: the arm holds (no new segment;
+a segment executing is stopped) while there is no joint state or it is stale, while the Master
+reports no target, and while its target is stale. The limits are config/replanner.yaml `hold`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from hybrid_vs.config import as_float, checked_fields
+from hybrid_vs.types import Vector
+
+
+@dataclass(frozen=True)
+class HoldRules:
+    """joint_state_timeout_s: an older joint state holds the arm (s). target_timeout_s: a target
+    received longer ago holds it (s)."""
+
+    joint_state_timeout_s: float = 0.5
+    target_timeout_s: float = 1.0
+
+    @classmethod
+    def from_dict(cls, spec: Mapping[str, Any], where: str = "replanner.hold") -> "HoldRules":
+        """From config/replanner.yaml's ``hold`` section; ConfigError naming a bad value."""
+        return cls(**checked_fields(spec, {
+            "joint_state_timeout_s": lambda v, n: as_float(v, n, 0.01, 10.0),
+            "target_timeout_s": lambda v, n: as_float(v, n, 0.05, 30.0)}, where))
+
+
+@dataclass(frozen=True)
+class TickInputs:
+    """What one tick plans on: the joint positions (rad; None before the first joint state), the
+    target (stamp s, position m world) or None, and why it holds ('' when it does not)."""
+
+    q: Optional[np.ndarray]
+    target: Optional[tuple[float, np.ndarray]]
+    hold: str
+
+
+class ServoInputs:
+    """The replanner's latest inputs, with the times they came (s, the node's clock)."""
+
+    def __init__(self, rules: HoldRules) -> None:
+        self.rules = rules
+        self.q: Optional[np.ndarray] = None
+        self.q_stamp_s = -math.inf
+        self.target: Optional[tuple[float, np.ndarray]] = None
+        self.target_received_s = -math.inf
+        self.target_lost = False
+
+    def joint_state(self, stamp_s: float, q: Vector) -> None:
+        """The arm's joint positions (rad) measured at ``stamp_s``."""
+        self.q, self.q_stamp_s = np.asarray(q, dtype=float), float(stamp_s)
+
+    def new_target(self, received_s: float, stamp_s: float, position_world: Vector) -> None:
+        """The Master's target (m, world), stamped ``stamp_s``, received at ``received_s``."""
+        self.target = (float(stamp_s), np.asarray(position_world, dtype=float))
+        self.target_received_s = float(received_s)
+
+    def lost(self, lost: bool) -> None:
+        """Whether the Master reports the target lost."""
+        self.target_lost = bool(lost)
+
+    def selection(self, received_s: float, has_target: bool, stamp_s: float, position_world: Vector,
+                  lost: bool) -> None:
+        """One Master decision (the MasterSelection message, or the in-process Decision): its
+        target (m, world, stamped ``stamp_s``) when it has one, else none (the arm holds)."""
+        self.lost(lost)
+        if has_target:
+            self.new_target(received_s, stamp_s, position_world)
+        else:
+            self.target = None
+
+    def hold_reason(self, now_s: float) -> str:
+        """Why the arm holds at ``now_s``, or '' when it may servo."""
+        if self.q is None:
+            return "no joint states yet"
+        if now_s - self.q_stamp_s > self.rules.joint_state_timeout_s:
+            return f"joint states {now_s - self.q_stamp_s:.2f} s old"
+        if self.target_lost:
+            return "the Master reports no target"
+        if self.target is None:
+            return "the Master has no current target"
+        if now_s - self.target_received_s > self.rules.target_timeout_s:
+            return f"no /master/target for {now_s - self.target_received_s:.2f} s"
+        return ""
+
+    def tick(self, now_s: float) -> TickInputs:
+        """What a scheduler tick at ``now_s`` plans on (the target None while it holds)."""
+        hold = self.hold_reason(now_s)
+        return TickInputs(self.q, None if hold else self.target, hold)
