@@ -12,7 +12,7 @@ from hybrid_vs.arm.trajectory import CommandRefused
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
-from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
+from hybrid_vs.master import Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.planning.hold import ServoInputs
 from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
@@ -131,6 +131,3 @@ class ServoLoop:
     @property
     def mode(self) -> str:
         return self.master.mode
-
-    def in_einh(self) -> bool:
-        return self.master.mode == EINH
