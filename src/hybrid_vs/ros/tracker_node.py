@@ -1,7 +1,8 @@
 """What the two tracker nodes share: their inputs, checked one by one as they arrive and paired
 by stamp through message_filters, the camera_info, and diagnostics that judge the input.
 
-A tracker subscribes to a colour image and a second image of the same stamp (the Kinect's depth,
+Topic names are relative (the node's namespace; remaps in the launch files). A tracker
+subscribes to a colour image and a second image of the same stamp (the Kinect's depth,
 the stereo's disparity). Each message is checked on arrival (frame, stamp, encoding, size): a bad
 one is refused with a log line naming its topic, and never reaches the pairing. Pairs are made by
 message_filters' exact-time synchronizer (both drivers stamp a frame's images alike); the
@@ -44,7 +45,7 @@ class CheckedInput(message_filters.SimpleFilter):
 
     def __init__(self, topic: str, msg_class: type, check: Check, refusals: InputRefusals) -> None:
         super().__init__()
-        self.topic, self.check, self.refusals = topic, check, refusals
+        self.topic, self.check, self.refusals = rospy.resolve_name(topic), check, refusals
         self.sub = message_filters.Subscriber(topic, msg_class, queue_size=2, buff_size=2 ** 24)
         self.sub.registerCallback(self._on_message)
 
@@ -107,7 +108,7 @@ class TrackerNodeBase:
         self.status = NodeStatus(rated=("frames", "detections"))
         self.refusals = InputRefusals(name, self.status)
         self.tf = TfLookup()
-        self.info_topic = info_topic
+        self.info_topic = rospy.resolve_name(info_topic)
         self.judge = InputJudge(name, sensor)
         color = CheckedInput(color_topic, Image, self.check_color, self.refusals)
         second = CheckedInput(second_topic, second_class, self.check_second, self.refusals)
