@@ -171,12 +171,21 @@ def test_joint_states_naming_a_joint_twice_or_with_bad_velocities_are_refused():
         conv.joint_positions_from_msg(nan_velocity, ["a", "b"])
 
 
-def test_camera_info_needs_its_principal_point_inside_the_image_and_disparity_a_positive_minimum():
+def test_camera_info_needs_its_principal_point_inside_the_image():
     k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
     assert conv.intrinsics_from_camera_info(conv.camera_info_msg(512, 424, k, 1.0, "cam"))[:2] == (512, 424)
     with pytest.raises(conv.MessageError, match="no valid intrinsics"):
         conv.intrinsics_from_camera_info(conv.camera_info_msg(128, 100, k, 1.0, "cam"))  # cx beyond the width
-    msg = conv.disparity_msg(np.zeros((4, 5), np.float32), 500.0, 0.06, 0.0, 64.0, 0.1, 1.0, "stereo_optical_frame")
+
+
+def test_disparity_in_stereo_image_procs_dialect_is_taken():
+    """stereo_image_proc's defaults: min_disparity 0, invalid pixels -1 (below it), not NaN."""
+    image = np.array([[0.0, 32.0, 40.0, 0.0]], np.float32)
+    msg = conv.disparity_msg(image, 500.0, 0.06, 0.0, 63.0, 1.0 / 16, 1.0, "stereo_optical_frame")
+    conv.check_disparity(msg)
+    sent = conv.image_from_msg(msg.image, ["32FC1"])
+    np.testing.assert_array_equal(sent, [[-1.0, 32.0, 40.0, -1.0]])
+    msg.min_disparity = -2.0
     with pytest.raises(conv.MessageError, match="range"):
         conv.check_disparity(msg)
 

@@ -127,7 +127,7 @@ def test_invalid_disparities_are_dropped():
     np.testing.assert_allclose(pts[:, 2], [0.4, 0.2], rtol=1e-6)
 
 
-@pytest.mark.parametrize("kwargs", [dict(f_px=0.0), dict(baseline_m=-0.06), dict(min_disparity=0.0),
+@pytest.mark.parametrize("kwargs", [dict(f_px=0.0), dict(baseline_m=-0.06), dict(min_disparity=-1.0),
                                     dict(min_disparity=200.0, max_disparity=100.0), dict(cx=np.nan)])
 def test_disparity_bad_parameters_raise(kwargs):
     args = dict(f_px=F_PX, baseline_m=BASELINE_M, cx=1.0, cy=1.0, min_disparity=100.0, max_disparity=200.0)
@@ -199,3 +199,10 @@ def test_centroid_params_checks():
         CentroidParams(min_points=0)
     with pytest.raises(ValueError):
         CentroidParams(depth_window_m=-0.1)
+
+
+def test_disparity_with_a_zero_minimum_drops_the_invalid_pixels():
+    """stereo_image_proc's dialect: min_disparity 0 and invalid pixels -1; 0 is no match either."""
+    d = np.array([[-1.0, 0.0, 150.0, 300.0]], np.float32)
+    pts = points_from_disparity(d, np.ones(d.shape, bool), F_PX, BASELINE_M, 0.0, 0.0, 0.0, 310.0)
+    np.testing.assert_allclose(pts[:, 2], [F_PX * BASELINE_M / 150.0, F_PX * BASELINE_M / 300.0])

@@ -110,15 +110,17 @@ def points_from_disparity(disparity: np.ndarray, mask: np.ndarray, f_px: float, 
     """Triangulate the masked pixels of a rectified disparity image (square pixels).
 
     z = f T / d, x = (u - cx) z / f, y = (v - cy) z / f for the masked pixels whose disparity d is
-    finite and within [min_disparity, max_disparity] (widened by ``rel_tol`` relative, so that a
-    float32 image and float64 limits of the same levels agree); 0 or NaN means invalid.
+    finite, positive and within [min_disparity, max_disparity] (widened by ``rel_tol`` relative, so
+    that a float32 image and float64 limits of the same levels agree); 0, a value below
+    min_disparity (stereo_image_proc's -1) or NaN means invalid.
 
     Args:
         disparity: (H, W) float disparity (px) of ``stereo_msgs/DisparityImage``.
         mask: (H, W) uint8 or bool, nonzero = the target's pixels.
         f_px: focal length f (px); baseline_m: baseline T (m), both > 0.
         cx, cy: principal point (px).
-        min_disparity, max_disparity: valid disparity range (px), 0 < min <= max.
+        min_disparity, max_disparity: valid disparity range (px), 0 <= min <= max (stereo_image_proc's
+            default min_disparity is 0).
         rel_tol: relative slack on both range limits (dimensionless).
 
     Returns:
@@ -136,9 +138,9 @@ def points_from_disparity(disparity: np.ndarray, mask: np.ndarray, f_px: float, 
     if not np.all(np.isfinite(params)):
         raise ValueError(f"points_from_disparity: non-finite parameter in f={f_px}, T={baseline_m}, "
                          f"cx={cx}, cy={cy}, d=[{min_disparity}, {max_disparity}]")
-    if f_px <= 0.0 or baseline_m <= 0.0 or not 0.0 < min_disparity <= max_disparity:
+    if f_px <= 0.0 or baseline_m <= 0.0 or not 0.0 <= min_disparity <= max_disparity:
         raise ValueError(f"points_from_disparity: need f_px > 0, baseline_m > 0 and "
-                         f"0 < min_disparity <= max_disparity; got f={f_px}, T={baseline_m}, "
+                         f"0 <= min_disparity <= max_disparity; got f={f_px}, T={baseline_m}, "
                          f"d=[{min_disparity}, {max_disparity}]")
     m = _as_mask_u8(mask, disp.shape, "points_from_disparity")
     roi = mask_roi(m)
@@ -149,7 +151,7 @@ def points_from_disparity(disparity: np.ndarray, mask: np.ndarray, f_px: float, 
     lo = min_disparity * (1.0 - rel_tol)
     hi = max_disparity * (1.0 + rel_tol)
     with np.errstate(invalid="ignore"):
-        valid = (d >= lo) & (d <= hi)          # False for NaN
+        valid = (d >= lo) & (d <= hi) & (d > 0.0)          # False for NaN
     valid &= m[rows, cols] != 0
     vv, uu = np.nonzero(valid)
     z = (f_px * baseline_m) / d[vv, uu].astype(np.float64)

@@ -139,17 +139,20 @@ def check_stamp(msg_header: Header, now_s: float, what: str, max_ahead_s: float 
 
 
 def check_disparity(msg: DisparityImage) -> None:
-    """MessageError unless a DisparityImage's f, T and disparity range make sense."""
+    """MessageError unless a DisparityImage's f, T and disparity range make sense. A
+    min_disparity of 0 is stereo_image_proc's default (its invalid pixels are then -1)."""
     values = (msg.f, msg.T, msg.min_disparity, msg.max_disparity)
     if not (all(math.isfinite(v) for v in values) and msg.f > 0.0 and msg.T > 0.0
-            and 0.0 < msg.min_disparity < msg.max_disparity):
+            and 0.0 <= msg.min_disparity < msg.max_disparity):
         raise MessageError(f"disparity image has f={msg.f}, T={msg.T}, "
                            f"range [{msg.min_disparity}, {msg.max_disparity}]")
 
 
 def disparity_msg(disparity: np.ndarray, f_px: float, baseline_m: float, min_disparity: float,
                   max_disparity: float, delta_d: float, stamp_s: float, frame_id: str) -> DisparityImage:
-    """stereo_msgs/DisparityImage; invalid pixels hold 0 (below min_disparity)."""
+    """stereo_msgs/DisparityImage as stereo_image_proc fills it: ``disparity``'s invalid pixels
+    (<= 0) become min_disparity - 1 (-1 with its default min_disparity of 0)."""
+    disparity = np.where(disparity > 0.0, disparity, np.float32(min_disparity - 1.0)).astype(np.float32)
     msg = DisparityImage(header=header(stamp_s, frame_id), f=float(f_px), T=float(baseline_m),
                          min_disparity=float(min_disparity), max_disparity=float(max_disparity),
                          delta_d=float(delta_d))
