@@ -6,14 +6,11 @@ the in-process code loads them with :func:`load_config`.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import yaml
-
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]
-CONFIG_DIR = PACKAGE_ROOT / "config"
-URDF_DIR = PACKAGE_ROOT / "urdf"
 
 
 class ConfigError(ValueError):
@@ -21,6 +18,32 @@ class ConfigError(ValueError):
 
     The message always names the parameter and the offending value.
     """
+
+
+def package_root() -> Path:
+    """The folder that holds config/ and urdf/: the source tree (a checkout, or a catkin devel
+    space linked to it), else $HYBRID_VS_SHARE, else the installed package's share folder as
+    rospkg finds it (``catkin_make install``)."""
+    source = Path(__file__).resolve().parents[2]
+    if (source / "config").is_dir():
+        return source
+    if os.environ.get("HYBRID_VS_SHARE"):
+        return Path(os.environ["HYBRID_VS_SHARE"])
+    try:
+        import rospkg
+    except ImportError as err:
+        raise ConfigError(f"hybrid_vs: no config/ next to {source}, and no rospkg to find the installed "
+                          "package; set HYBRID_VS_SHARE") from err
+    try:
+        return Path(rospkg.RosPack().get_path("hybrid_vs"))
+    except rospkg.ResourceNotFound as err:
+        raise ConfigError(f"hybrid_vs: no config/ next to {source} and the package is not installed "
+                          f"where rospkg looks ({err}); set HYBRID_VS_SHARE") from err
+
+
+PACKAGE_ROOT = package_root()
+CONFIG_DIR = PACKAGE_ROOT / "config"
+URDF_DIR = PACKAGE_ROOT / "urdf"
 
 
 def config_path(name: str) -> Path:

@@ -22,6 +22,7 @@ import numpy as np
 import PyKDL
 import yaml
 
+from hybrid_vs.config import CONFIG_DIR
 from hybrid_vs.types import Vector
 
 from .transforms import invert
@@ -41,8 +42,7 @@ __all__ = [
     "ik_benchmark",
 ]
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_CONFIG_PATH = PACKAGE_ROOT / "config" / "ur10.yaml"
+DEFAULT_CONFIG_PATH = CONFIG_DIR / "ur10.yaml"
 
 N_JOINTS = 6
 TWO_PI = 2.0 * math.pi
