@@ -16,8 +16,8 @@ WS = ROOT / ".ws"
 def install_space() -> Path:
     if not (WS / "build").is_dir():
         pytest.fail(f"no catkin build in {WS}: run `make test` (it builds the workspace)")
-    done = subprocess.run(["bash", "-c", "cd .ws && catkin_make install > catkin_install.log 2>&1 || (tail -40 catkin_install.log; exit 1)"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+    build = "cd .ws && catkin_make install > catkin_install.log 2>&1 || (tail -40 catkin_install.log; exit 1)"
+    done = subprocess.run(["bash", "-c", build], cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return WS / "install"
 
@@ -31,8 +31,9 @@ def run_installed(install: Path, command: str) -> subprocess.CompletedProcess:
 
 
 def test_the_installed_package_finds_its_config(install_space):
-    done = run_installed(install_space, "python -c 'import hybrid_vs.config as c; print(c.__file__); "
-                                        "print(c.CONFIG_DIR); print(sorted(c.load_config(\"scenarios\")[\"scenarios\"]))'")
+    probe = ("import hybrid_vs.config as c; print(c.__file__); print(c.CONFIG_DIR); "
+             "print(sorted(c.load_config('scenarios')['scenarios']))")
+    done = run_installed(install_space, f'python -c "{probe}"')
     assert done.returncode == 0, done.stderr
     module, config_dir, scenarios = done.stdout.strip().splitlines()[-3:]
     assert str(install_space) in module and str(ROOT / "src") not in module
