@@ -18,7 +18,7 @@ APT_PACKAGES := \
 	python3-rostopic python3-rosnode python3-rosparam python3-rosservice python3-rosbag \
 	python3-std-msgs python3-std-srvs python3-rosgraph-msgs python3-geometry-msgs python3-sensor-msgs \
 	python3-stereo-msgs python3-visualization-msgs python3-trajectory-msgs \
-	python3-diagnostic-msgs python3-diagnostic-updater \
+	python3-diagnostic-msgs python3-diagnostic-updater python3-message-filters \
 	python3-tf2-ros python3-tf2-geometry-msgs python3-pykdl python3-yaml python3-venv \
 	ros-robot-state-publisher rviz \
 	ros-message-generation ros-std-msgs ros-geometry-msgs \
