@@ -120,6 +120,17 @@ def test_stereo_sphere_centre_with_offset():
                                atol=0.004)
 
 
+
+def test_stereo_takes_stereo_image_procs_dialect():
+    """min_disparity 0 and the invalid pixels at -1: the same estimate as with 0 for invalid."""
+    centre = np.array([0.02, 0.01, 0.30])
+    bgr, disparity = stereo_frame(centre)
+    tracker = StereoTracker(BALL, TrackerParams(center_offset_m=OFFSET_M))
+    driver = np.where(disparity > 0.0, disparity, -1.0).astype(np.float32)
+    ours, theirs = run_stereo(tracker, bgr, disparity), run_stereo(tracker, bgr, driver, min_disparity=0.0)
+    assert isinstance(ours, Detection) and isinstance(theirs, Detection)
+    np.testing.assert_allclose(theirs.position_optical, ours.position_optical, atol=1e-9)
+
 def test_no_detection_reasons():
     tracker = KinectTracker(BALL, TrackerParams())
     bgr, depth_mm = kinect_frame()

@@ -375,7 +375,8 @@ class StereoTracker(_Tracker):
             disparity: (H, W) float disparity (px) aligned with ``bgr``; 0 / NaN = invalid.
             f_px, baseline_m: focal length (px) and baseline (m) of the DisparityImage.
             cx, cy: principal point of the left camera (px).
-            min_disparity, max_disparity: the valid disparity range (px).
+            min_disparity, max_disparity: the valid disparity range (px); 0 <= min (stereo_image_proc's
+                default is 0, its invalid pixels below it).
             world_T_optical: 4x4 pose of the left camera's optical frame in the world (m).
 
         Returns:
@@ -386,8 +387,8 @@ class StereoTracker(_Tracker):
                    or _pose_problem(world_T_optical)
                    or _numbers_problem(f_px=f_px, baseline_m=baseline_m, cx=cx, cy=cy,
                                        min_disparity=min_disparity, max_disparity=max_disparity))
-        if problem is None and not (f_px > 0.0 and baseline_m > 0.0 and 0.0 < min_disparity <= max_disparity):
-            problem = (f"need f_px > 0, baseline_m > 0, 0 < min_disparity <= max_disparity; got "
+        if problem is None and not (f_px > 0.0 and baseline_m > 0.0 and 0.0 <= min_disparity <= max_disparity):
+            problem = (f"need f_px > 0, baseline_m > 0, 0 <= min_disparity <= max_disparity; got "
                        f"f_px={f_px}, baseline_m={baseline_m}, range [{min_disparity}, {max_disparity}]")
         if problem is not None:
             return NoDetection("bad_input", problem)
