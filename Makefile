@@ -21,7 +21,8 @@ APT_PACKAGES := \
 	python3-diagnostic-msgs python3-diagnostic-updater python3-message-filters \
 	python3-tf2-ros python3-tf2-geometry-msgs python3-pykdl python3-yaml python3-venv \
 	ros-robot-state-publisher rviz \
-	ros-message-generation ros-std-msgs ros-geometry-msgs \
+	ros-message-generation ros-std-msgs ros-geometry-msgs ros-actionlib-msgs ros-trajectory-msgs \
+	python3-actionlib python3-actionlib-msgs \
 	libegl1 libegl-mesa0 libgl1-mesa-dri \
 	xvfb x11-apps imagemagick iproute2 cmake g++ make
 
@@ -59,6 +60,8 @@ $(STAMPS)/venv: requirements.txt
 workspace: venv
 	@mkdir -p $(WS)/src
 	@[ -L $(WS)/src/hybrid_vs ] || ln -s $(ROOT) $(WS)/src/hybrid_vs
+	@# control_msgs (not in Debian): the package's own copy of the definitions it speaks, unless installed
+	@[ -e /usr/share/control_msgs ] || [ -L $(WS)/src/control_msgs ] || ln -s $(ROOT)/vendor/control_msgs $(WS)/src/control_msgs
 	cd $(WS) && catkin_make -DPYTHON_EXECUTABLE=$(VENV)/bin/python -DCATKIN_ENABLE_TESTING=ON \
 	  -DCMAKE_BUILD_TYPE=Release > $(WS)/catkin_make.log 2>&1 \
 	  || { tail -40 $(WS)/catkin_make.log; exit 1; }

@@ -1,0 +1,56 @@
+"""vendor/control_msgs generates the same messages as control_msgs 1.5.2 (../shared/DRIVERS.md):
+each md5sum equals the one genmsg computes from the upstream fields, so a real trajectory
+controller's action server and our client interoperate."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import control_msgs.msg as control_msgs   # built by the workspace from vendor/control_msgs
+import genmsg
+import genmsg.msg_loader as loader
+import pytest
+
+# control_msgs 1.5.2's definitions, fields only (ros-controls/control_msgs, control_msgs/msg and
+# control_msgs/action/FollowJointTrajectory.action split into goal, result and feedback).
+UPSTREAM = {
+    "JointTolerance": "string name\nfloat64 position\nfloat64 velocity\nfloat64 acceleration\n",
+    "JointTrajectoryControllerState": (
+        "Header header\nstring[] joint_names\ntrajectory_msgs/JointTrajectoryPoint desired\n"
+        "trajectory_msgs/JointTrajectoryPoint actual\ntrajectory_msgs/JointTrajectoryPoint error\n"),
+    "FollowJointTrajectoryGoal": (
+        "trajectory_msgs/JointTrajectory trajectory\nJointTolerance[] path_tolerance\n"
+        "JointTolerance[] goal_tolerance\nduration goal_time_tolerance\n"),
+    "FollowJointTrajectoryResult": (
+        "int32 error_code\nint32 SUCCESSFUL = 0\nint32 INVALID_GOAL = -1\nint32 INVALID_JOINTS = -2\n"
+        "int32 OLD_HEADER_TIMESTAMP = -3\nint32 PATH_TOLERANCE_VIOLATED = -4\nint32 GOAL_TOLERANCE_VIOLATED = -5\n"
+        "string error_string\n"),
+    "FollowJointTrajectoryFeedback": (
+        "Header header\nstring[] joint_names\ntrajectory_msgs/JointTrajectoryPoint desired\n"
+        "trajectory_msgs/JointTrajectoryPoint actual\ntrajectory_msgs/JointTrajectoryPoint error\n"),
+}
+
+
+def upstream_md5(name: str, folder: Path) -> str:
+    for other, text in UPSTREAM.items():
+        (folder / f"{other}.msg").write_text(text)
+    search = {pkg: [f"/usr/share/{pkg}/msg"] for pkg in ("std_msgs", "geometry_msgs", "trajectory_msgs")}
+    search["control_msgs"] = [str(folder)]
+    context = loader.MsgContext.create_default()
+    spec = loader.load_msg_by_type(context, f"control_msgs/{name}", search)
+    loader.load_depends(context, spec, search)
+    return genmsg.compute_md5(context, spec)
+
+
+@pytest.mark.parametrize("name", sorted(UPSTREAM))
+def test_the_md5sum_is_control_msgs_own(name, tmp_path):
+    generated = getattr(control_msgs, name)
+    assert generated._type == f"control_msgs/{name}"
+    assert generated._md5sum == upstream_md5(name, tmp_path)
+
+
+def test_the_action_wraps_them():
+    action = control_msgs.FollowJointTrajectoryAction
+    assert action._slot_types == ["control_msgs/FollowJointTrajectoryActionGoal",
+                                  "control_msgs/FollowJointTrajectoryActionResult",
+                                  "control_msgs/FollowJointTrajectoryActionFeedback"]
+    assert control_msgs.FollowJointTrajectoryResult.GOAL_TOLERANCE_VIOLATED == -5
