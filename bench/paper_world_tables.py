@@ -87,12 +87,14 @@ def main(argv: Optional[list] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("root")
     parser.add_argument("--json", help="also write the tables' rows here")
+    parser.add_argument("--ros", default=None, help="folder of the ROS runs over builds (default: ROOT/ros_builds)")
     args = parser.parse_args(argv)
     root = Path(args.root)
     print(f"held-out builds: {builds_of(root / 'ball')}; ideal world: {builds_of(root / 'ideal_table1')}\n")
     print(table_one(root))
     print(tracking(root))
     print(runners(root))
+    print(ros_over_builds(root, Path(args.ros) if args.ros else root / "ros_builds"))
     if args.json:
         out = {name: {f"{k[0]}/{k[1]}": v for k, v in rows_of(root / name).items()}
                for name in ("ball", "bullseye", "bullseye_kinect_only", "straw", "hand", "tracking", "ideal_ball",
@@ -121,6 +123,34 @@ def runners(root: Path) -> str:
         gap = 100.0 * (ros["success_rate"] - inproc["success_rate"])
         lines.append(f"| {scenario} | {100 * ros['success_rate']:.0f} % | {100 * inproc['success_rate']:.0f} % | "
                      f"{gap:+.0f} | {t(ros['median_time_to_goal_s'])} / {t(inproc['median_time_to_goal_s'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def ros_over_builds(root: Path, ros_dir: Path) -> str:
+    """Table I's hybrid rows through ROS on every build run there (ros_dir/<scenario>_hybrid_b<N>_s1),
+    beside the in-process sweep on the same builds: medians over the builds with their 95 %
+    bootstrap intervals, and each build's gap in points."""
+    from hybrid_vs.experiments.sweep import bootstrap_median
+    lines = ["| scenario, hybrid | builds | success, ROS | success, in-process | gap per build (points) |",
+             "|---|---|---|---|---|"]
+    for scenario in ("ball", "bullseye", "straw", "hand"):
+        ros, inproc = {}, {}
+        for path in sorted(ros_dir.glob(f"{scenario}_hybrid_b*_s1/summary.json")):
+            build = int(path.parent.name.split("_b")[-1].split("_")[0])
+            mine = root / scenario / f"{scenario}_hybrid_b{build}_s1" / "summary.json"
+            if mine.exists():
+                ros[build] = json.loads(path.read_text(encoding="utf-8"))["success_rate"]
+                inproc[build] = json.loads(mine.read_text(encoding="utf-8"))["success_rate"]
+        if not ros:
+            continue
+
+        def fig(values):
+            b = bootstrap_median([100.0 * v for v in values])
+            return f"{b['median']:.0f} % [{b['ci95'][0]:.0f}, {b['ci95'][1]:.0f}]"
+        builds = sorted(ros)
+        gaps = ", ".join(f"{100.0 * (ros[b] - inproc[b]):+.0f}" for b in builds)
+        lines.append(f"| {scenario} | {', '.join(map(str, builds))} | {fig([ros[b] for b in builds])} | "
+                     f"{fig([inproc[b] for b in builds])} | {gaps} |")
     return "\n".join(lines) + "\n"
 
 
