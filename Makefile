@@ -22,7 +22,7 @@ APT_PACKAGES := \
 	python3-tf2-ros python3-tf2-geometry-msgs python3-pykdl python3-yaml python3-venv \
 	ros-robot-state-publisher rviz \
 	ros-message-generation ros-std-msgs ros-geometry-msgs ros-actionlib-msgs ros-trajectory-msgs \
-	python3-actionlib python3-actionlib-msgs \
+	python3-actionlib python3-actionlib-msgs libactionlib-msgs-dev libtrajectory-msgs-dev libstd-msgs-dev libgeometry-msgs-dev \
 	libegl1 libegl-mesa0 libgl1-mesa-dri \
 	xvfb x11-apps imagemagick iproute2 cmake g++ make
 
