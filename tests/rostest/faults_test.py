@@ -41,7 +41,7 @@ class RosFaultsTest(unittest.TestCase):
     @classmethod
     def _on_diag(cls, msg):
         for status in msg.status:
-            if status.name.startswith("stereo_tracker"):
+            if status.name.startswith("stereo_tracker") and not status.name.endswith(" input"):
                 with cls.lock:
                     cls.stereo_diag = {"message": status.message, **{kv.key: kv.value for kv in status.values}}
 
