@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import control_msgs.msg as control_msgs   # built by the workspace from vendor/control_msgs
+import control_msgs.msg as control_msgs  # built by the workspace from vendor/control_msgs
 import genmsg
 import genmsg.msg_loader as loader
 import pytest
