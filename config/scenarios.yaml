@@ -2,6 +2,10 @@
 # arm starts and what the demonstrator does. Positions in m (world), joint angles in rad.
 defaults:
   home_q: [-0.977, -0.422, -2.047, -0.672, -0.594, -1.571]   # tip at (-0.15, 0, 0.60), pointing +x
+  # A trial (a scenario's `trial` overrides): it times out after timeout_s; it has converged when
+  # the servo's own view stays within the goal's tolerance for settle_s, judged at check_rate_hz
+  # (sim) in both runners.
+  trial: {timeout_s: 20.0, settle_s: 0.5, check_rate_hz: 50.0}
 scenarios:
   idle:
     doc: The cell at rest; the ball held still in view of every Kinect and of the stereo sensor.
@@ -64,7 +68,6 @@ scenarios:
       - [-0.20, 0.30, 0.40]
       - [-0.20, -0.30, 0.40]
     repeats: 2
-    trial: {timeout: 20.0, settle: 0.5}
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
   straw:
     doc: Straw to mouth (Table I); the smiley box (0.6 kg, dynamic) rests on a pedestal at 6 locations, its face toward the arm; the straw's tip is servoed to the mouth from 4 start poses (24 trials). Success - the tip ends touching the mouth (within 2 mm of its surface, inside its outline) and the box has not been pushed.
@@ -88,7 +91,6 @@ scenarios:
       - [-0.20, -0.30, 0.40]
     repeats: 1
     pushed_m: 0.01                    # the box moved farther than this: the straw pushed it
-    trial: {timeout: 20.0, settle: 0.5}
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
   hand:
     doc: Item to hand (Table I); the gripper picks the green cube from its stand and delivers it to the demonstrator's moving, pink-gloved hand at 12 locations, releasing it 10 cm above the palm with the tool pointing down. Success - the cube comes to rest on the palm.
@@ -102,7 +104,6 @@ scenarios:
       above: 0.12                     # m above it for the approach and the lift
       grip: 0.0225                    # each finger's travel from open to hold the 4 cm cube (m)
     rest_s: 1.5                       # after the release, before the cube's place is scored
-    trial: {timeout: 20.0, settle: 0.5}
     demonstrator:
       speed: 0.10
       pause: 8.0

@@ -11,6 +11,10 @@ arm_mount:
   xyz: [-0.70, 0.0, 1.45]
   rpy: [3.141592653589793, 0.0, 0.0]
   gantry_color: [0.3, 0.3, 0.32, 1.0]
+# The TCP speed limit (m/s): ISO 10218-1's reduced speed, 250 mm/s, since a person shares the cell
+# in every scenario. The launch files' tcp_speed_limit arg and every node's ~tcp_speed_limit
+# default to it (tests/unit/test_config_defaults.py checks the launch files agree).
+tcp_speed_limit_mps: 0.25
 # Servo limits of the paper (eq. 2 constraints): tip position box and the goal yaw limit.
 bounds:
   lower: [-0.9, -0.9, 0.2]

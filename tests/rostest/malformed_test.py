@@ -124,6 +124,7 @@ def cases():
     out.append(("/master/target", PointStamped, POINT_CASES, ["/experiment_runner"]))
     out.append(("/master/selection", MasterSelection, SELECTION_CASES, ["/replanner"]))
     out.append(("/sim/goal_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
+    out.append(("/sim/tip_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
     out.append(("/sim/demonstrator/arrived", PointStamped, POINT_CASES, ["/experiment_runner"]))
     k1 = "kinect1_rgb_optical_frame"
     out.append(("/kinect1/sd/image_color_rect", Image,

@@ -15,7 +15,7 @@ BALL = np.array([0.2, 0.0, 0.5])
 AXIS = np.array([1.0, 0.0, 0.0])
 
 
-def monitor(rules=TrialRules(timeout_s=5.0, settle_s=0.5)):
+def monitor(rules=TrialRules(timeout_s=5.0, settle_s=0.5, check_rate_hz=50.0)):
     return TrialMonitor(0, 0.0, GOAL, lambda y, t: AXIS, rules, segments0=10, switches0=1)
 
 
@@ -26,7 +26,8 @@ def test_a_trial_converges_after_the_settle_time_and_scores_the_truth():
     while not done:
         t += 0.02
         # The servo's estimate is 2 mm off the truth; the tip sits on the estimate's surface.
-        done = m.update(t, 0.02, touching + [0.002, 0, 0], BALL, BALL + [0.002, 0, 0], "EinH", True, 14, 2)
+        tip = touching + [0.002, 0, 0]
+        done = m.update(t, 0.02, tip, tip, BALL, BALL + [0.002, 0, 0], "EinH", True, 14, 2)
     r = m.result()
     assert r.success and r.time_to_goal_s == pytest.approx(0.52, abs=0.03)
     assert r.iterations == 4 and r.switches == 1 and r.error_mm == pytest.approx(2.0, abs=1e-6)
@@ -38,7 +39,8 @@ def test_converging_on_a_wrong_estimate_is_a_failure():
     t, done = 0.0, False
     while not done:
         t += 0.02
-        done = m.update(t, 0.02, BALL - 0.04 * AXIS + [0.012, 0, 0], BALL, BALL + [0.012, 0, 0], "EtoH", True, 10, 1)
+        tip = BALL - 0.04 * AXIS + [0.012, 0, 0]
+        done = m.update(t, 0.02, tip, tip, BALL, BALL + [0.012, 0, 0], "EtoH", True, 10, 1)
     r = m.result()
     assert not r.success and r.time_to_goal_s is not None and r.error_mm == pytest.approx(12.0, abs=1e-6)
 
@@ -48,10 +50,42 @@ def test_no_convergence_while_the_ball_moves_or_past_the_timeout():
     t, done = 0.0, False
     while not done:
         t += 0.02
-        done = m.update(t, 0.02, BALL - 0.04 * AXIS, BALL, BALL, "EinH", False, 10, 1)  # not arrived
+        tip = BALL - 0.04 * AXIS
+        done = m.update(t, 0.02, tip, tip, BALL, BALL, "EinH", False, 10, 1)  # not arrived
     r = m.result()
     assert not r.success and r.time_to_goal_s is None and t == pytest.approx(5.0, abs=0.03)
     assert "no convergence" in r.note
+
+
+def test_convergence_is_the_servos_view_and_the_score_is_the_true_tips():
+    """The servo knows the tip by the nominal kinematics (tf): it converges when that tip is on
+    the estimate, though the arm as built puts the real tip 7 mm off, and that is the score."""
+    m = monitor()
+    touching = BALL - 0.04 * AXIS
+    t, done = 0.0, False
+    while not done:
+        t += 0.02
+        done = m.update(t, 0.02, touching, touching + [0.007, 0.0, 0.0], BALL, BALL, "EinH", True, 10, 1)
+    r = m.result()
+    assert r.time_to_goal_s == pytest.approx(0.52, abs=0.005)
+    assert not r.success and r.error_mm == pytest.approx(7.0, abs=1e-6)
+
+
+def test_convergence_is_judged_at_the_check_rate_whatever_rate_feeds_the_monitor():
+    """The in-process runner feeds every 4 ms step, the ROS runner 50 Hz: a jitter out of the
+    tolerance for 8 ms between two checks resets neither, and one over a check resets both."""
+    def run(feed_dt, jitter_at):
+        m = monitor()
+        t, done = 0.0, False
+        while not done:
+            t = round(t + feed_dt, 6)
+            off = 0.012 if any(a <= t < a + 0.008 for a in jitter_at) else 0.0
+            tip = BALL - 0.04 * AXIS + [off, 0, 0]
+            done = m.update(t, feed_dt, tip, tip, BALL, BALL, "EinH", True, 10, 1)
+        return m.result().time_to_goal_s
+    between, over = [0.204, 0.404], [0.198, 0.398]   # the checks fall at multiples of 20 ms
+    assert run(0.004, between) == pytest.approx(run(0.02, between), abs=0.005) == pytest.approx(0.52, abs=0.005)
+    assert run(0.004, over) == pytest.approx(run(0.02, over), abs=0.005) == pytest.approx(0.92, abs=0.005)
 
 
 def test_the_table_puts_ours_beside_the_papers(tmp_path):

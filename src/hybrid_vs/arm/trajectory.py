@@ -14,7 +14,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.config import load_config
+from hybrid_vs.config import as_float, load_config
 from hybrid_vs.kinematics import URModel, load_ur_model
 from hybrid_vs.types import Rows, Vector
 
@@ -36,10 +36,13 @@ class ArmLimits:
     tcp_speed_limit: float  # m/s
 
     @classmethod
-    def from_config(cls, tcp_speed_limit: float, ur_model: Optional[URModel] = None,
+    def from_config(cls, tcp_speed_limit: Optional[float] = None, ur_model: Optional[URModel] = None,
                     bounds: Optional[dict] = None) -> "ArmLimits":
         """The UR10's limits (config/ur10.yaml, or ``ur_model``), the workcell bounds
-        (config/workcell.yaml, or ``bounds``) and ``tcp_speed_limit`` (m/s)."""
+        (config/workcell.yaml, or ``bounds``) and ``tcp_speed_limit`` (m/s; default
+        :func:`default_tcp_speed_limit`)."""
+        if tcp_speed_limit is None:
+            tcp_speed_limit = default_tcp_speed_limit()
         ur = load_ur_model() if ur_model is None else ur_model
         bounds = load_config("workcell")["bounds"] if bounds is None else bounds
         return cls(joint_names=tuple(ur.joint_names), lower=np.asarray(ur.lower), upper=np.asarray(ur.upper),
@@ -50,6 +53,11 @@ class ArmLimits:
     def within_bounds(self, tip_world: np.ndarray, margin: float = 0.0) -> bool:
         """True when the tip position (m) is inside the workcell bounds (less ``margin``)."""
         return bool(np.all(tip_world >= self.bounds_lower + margin) and np.all(tip_world <= self.bounds_upper - margin))
+
+
+def default_tcp_speed_limit() -> float:
+    """The cell's TCP speed limit (m/s), config/workcell.yaml ``tcp_speed_limit_mps``."""
+    return as_float(load_config("workcell")["tcp_speed_limit_mps"], "workcell.tcp_speed_limit_mps", 0.01, 2.0)
 
 
 @dataclass(frozen=True)

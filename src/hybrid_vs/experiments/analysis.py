@@ -35,8 +35,8 @@ from hybrid_vs.planning.replanner import goal_axis
 from hybrid_vs.sim.staging import stage_class
 from hybrid_vs.urdf_chain import UrdfModel
 
-TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/master/target",
-          "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
+TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/sim/tip_truth",
+          "/master/target", "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
           "/sim/demonstrator/arrived", "/sim/trial/outcome")
 SAMPLE_RATE_HZ = 50.0  # as experiment_runner
 
@@ -83,7 +83,7 @@ def read_bag(path: Path) -> dict:
                 if joint_names is None:
                     joint_names = list(msg.name)
                 value = np.asarray(msg.position, dtype=float)
-            elif topic in ("/master/target", "/sim/demonstrator/arrived", "/sim/goal_truth"):
+            elif topic in ("/master/target", "/sim/demonstrator/arrived", "/sim/goal_truth", "/sim/tip_truth"):
                 value = np.array([msg.point.x, msg.point.y, msg.point.z])
             elif topic in ("/master/mode", "/experiment/info"):
                 value = msg.data
@@ -108,6 +108,9 @@ def replay(series: dict) -> tuple[dict, list]:
     starts = series["/experiment/trial"]
     if not starts.times or not series["/joint_states"].times:
         raise BagError("no /experiment/trial or /joint_states in the bag")
+    if not series["/sim/tip_truth"].times:
+        raise BagError("no /sim/tip_truth in the bag (recorded before the bridge published it?): "
+                       "the trials cannot be scored against the true tip")
     scenario = load_config("scenarios")["scenarios"][info["scenario"]]
     stage = stage_class(info["scenario"])
     outcomes = {int(o["trial"]): (bool(o["ok"]), str(o["why"])) for o in series["/sim/trial/outcome"].values}
@@ -132,13 +135,14 @@ def replay(series: dict) -> tuple[dict, list]:
             t += 1.0 / SAMPLE_RATE_HZ
             q = series["/joint_states"].latest(t)
             truth = series["/sim/goal_truth"].latest(t)
-            if q is None or truth is None:
+            true_tip = series["/sim/tip_truth"].latest(t)
+            if q is None or truth is None or true_tip is None:
                 continue
             tip = solver.fk(q[order])[:3, 3]
             lost = series["/master/target_lost"].latest(t, False)
             estimate = series["/master/target"].latest(t)
             arrived = not stage.moving_target or (first and k == 0) or arrivals.count(t) > arrivals0
-            done = monitor.update(t, t - last, tip, truth, None if lost else estimate, modes.latest(t, ETOH),
+            done = monitor.update(t, t - last, tip, true_tip, truth, None if lost else estimate, modes.latest(t, ETOH),
                                   arrived, segments.count(t), bisect.bisect_right(switch_times, t))
             last = t
             if done:

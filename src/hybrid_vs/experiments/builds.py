@@ -24,6 +24,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
+from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.sim.errors import with_world
@@ -72,7 +73,7 @@ def _calibrate_in_sim(sim_cfg: dict) -> Calibration:
     from hybrid_vs.calibration.procedure import CalibrationParams
     from hybrid_vs.sim.calibration_cell import calibrate_sim
     from hybrid_vs.sim.simulation import Simulation
-    sim = Simulation("idle", tcp_speed_limit=0.25, sim_cfg=sim_cfg, render_workers=0)
+    sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0)
     try:
         return calibrate_sim(sim, CalibrationParams()).calibration()
     finally:

@@ -11,6 +11,7 @@ from typing import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
@@ -50,7 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--waypoints", help="YAML/JSON list of target positions [x, y, z] (world, m)")
     parser.add_argument("--workers", type=int, default=None,
                         help="render worker processes (default: config/sim.yaml; 0 inline)")
-    parser.add_argument("--tcp-speed-limit", type=float, default=0.25, help="m/s (default: %(default)s)")
+    parser.add_argument("--tcp-speed-limit", type=float, default=default_tcp_speed_limit(),
+                        help="m/s (default: config/workcell.yaml, %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the finished trials in --out (same scenario, mode, seed) and run the rest")
     parser.add_argument("--build", type=int, default=None,

@@ -5,8 +5,10 @@ A trial is one servoing action. The scenario's :class:`~hybrid_vs.sim.staging.St
 to a start pose, or picks the cube and lets the demonstrator carry the hand on; see that module),
 then the servo runs until it has converged, or for the scenario's ``trial.timeout`` s.
 Converged means: the target rests, and the servo's own view (the selected estimate's goal point
-against the tip) has stayed within the goal's tolerance for ``trial.settle`` s. Then the stage
-finishes the trial (releases the cube) and the trial is scored against the simulator's truth:
+against the tip as the servo knows it: the nominal kinematics at the measured joints, what tf
+gives) has stayed within the goal's tolerance for ``trial.settle`` s. Then the stage finishes the
+trial (releases the cube) and the trial is scored against the simulator's truth, the true tip
+(the arm as built, with its hidden kinematic deviations) against the true target:
 
 - ball: success when the tip is within the tolerance (5 mm) of the ball's surface;
 - bullseye: a converged trial succeeds, its error (the tip's distance to the centre) is the score;
@@ -26,6 +28,7 @@ import numpy as np
 
 from hybrid_vs.arm.trajectory import CommandRefused
 from hybrid_vs.calibration.io import Calibration
+from hybrid_vs.config import as_float, checked_fields, load_config
 from hybrid_vs.experiments.faults import Fault
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.results import TrialResult
@@ -40,15 +43,25 @@ HISTORY_PERIOD_S = 0.04  # the plots' time step
 
 @dataclass(frozen=True)
 class TrialRules:
-    """How long a trial may last (s) and how long the servo must stay converged (s)."""
+    """How long a trial may last (s), how long the servo must stay converged (s) and how often
+    (Hz, sim) convergence is judged. Both runners judge at the same instants, whatever rate they
+    feed the monitor at, so that a runner stepping faster does not see more of the servo's jitter."""
 
-    timeout_s: float = 20.0
-    settle_s: float = 0.5
+    timeout_s: float
+    settle_s: float
+    check_rate_hz: float
 
     @classmethod
-    def of(cls, scenario: dict) -> "TrialRules":
-        spec = scenario.get("trial", {})
-        return cls(float(spec.get("timeout", cls.timeout_s)), float(spec.get("settle", cls.settle_s)))
+    def of(cls, scenario: dict, defaults: Optional[dict] = None) -> "TrialRules":
+        """The scenario's ``trial`` over config/scenarios.yaml's ``defaults.trial``; ConfigError
+        naming a bad value."""
+        if defaults is None:
+            defaults = load_config("scenarios")["defaults"]["trial"]
+        spec = {**defaults, **scenario.get("trial", {})}
+        return cls(**checked_fields(spec, {
+            "timeout_s": lambda v, n: as_float(v, n, 0.1, 3600.0),
+            "settle_s": lambda v, n: as_float(v, n, 0.0, 60.0),
+            "check_rate_hz": lambda v, n: as_float(v, n, 1.0, 1000.0)}, "scenarios.trial"))
 
 
 def with_outcome(result: TrialResult, ok: bool, why: str) -> TrialResult:
@@ -123,17 +136,24 @@ class TrialMonitor:
         self.time_in = {ETOH: 0.0, EINH: 0.0}
         self.within_since: Optional[float] = None
         self.converged_at: Optional[float] = None
+        self.next_check_s = start_s
         self.last: Optional[tuple] = None   # (t, tip, target truth, segments, switches)
         self.history: list = []             # (t, truth distance m, mode, tip, estimate), for the plots
 
-    def update(self, t: float, dt: float, tip: np.ndarray, truth: np.ndarray, estimate: Optional[np.ndarray],
-               mode: str, arrived: bool, segments: int, switches: int) -> bool:
-        """Feed the state at time t (s); True when the trial is over (converged or timed out)."""
+    def update(self, t: float, dt: float, tip: np.ndarray, true_tip: np.ndarray, truth: np.ndarray,
+               estimate: Optional[np.ndarray], mode: str, arrived: bool, segments: int, switches: int) -> bool:
+        """Feed the state at time t (s); True when the trial is over (converged or timed out).
+        ``tip``: the tip as the servo knows it (m, world: nominal kinematics at the measured
+        joints), judged against ``estimate``; ``true_tip`` and ``truth``: the simulator's truth,
+        scored."""
         self.time_in[mode] = self.time_in.get(mode, 0.0) + dt
-        self.last = (t, np.asarray(tip, dtype=float), np.asarray(truth, dtype=float), segments, switches)
+        self.last = (t, np.asarray(true_tip, dtype=float), np.asarray(truth, dtype=float), segments, switches)
         if not self.history or t - self.history[-1][0] >= HISTORY_PERIOD_S:
-            self.history.append((t, self.goal.error_m(tip, truth), mode, self.last[1],
+            self.history.append((t, self.goal.error_m(true_tip, truth), mode, self.last[1],
                                  None if estimate is None else np.asarray(estimate, dtype=float)))
+        if t < self.next_check_s - 1e-9:
+            return t - self.start_s >= self.rules.timeout_s
+        self.next_check_s = max(self.next_check_s + 1.0 / self.rules.check_rate_hz, t - 1e-9)
         estimated = None
         if estimate is not None:
             estimated = float(np.linalg.norm(self.goal.touch_point(estimate, self.axis_for(tip, estimate)) - tip))
@@ -177,6 +197,8 @@ def _servo_until_done(loop: ServoLoop, stage: Stage, monitor: "TrialMonitor") ->
         loop.step()
         d = loop.decision
         estimate = None if d is None or d.target is None or d.target_lost else d.target.position_world
-        if monitor.update(sim.time, sim.dt, sim.true_tip_position(), stage.truth(), estimate, loop.mode,
+        q = loop.inputs.q   # the joint state the servo last measured, as tf poses the tip from it
+        tip = sim.tip_position(q if q is not None else sim.controller.q)
+        if monitor.update(sim.time, sim.dt, tip, sim.true_tip_position(), stage.truth(), estimate, loop.mode,
                           stage.arrived(), loop.scheduler.status.segments_sent, loop.master.switches):
             return monitor.result()

@@ -17,7 +17,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.arm.trajectory import Trajectory
+from hybrid_vs.arm.trajectory import Trajectory, default_tcp_speed_limit
 from hybrid_vs.calibration.cell import CalibrationError, CellFrame
 from hybrid_vs.calibration.io import CALIBRATION_FILE
 from hybrid_vs.calibration.procedure import (
@@ -148,7 +148,7 @@ def run(seed: Optional[int] = None, params: CalibrationParams = CalibrationParam
         world: Optional[str] = None) -> CalibrationResult:
     """Build the idle cell (seed: config/sim.yaml's unless given; ``world``: config/sim.yaml's
     unless given), calibrate, close."""
-    sim = Simulation("idle", tcp_speed_limit=0.25, seed=seed, render_workers=0,
+    sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), seed=seed, render_workers=0,
                      sim_cfg=with_world(load_config("sim"), world))
     try:
         return calibrate_sim(sim, params)
