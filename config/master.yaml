@@ -1,9 +1,6 @@
 # The Master (hybrid_vs.master): switching between the EtoH and EinH sensors, and the Kinects
 # that fusion uses. Times are sim seconds, distances metres.
 rate_hz: 30.0                 # decisions per second
-fusion:                       # etoh_fusion (its ~max_age and ~rate, the etoh.launch arg fusion_max_age)
-  max_age_s: 0.5              # a Kinect detection older than this is not fused (2.5 frames at 5 Hz)
-  rate_hz: 30.0               # fused estimates per second
 switching:
   mode: hybrid                # hybrid | kinect_only (the mode launch arg overrides it)
   hysteresis_m: 0.05          # EtoH -> EinH once the target is this far inside the EinH frustum

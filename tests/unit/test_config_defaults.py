@@ -23,7 +23,7 @@ def launch_arg_defaults(name):
 
 @pytest.mark.parametrize("arg, value", [
     ("tcp_speed_limit", lambda: load_config("workcell")["tcp_speed_limit_mps"]),
-    ("fusion_max_age", lambda: load_config("master")["fusion"]["max_age_s"]),
+    ("fusion_max_age", lambda: load_config("fusion")["max_age_s"]),
 ])
 def test_the_launch_files_defaults_are_the_configs(arg, value):
     found = launch_arg_defaults(arg)

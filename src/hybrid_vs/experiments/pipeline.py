@@ -73,9 +73,9 @@ class PerceptionPipeline:
 
     def __init__(self, sim: Simulation, calibration: Optional[Calibration] = None,
                  fusion_max_age_s: Optional[float] = None) -> None:
-        """``fusion_max_age_s``: default config/master.yaml ``fusion.max_age_s``."""
+        """``fusion_max_age_s``: default config/fusion.yaml ``max_age_s``."""
         if fusion_max_age_s is None:
-            fusion_max_age_s = float(load_config("master")["fusion"]["max_age_s"])
+            fusion_max_age_s = float(load_config("fusion")["max_age_s"])
         self.sim = sim
         self.calibration = calibration or load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
         profiles = load_profiles()
