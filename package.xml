@@ -33,13 +33,24 @@
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rosbag</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <exec_depend>message_filters</exec_depend>
+  <exec_depend>rospkg</exec_depend>
+  <exec_depend>rosgraph</exec_depend>
+  <exec_depend>rosnode</exec_depend>
+  <!-- Python libraries with a rosdep key; the pip-only ones (pybullet, ruckig, moderngl,
+       embreex, rosbags, ray) are in requirements.txt and the README's "Installing". -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>roslaunch</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>control_msgs</test_depend>
 
   <export>
   </export>

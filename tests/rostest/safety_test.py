@@ -43,7 +43,9 @@ class SafetyTest(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls._on_diag, queue_size=10)
         cls.traj_pub = rospy.Publisher("/scaled_pos_joint_traj_controller/command", JointTrajectory, queue_size=2000)
         cls.vel_pub = rospy.Publisher("/joint_group_vel_controller/command", Float64MultiArray, queue_size=10)
-        cls.state_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
+        cls.state_pub = rospy.Publisher("/mock_driver/joint_states", JointState, queue_size=10)
+        cls.relayed = []
+        rospy.Subscriber("/joint_states", JointState, lambda m: cls._store(cls.relayed, m), queue_size=100)
         rospy.Timer(rospy.Duration(0.008), cls._publish_state)
         cls.wait(lambda: cls.traj_pub.get_num_connections() > 0 and cls.vel_pub.get_num_connections() > 0,
                  "the safety node's subscriptions")
@@ -86,6 +88,13 @@ class SafetyTest(unittest.TestCase):
         goal = HOME + np.array([0.05, -0.03, 0.04, 0.05, -0.05, 0.1])
         self.traj_pub.publish(conv.joint_trajectory_msg(
             Trajectory(times=np.array([2.0]), positions=goal[None, :]), NAMES))
+
+    def test_0_the_drivers_joint_states_reach_the_graph(self):
+        self.wait(lambda: self.count(self.relayed) > 10, "/mock_driver/joint_states relayed on /joint_states")
+        with self.lock:
+            last = self.relayed[-1]
+        self.assertEqual(list(last.name), NAMES)
+        np.testing.assert_allclose(last.position, HOME)
 
     def test_1_a_safe_trajectory_and_velocity_go_through_and_the_velocities_stop(self):
         before = self.count(self.forwarded)
