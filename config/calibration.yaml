@@ -2,22 +2,22 @@
 # scripts/calibrate (marker + AprilGrid + hand-eye); residual_m per frame.
 source: calibrated
 frames:
-  kinect1_rgb_optical_frame:
+  kinect1_ir_optical_frame:
     parent: world
     xyz: [1.1090079105775386, 1.096098569979377, 1.2739964079512036]
     quat_xyzw: [-0.30903139031906035, -0.8043147964725682, 0.4739279154507432, 0.18157543591927075]
     residual_m: 0.011459787312000345
-  kinect2_rgb_optical_frame:
+  kinect2_ir_optical_frame:
     parent: world
     xyz: [-1.1208499541961279, 1.1211252498746282, 1.2785785480570069]
     quat_xyzw: [-0.34665067583464243, 0.7784635626447906, -0.48302073715735105, 0.20129271733904147]
     residual_m: 0.01108981963859658
-  kinect3_rgb_optical_frame:
+  kinect3_ir_optical_frame:
     parent: world
     xyz: [-1.097441147897096, -1.1109179840420493, 1.3327108450846974]
     quat_xyzw: [-0.7873844178658557, 0.3382617731287366, -0.2063701686772286, 0.47224580974528835]
     residual_m: 0.008940898455186497
-  kinect4_rgb_optical_frame:
+  kinect4_ir_optical_frame:
     parent: world
     xyz: [1.0740817327479963, -1.0684274214818794, 1.2975682791817065]
     quat_xyzw: [-0.8091488594057582, -0.3272376438218011, 0.1819229862204766, 0.4528771079144331]

@@ -20,6 +20,11 @@ kinect:
   near: 0.3
   far: 6.0
   color_noise_sigma: 3.0       # grey levels
+  # The plumb_bob D the bridge's sd camera_info carries, as kinect2_bridge's does although its
+  # sd images are already rectified (DRIVERS.md; kinect2_bridge.cpp:606-619): the IR camera's
+  # factory radial distortion, of the size libfreenect2 reads from a Kinect v2 (k1, k2, p1, p2, k3).
+  # Consumers must use K (or P) and never apply D again; the images are rendered undistorted.
+  camera_info_d: [0.09, -0.27, 0.0, 0.0, 0.09]
   # KinectNoiseParams overrides (hybrid_vs.sim.camera_models). The per-camera systematic depth
   # distortion is set so that the registration residual of calibration comes out near the
   # paper's ~3 cm (more toward the image corners), not smaller.

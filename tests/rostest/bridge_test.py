@@ -129,7 +129,7 @@ class BridgeTest(unittest.TestCase):
         self.assertGreater(disparity.max_disparity, disparity.min_disparity)
 
     def test_02_tf_gives_the_arm_and_sensor_frames(self):
-        kinects = [f"kinect{i}_rgb_optical_frame" for i in range(1, 5)]
+        kinects = [f"kinect{i}_ir_optical_frame" for i in range(1, 5)]
         for frame in ["tip", "tool0", "base", "stereo_optical_frame"] + kinects:
             self.tf_buffer.lookup_transform("world", frame, rospy.Time(0), rospy.Duration(WALL_TIMEOUT_S))
 

@@ -14,7 +14,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from hybrid_vs.config import load_config
 from hybrid_vs.ros import conversions as conv
 
-FRAME = "kinect1_rgb_optical_frame"
+FRAME = "kinect1_ir_optical_frame"
 K = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
 TASK = "kinect1_tracker: kinect1 tracker input"
 

@@ -2,7 +2,7 @@
 """rostest (tests/integration.test): the whole workcell of workcell.launch on the ball scenario.
 
 - every node of CONTRACT.md is up, and every topic that streams is live at its rate (sim time);
-- tf gives world -> tip, world -> kinect{i}_rgb_optical_frame, world -> stereo_optical_frame and
+- tf gives world -> tip, world -> kinect{i}_ir_optical_frame, world -> stereo_optical_frame and
   world -> target;
 - the servo touches the moving ball (the tip within 5 mm of its true surface) and the Master
   switches to EinH and back to EtoH when the ball moves on;
@@ -57,7 +57,8 @@ DIAGNOSED = {  # node: a key its status must carry
     "pybullet_bridge": "real_time_factor_measured", "etoh_fusion": "fused_hz", "stereo_tracker": "frames_hz",
     "master": "targets_hz", "replanner": "segments_hz", "calibration_publisher": "calibration_file",
     **{f"{k}_tracker": "frames_hz" for k in KINECT_NAMES}}
-FRAMES = ["tip", "stereo_optical_frame", "target"] + [f"{k}_rgb_optical_frame" for k in KINECT_NAMES]
+FRAMES = (["tip", "stereo_optical_frame", "target"] + [f"{k}_ir_optical_frame" for k in KINECT_NAMES]
+          + [f"{k}_rgb_optical_frame" for k in KINECT_NAMES])
 COUNT_WINDOW_S = 4.0  # sim s over which the rates are counted
 
 

@@ -126,9 +126,9 @@ def cases():
     out.append(("/sim/goal_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
     out.append(("/sim/tip_truth", PointStamped, POINT_CASES, ["/experiment_runner"]))
     out.append(("/sim/demonstrator/arrived", PointStamped, POINT_CASES, ["/experiment_runner"]))
-    k1 = "kinect1_rgb_optical_frame"
+    k1 = "kinect1_ir_optical_frame"
     out.append(("/kinect1/sd/image_color_rect", Image,
-                [("a wrong frame", lambda: image("kinect2_rgb_optical_frame", "bgr8", 512, 424, 3)),
+                [("a wrong frame", lambda: image("kinect2_ir_optical_frame", "bgr8", 512, 424, 3)),
                  ("a wrong encoding", lambda: image(k1, "mono8", 512, 424, 1)),
                  ("a wrong size", lambda: image(k1, "bgr8", 64, 48, 3)),
                  ("truncated data", lambda: image(k1, "bgr8", 512, 424, 3, data_bytes=100)),
@@ -139,7 +139,7 @@ def cases():
                  ("a wrong encoding", lambda: image(k1, "32FC1", 512, 424, 4)),
                  ("a wrong size", lambda: image(k1, "16UC1", 100, 10, 2))], ["/kinect1_tracker"]))
     out.append(("/kinect1/sd/camera_info", CameraInfo,
-                [("a wrong frame", lambda: info("kinect3_rgb_optical_frame", 365.0)),
+                [("a wrong frame", lambda: info("kinect3_ir_optical_frame", 365.0)),
                  ("NaN", lambda: info(k1, NAN)), ("out of range", lambda: info(k1, -365.0)),
                  ("a wrong size", lambda: info(k1, 365.0, width=0)),
                  ("the principal point outside", lambda: info(k1, 365.0, cx=900.0)),

@@ -234,7 +234,7 @@ def test_aprilgrid_rendered_on_the_table_is_detected_at_its_pose(xy, yaw):
     client = pb.connect(pb.DIRECT)
     try:
         add_aprilgrid(client, grid, table_top_z=0.0, xy=xy, yaw_rad=yaw)
-        world_T_cam = nominal_calibration().frame("kinect1_rgb_optical_frame").parent_T_child
+        world_T_cam = nominal_calibration().frame("kinect1_ir_optical_frame").parent_T_child
         intr = cm.PinholeIntrinsics(512, 424, 365.0, 365.0, 255.5, 211.5)
         bgr, _, _ = cm.render(client, intr, world_T_cam, 0.3, 6.0, False)
     finally:

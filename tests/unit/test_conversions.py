@@ -93,7 +93,7 @@ def test_transform_round_trip():
 
 def test_camera_info_intrinsics():
     k = np.array([[365.0, 0, 255.5], [0, 365.0, 211.5], [0, 0, 1]])
-    info = conv.camera_info_msg(512, 424, k, 0.0, "kinect1_rgb_optical_frame")
+    info = conv.camera_info_msg(512, 424, k, 0.0, "kinect1_ir_optical_frame")
     assert conv.intrinsics_from_camera_info(info) == (512, 424, 365.0, 365.0, 255.5, 211.5)
     info.K = [0.0] * 9
     with pytest.raises(conv.MessageError):
@@ -171,6 +171,32 @@ def test_joint_states_naming_a_joint_twice_or_with_bad_velocities_are_refused():
         conv.joint_positions_from_msg(nan_velocity, ["a", "b"])
 
 
+def test_a_kinect2_bridge_camera_info_with_a_non_zero_d_gives_its_k():
+    """kinect2_bridge's sd camera_info carries the factory D although the images are rectified:
+    the intrinsics are K's, D is never applied again."""
+    from hybrid_vs.config import load_config
+    k = np.array([[365.0, 0, 255.5], [0, 365.0, 211.5], [0, 0, 1]])
+    d = load_config("sim")["kinect"]["camera_info_d"]
+    assert any(d)
+    info = conv.camera_info_msg(512, 424, k, 0.0, "kinect1_ir_optical_frame", d=d)
+    assert list(info.D) == d and info.distortion_model == "plumb_bob"
+    assert conv.intrinsics_from_camera_info(info) == (512, 424, 365.0, 365.0, 255.5, 211.5)
+    assert conv.check_camera_info(info, "kinect1_ir_optical_frame")[:2] == (512, 424)
+
+
+def test_old_calibration_files_name_the_kinect_frame_rgb_and_are_read_as_ir(tmp_path):
+    from hybrid_vs.calibration.io import kinect_frame_links, load_calibration, shipped_calibration_file
+    text = shipped_calibration_file(None).read_text().replace("_ir_optical_frame", "_rgb_optical_frame")
+    (tmp_path / "old.yaml").write_text(text)
+    old, new = load_calibration(tmp_path / "old.yaml"), load_calibration(shipped_calibration_file(None))
+    for k in ("kinect1", "kinect4"):
+        np.testing.assert_allclose(old.frame(f"{k}_ir_optical_frame").parent_T_child,
+                                   new.frame(f"{k}_ir_optical_frame").parent_T_child)
+    links = {f.child: f for f in kinect_frame_links(new)}
+    assert links["kinect2_rgb_optical_frame"].parent == "kinect2_ir_optical_frame"
+    np.testing.assert_allclose(links["kinect2_rgb_optical_frame"].parent_T_child, np.eye(4))
+
+
 def test_camera_info_needs_its_principal_point_inside_the_image():
     k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
     assert conv.intrinsics_from_camera_info(conv.camera_info_msg(512, 424, k, 1.0, "cam"))[:2] == (512, 424)
@@ -207,15 +233,15 @@ def test_input_refusals_log_the_first_on_each_topic_then_throttle_and_count(monk
 
 def test_camera_info_and_image_size_checks_against_the_sensor():
     k = np.array([[365.0, 0.0, 256.0], [0.0, 365.0, 212.0], [0.0, 0.0, 1.0]])
-    first = conv.camera_info_msg(512, 424, k, 1.0, "kinect1_rgb_optical_frame")
-    assert conv.check_camera_info(first, "kinect1_rgb_optical_frame")[:2] == (512, 424)
+    first = conv.camera_info_msg(512, 424, k, 1.0, "kinect1_ir_optical_frame")
+    assert conv.check_camera_info(first, "kinect1_ir_optical_frame")[:2] == (512, 424)
     with pytest.raises(conv.MessageError,
-                       match="in frame 'kinect1_rgb_optical_frame', expected 'kinect2_rgb_optical_frame'"):
-        conv.check_camera_info(first, "kinect2_rgb_optical_frame")
-    other = conv.camera_info_msg(640, 480, k, 2.0, "kinect1_rgb_optical_frame")
-    conv.check_camera_info(other, "kinect1_rgb_optical_frame")  # no sensor size known yet
+                       match="in frame 'kinect1_ir_optical_frame', expected 'kinect2_ir_optical_frame'"):
+        conv.check_camera_info(first, "kinect2_ir_optical_frame")
+    other = conv.camera_info_msg(640, 480, k, 2.0, "kinect1_ir_optical_frame")
+    conv.check_camera_info(other, "kinect1_ir_optical_frame")  # no sensor size known yet
     with pytest.raises(conv.MessageError, match="this sensor's is 512x424"):
-        conv.check_camera_info(other, "kinect1_rgb_optical_frame", first)
+        conv.check_camera_info(other, "kinect1_ir_optical_frame", first)
     conv.check_image_size(np.zeros((424, 512, 3), np.uint8), first)
     conv.check_image_size(np.zeros((10, 10), np.uint16), None)
     with pytest.raises(conv.MessageError, match="depth image of 64x48, camera_info says 512x424"):

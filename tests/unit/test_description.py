@@ -132,7 +132,7 @@ def test_kinects_see_the_waypoint_box():
     waypoints = np.asarray(load_config("scenarios")["scenarios"]["ball"]["demonstrator"]["waypoints"])
     cal = nominal_calibration()
     for i in range(1, 5):
-        optical_T_world = invert(cal.frame(f"kinect{i}_rgb_optical_frame").parent_T_child)
+        optical_T_world = invert(cal.frame(f"kinect{i}_ir_optical_frame").parent_T_child)
         pts = waypoints @ optical_T_world[:3, :3].T + optical_T_world[:3, 3]
         u = sim["fx"] * pts[:, 0] / pts[:, 2] + sim["width"] / 2
         v = sim["fy"] * pts[:, 1] / pts[:, 2] + sim["height"] / 2

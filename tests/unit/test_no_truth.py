@@ -39,5 +39,5 @@ def test_no_module_outside_the_simulator_and_the_scoring_reads_the_truth():
 def test_the_check_finds_a_read_of_the_truth():
     assert TRUTH.search("pose = sim.world.kinect_pose('kinect1')")
     assert TRUTH.search("rospy.Subscriber('/sim/target_truth', PoseStamped, cb)")
-    assert not TRUTH.search("pose = calibration.frame('kinect1_rgb_optical_frame')")
+    assert not TRUTH.search("pose = calibration.frame('kinect1_ir_optical_frame')")
     assert len(sources()) > 30

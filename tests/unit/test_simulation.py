@@ -52,7 +52,7 @@ def test_rates_and_latency(sim):
 def test_true_mounts_differ_from_the_design_by_a_hidden_error(sim):
     cal = nominal_calibration()
     for i in range(1, 5):
-        err = invert(cal.frame(f"kinect{i}_rgb_optical_frame").parent_T_child) @ sim.world.kinect_pose(f"kinect{i}")
+        err = invert(cal.frame(f"kinect{i}_ir_optical_frame").parent_T_child) @ sim.world.kinect_pose(f"kinect{i}")
         offset = np.linalg.norm(err[:3, 3])
         angle = rotation_angle(err[:3, :3])
         assert 1e-4 < offset < 0.1 and 1e-4 < angle < 0.1

@@ -1,6 +1,7 @@
 """The sensors' extrinsic calibration as a YAML file (config/calibration.yaml): each Kinect's
-``kinect{i}_rgb_optical_frame`` in ``world`` and the stereo sensor's ``stereo_optical_frame`` in
-``tool0``, as the launch files publish them on /tf_static.
+``kinect{i}_ir_optical_frame`` in ``world`` (the frame of kinect2_bridge's sd topics) and the
+stereo sensor's ``stereo_optical_frame`` in ``tool0``, as the launch files publish them on
+/tf_static (with ``kinect{i}_rgb_optical_frame`` under each IR frame: :func:`kinect_frame_links`).
 
 Until ``scripts/calibrate`` has been run, the shipped file holds the design poses of the URDF
 (``source: nominal``); the real mounts differ from those by an unknown error.
@@ -84,6 +85,7 @@ class Calibration:
         frames = []
         for child, entry in data["frames"].items():
             name = f"{where}.frames.{child}"
+            child = FORMER_NAMES.get(str(child), child)
             require_keys(entry, ("parent", "xyz", "quat_xyzw"), name)
             xyz = as_vector(entry["xyz"], f"{name}.xyz", 3)
             quat = as_vector(entry["quat_xyzw"], f"{name}.quat_xyzw", 4)
@@ -101,9 +103,24 @@ class Calibration:
         return cls(str(data["source"]), frames, checked)
 
 
+# The Kinect's calibrated camera is the one of kinect2_bridge's sd topics: colour registered to
+# depth, in the IR camera's geometry and frame. Files written before the frames were named as the
+# driver names them called it kinect{i}_rgb_optical_frame; they are read as the IR frame.
+FORMER_NAMES = {f"{k}_rgb_optical_frame": f"{k}_ir_optical_frame" for k in KINECT_NAMES}
+
+
+def kinect_frame_links(calibration: "Calibration") -> list[CalibratedFrame]:
+    """kinect{i}_ir_optical_frame -> kinect{i}_rgb_optical_frame for each calibrated Kinect: the
+    identity, since the sd colour image is registered to the IR camera (kinect2_bridge
+    publishes no tf by default, its ``publish_tf`` false; the hd colour camera is not used)."""
+    children = {f.child for f in calibration.frames}
+    return [CalibratedFrame(f"{k}_ir_optical_frame", f"{k}_rgb_optical_frame", np.eye(4))
+            for k in KINECT_NAMES if f"{k}_ir_optical_frame" in children]
+
+
 def expected_frames() -> list[str]:
     """The frames every calibration file must hold."""
-    return [f"{k}_rgb_optical_frame" for k in KINECT_NAMES] + ["stereo_optical_frame"]
+    return [f"{k}_ir_optical_frame" for k in KINECT_NAMES] + ["stereo_optical_frame"]
 
 
 def load_calibration(path: Path | str = CALIBRATION_FILE) -> Calibration:
@@ -140,7 +157,7 @@ def resolve_calibration(path: Path | str = CALIBRATION_FILE, build: int = -1,
 def nominal_calibration() -> Calibration:
     """The design poses of the URDF, as a calibration (no residuals)."""
     model = UrdfModel.from_string(workcell_urdf("touch"))
-    frames = [CalibratedFrame("world", f"{k}_rgb_optical_frame",
+    frames = [CalibratedFrame("world", f"{k}_ir_optical_frame",
                               chain_fixed_transform(model, "world", f"{k}_nominal_optical_frame"))
               for k in KINECT_NAMES]
     frames.append(CalibratedFrame("tool0", "stereo_optical_frame",

@@ -309,7 +309,7 @@ class CalibrationResult:
 
     def calibration(self) -> Calibration:
         """The result as calibration_io frames (source 'calibrated', residuals in m)."""
-        frames = [CalibratedFrame("world", f"{k}_rgb_optical_frame", r.world_T_optical, float(r.residual_m))
+        frames = [CalibratedFrame("world", f"{k}_ir_optical_frame", r.world_T_optical, float(r.residual_m))
                   for k, r in self.kinects.items()]
         frames.append(CalibratedFrame("tool0", "stereo_optical_frame", self.stereo.fit.tool0_T_optical,
                                       float(self.stereo.fit.rms_m)))
@@ -724,7 +724,7 @@ def residual_table(result: CalibrationResult) -> str:
         if r.board_check is not None:
             check = f"{r.board_check[0] * 1000:5.1f}mm {math.degrees(r.board_check[1]):5.2f}deg"
         scale = "-" if r.relative_scale is None else f"{(r.relative_scale - 1.0) * 100:+5.2f}%"
-        lines.append(f"{name + '_rgb_optical_frame':<28} {'world':<6} {r.residual_m * 1000:7.1f}mm  {check:>17}  "
+        lines.append(f"{name + '_ir_optical_frame':<28} {'world':<6} {r.residual_m * 1000:7.1f}mm  {check:>17}  "
                      f"{scale:>7}  {r.n_locations} marker locations")
     st = result.stereo
     depth = f"{(1.0 / st.scaled_fit.scale - 1.0) * 100:+5.2f}%"

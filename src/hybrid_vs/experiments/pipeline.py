@@ -87,7 +87,7 @@ class PerceptionPipeline:
         self.stereo_tracker = StereoTracker(profiles[einh_name], with_measured_offset(
             TrackerParams.from_dict(trackers_cfg.get(einh_name, {})), "stereo",
             self.calibration.center_offset("stereo", einh_name)))
-        self.world_T_kinect = {k: self.calibration.frame(f"{k}_rgb_optical_frame").parent_T_child for k in KINECT_NAMES}
+        self.world_T_kinect = {k: self.calibration.frame(f"{k}_ir_optical_frame").parent_T_child for k in KINECT_NAMES}
         self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
         self.fusion = EtohFusion({k: T[:3, 3] for k, T in self.world_T_kinect.items()}, fusion_max_age_s)

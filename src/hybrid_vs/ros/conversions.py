@@ -84,10 +84,12 @@ def image_from_msg(msg: Image, expect_encoding: Optional[Iterable[str]] = None) 
 
 
 def camera_info_msg(width: int, height: int, k: np.ndarray, stamp_s: float, frame_id: str,
-                    p_tx: float = 0.0) -> CameraInfo:
-    """sensor_msgs/CameraInfo of a rectified pinhole camera (no distortion)."""
+                    p_tx: float = 0.0, d: Sequence[float] = (0.0,) * 5) -> CameraInfo:
+    """sensor_msgs/CameraInfo of a rectified pinhole camera. ``d``: the plumb_bob coefficients it
+    carries (kinect2_bridge's sd camera_info has the factory ones although its images are
+    already rectified; K and P are what to use)."""
     info = CameraInfo(header=header(stamp_s, frame_id), width=width, height=height, distortion_model="plumb_bob")
-    info.D = [0.0] * 5
+    info.D = [float(v) for v in d]
     info.K = [float(v) for v in np.asarray(k, dtype=float).reshape(9)]
     info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     info.P = [info.K[0], 0.0, info.K[2], p_tx, 0.0, info.K[4], info.K[5], 0.0, 0.0, 0.0, 1.0, 0.0]

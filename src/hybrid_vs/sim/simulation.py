@@ -16,7 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
-from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
+from hybrid_vs.config import ConfigError, as_float, as_vector, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
@@ -34,7 +34,7 @@ SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", 
             "render_workers", "renderer", "clock_rate", "seed", "kinect", "stereo", "mount_error", "person",
             "world", "errors"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
-               "baseline_error"}
+               "baseline_error", "camera_info_d"}
 MAX_TARGET_SPEED_MPS = 3.0  # a target "faster" than this between two steps was set there (a new trial)
 STEREO_BASELINE_STREAM = 99  # random stream (with the seed) of the hidden stereo baseline error
 # How the demonstrator's hand holds each target: hand position relative to the target (m, world).
@@ -123,6 +123,8 @@ def validate_sim_config(sim_cfg: dict) -> dict:
         reject_unknown(sim_cfg[cam], CAMERA_KEYS, f"sim.{cam}")
         as_float(sim_cfg[cam]["rate"], f"sim.{cam}.rate", 0.1, 60.0)
         as_float(sim_cfg[cam]["latency"], f"sim.{cam}.latency", 0.0, 1.0)
+        if "camera_info_d" in sim_cfg[cam]:
+            as_vector(sim_cfg[cam]["camera_info_d"], f"sim.{cam}.camera_info_d", 5)
     return sim_cfg
 
 
