@@ -50,6 +50,7 @@
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <exec_depend>ur_dashboard_msgs</exec_depend>
   <test_depend>control_msgs</test_depend>
 
   <export>

@@ -263,3 +263,48 @@ def test_the_batched_tip_check_agrees_with_the_per_sample_one(solver, tip_xyz):
             outcomes.append(str(err))
     assert outcomes[0] == outcomes[1]
     assert ("bounds" in outcomes[0]) == (tip_xyz is not None)
+
+
+def test_at_half_speed_scaling_a_trajectory_takes_twice_as_long(controller, tip_of):
+    half = ArmController(make_limits(), tip_of, HOME.copy())
+    half.set_speed_scaling(0.5)
+    for ctrl in (controller, half):
+        ctrl.command_trajectory(small_move(duration=2.0), now=0.0)
+    run(controller, 2.2)
+    t = run(half, 2.2)
+    goal = small_move().positions[-1]
+    assert np.max(np.abs(controller.q - goal)) < 1e-3
+    assert np.max(np.abs(half.q - goal)) > 0.01      # half way along in time
+    run(half, 2.2, t)
+    assert np.max(np.abs(half.q - goal)) < 1e-3
+
+
+def test_at_zero_speed_scaling_the_arm_rests_and_goes_on_when_it_returns(controller):
+    controller.command_trajectory(small_move(duration=2.0), now=0.0)
+    t = run(controller, 0.8)
+    controller.set_speed_scaling(0.0)
+    t = run(controller, 0.3, t)           # it decelerates to the reference, which has stopped
+    held = controller.q.copy()
+    t = run(controller, 1.0, t)
+    np.testing.assert_allclose(controller.q, held, atol=1e-9)
+    assert controller.trajectory is not None   # nothing dropped
+    controller.set_speed_scaling(1.0)
+    run(controller, 1.6, t)
+    assert np.max(np.abs(controller.q - small_move().positions[-1])) < 1e-3
+    with pytest.raises(ValueError, match="not in"):
+        controller.set_speed_scaling(1.5)
+
+
+def test_a_halted_controller_drops_its_trajectory_and_refuses_commands(controller):
+    controller.command_trajectory(small_move(duration=2.0), now=0.0)
+    t = run(controller, 0.5)
+    controller.set_halted("protective stop")
+    assert controller.trajectory is None
+    with pytest.raises(CommandRefused, match="stopped: protective stop"):
+        controller.command_trajectory(small_move(duration=2.0), now=t)
+    with pytest.raises(CommandRefused, match="stopped"):
+        controller.command_velocity([0.0] * 6, now=t)
+    run(controller, 0.5, t)
+    assert np.max(np.abs(controller.qd)) < 1e-9     # at rest
+    controller.set_halted("")
+    controller.command_velocity([0.0] * 6, now=t)

@@ -1,6 +1,7 @@
-"""vendor/control_msgs generates the same messages as control_msgs 1.5.2 (../shared/DRIVERS.md):
-each md5sum equals the one genmsg computes from the upstream fields, so a real trajectory
-controller's action server and our client interoperate."""
+"""vendor/control_msgs and vendor/ur_dashboard_msgs generate the same messages as control_msgs 1.5.2
+and ur_robot_driver's ur_dashboard_msgs (../shared/DRIVERS.md): each md5sum equals the one genmsg
+computes from the upstream definition, so a real trajectory controller's action server and our
+client, and the real driver's safety mode and our subscriber, interoperate."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -54,3 +55,19 @@ def test_the_action_wraps_them():
                                   "control_msgs/FollowJointTrajectoryActionResult",
                                   "control_msgs/FollowJointTrajectoryActionFeedback"]
     assert control_msgs.FollowJointTrajectoryResult.GOAL_TOLERANCE_VIOLATED == -5
+
+
+# ur_dashboard_msgs/SafetyMode as Universal_Robots_ROS_Driver defines it (ur_dashboard_msgs/msg/SafetyMode.msg)
+SAFETY_MODE = ("uint8 NORMAL=1\nuint8 REDUCED=2\nuint8 PROTECTIVE_STOP=3\nuint8 RECOVERY=4\nuint8 SAFEGUARD_STOP=5\n"
+               "uint8 SYSTEM_EMERGENCY_STOP=6\nuint8 ROBOT_EMERGENCY_STOP=7\nuint8 VIOLATION=8\nuint8 FAULT=9\n"
+               "uint8 VALIDATE_JOINT_ID=10\nuint8 UNDEFINED_SAFETY_MODE=11\nuint8 AUTOMATIC_MODE_SAFEGUARD_STOP=12\n"
+               "uint8 SYSTEM_THREE_POSITION_ENABLING_STOP=13\n\nuint8 mode\n")
+
+
+def test_the_safety_mode_is_ur_dashboard_msgs_own(tmp_path):
+    from ur_dashboard_msgs.msg import SafetyMode  # built by the workspace from vendor/ur_dashboard_msgs
+    (tmp_path / "SafetyMode.msg").write_text(SAFETY_MODE)
+    context = loader.MsgContext.create_default()
+    spec = loader.load_msg_by_type(context, "ur_dashboard_msgs/SafetyMode", {"ur_dashboard_msgs": [str(tmp_path)]})
+    assert SafetyMode._md5sum == genmsg.compute_md5(context, spec)
+    assert (SafetyMode.NORMAL, SafetyMode.PROTECTIVE_STOP) == (1, 3)

@@ -15,7 +15,7 @@ from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
 from hybrid_vs.master import Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.planning.hold import ServoInputs
-from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler
+from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler, servo_tick
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
 if TYPE_CHECKING:
@@ -97,8 +97,9 @@ class ServoLoop:
         out = self.sim.step()
         if self.fault is not None:
             out.frames = self.fault.frames(out.frames, self.sim.time, self)
-        if out.joint_state is not None:
+        if out.joint_state is not None:   # /joint_states and /speed_scaling_factor, at the driver's rate
             self.inputs.joint_state(out.joint_state.stamp, out.joint_state.positions)
+            self.inputs.speed_scaling(out.joint_state.stamp, self.sim.controller.speed_scaling)
         estimates = self.pipeline.feed(out)
         for est in estimates:
             self._on_estimate(est)
@@ -117,8 +118,7 @@ class ServoLoop:
         sent = None
         if now >= self._next_replan - 1e-9 and self.decision is not None and not self.paused:
             self._next_replan = now + self.replanner_period
-            inputs = self.inputs.tick(now)
-            sent = self.scheduler.tick(now, inputs.q, inputs.target)
+            sent = servo_tick(self.scheduler, self.inputs.tick(now))
             if sent is not None:
                 try:
                     self.sim.command_trajectory(sent.trajectory)

@@ -4,6 +4,16 @@ The replanner node and the in-process servo loop both keep their latest inputs i
 :class:`ServoInputs` and ask it, at each tick, what to plan on: the arm holds (no new segment;
 a segment executing is stopped) while there is no joint state or it is stale, while the Master
 reports no target, and while its target is stale. The limits are config/replanner.yaml `hold`.
+
+The driver's state holds it too (ur_robot_driver; each only where the driver gives it):
+
+- ``/speed_scaling_factor`` 0 (the pendant paused): ``driver`` "paused"; the segment executing
+  waits with the arm and goes on when the slider comes back. Between 0 and 1 the trajectory
+  controller runs slower: :meth:`ServoInputs.controller_time` is its clock (the integral of
+  the factor), on which the scheduler times its segments, so nothing overruns or is dropped.
+- ``robot_program_running`` false or a safety mode of PROTECTIVE_STOP: ``driver`` "stopped";
+  the driver has dropped the trajectory, so the scheduler forgets it and plans from the
+  measured state once the stop clears.
 """
 from __future__ import annotations
 
@@ -33,14 +43,21 @@ class HoldRules:
             "target_timeout_s": lambda v, n: as_float(v, n, 0.05, 30.0)}, where))
 
 
+PROTECTIVE_STOP = 3     # ur_dashboard_msgs/SafetyMode.PROTECTIVE_STOP
+PAUSED_BELOW = 1e-6     # a speed scaling factor this small is the pendant's pause
+
+
 @dataclass(frozen=True)
 class TickInputs:
     """What one tick plans on: the joint positions (rad; None before the first joint state), the
-    target (stamp s, position m world) or None, and why it holds ('' when it does not)."""
+    target (stamp s, position m world) or None, why it holds ('' when it does not), the
+    driver's state ('' running, 'paused' or 'stopped') and the controller's clock (s)."""
 
     q: Optional[np.ndarray]
     target: Optional[tuple[float, np.ndarray]]
     hold: str
+    driver: str = ""
+    controller_s: float = 0.0
 
 
 class ServoInputs:
@@ -53,6 +70,45 @@ class ServoInputs:
         self.target: Optional[tuple[float, np.ndarray]] = None
         self.target_received_s = -math.inf
         self.target_lost = False
+        self.scaling = 1.0              # the latest /speed_scaling_factor (1 until one comes)
+        self._scaled_s: Optional[float] = None   # the controller's clock at _scaling_stamp_s
+        self._scaling_stamp_s = 0.0
+        self.program_running: Optional[bool] = None   # None: the driver does not say
+        self.safety_mode: Optional[int] = None
+
+    def speed_scaling(self, stamp_s: float, factor: float) -> None:
+        """The driver's speed scaling factor (in [0, 1]) from ``stamp_s`` (s) on."""
+        stamp_s = float(stamp_s)
+        if self._scaled_s is None:
+            self._scaled_s = stamp_s
+        elif stamp_s > self._scaling_stamp_s:
+            self._scaled_s += (stamp_s - self._scaling_stamp_s) * self.scaling
+        self._scaling_stamp_s = max(self._scaling_stamp_s, stamp_s)
+        self.scaling = min(1.0, max(0.0, float(factor)))
+
+    def controller_time(self, now_s: float) -> float:
+        """The trajectory controller's clock at ``now_s`` (s): it runs at the speed scaling
+        factor; ``now_s`` itself where the driver gives no factor."""
+        if self._scaled_s is None:
+            return float(now_s)
+        return self._scaled_s + max(0.0, now_s - self._scaling_stamp_s) * self.scaling
+
+    def driver_state(self, program_running: Optional[bool] = None, safety_mode: Optional[int] = None) -> None:
+        """robot_program_running and the safety mode (ur_dashboard_msgs/SafetyMode), as they come."""
+        if program_running is not None:
+            self.program_running = bool(program_running)
+        if safety_mode is not None:
+            self.safety_mode = int(safety_mode)
+
+    def driver_hold(self) -> tuple[str, str]:
+        """('paused' or 'stopped' or '', why) from the driver's state."""
+        if self.program_running is False:
+            return "stopped", "the robot program is not running"
+        if self.safety_mode == PROTECTIVE_STOP:
+            return "stopped", "protective stop"
+        if self.scaling <= PAUSED_BELOW:
+            return "paused", "speed scaling 0: the robot is paused"
+        return "", ""
 
     def joint_state(self, stamp_s: float, q: Vector) -> None:
         """The arm's joint positions (rad) measured at ``stamp_s``."""
@@ -83,6 +139,9 @@ class ServoInputs:
             return "no joint states yet"
         if now_s - self.q_stamp_s > self.rules.joint_state_timeout_s:
             return f"joint states {now_s - self.q_stamp_s:.2f} s old"
+        driver, why = self.driver_hold()
+        if driver:
+            return why
         if self.target_lost:
             return "the Master reports no target"
         if self.target is None:
@@ -94,4 +153,5 @@ class ServoInputs:
     def tick(self, now_s: float) -> TickInputs:
         """What a scheduler tick at ``now_s`` plans on (the target None while it holds)."""
         hold = self.hold_reason(now_s)
-        return TickInputs(self.q, None if hold else self.target, hold)
+        return TickInputs(self.q, None if hold else self.target, hold, self.driver_hold()[0],
+                          self.controller_time(now_s))

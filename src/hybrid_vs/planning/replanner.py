@@ -29,7 +29,7 @@ from hybrid_vs.config import ConfigError, as_float, checked_fields, choice_of, f
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.eq1 import GoalParams, goal_position, goal_yaw, tool_axis
 from hybrid_vs.planning.eq2 import Eq2Result, Eq2Weights, solve_eq2
-from hybrid_vs.planning.hold import HoldRules
+from hybrid_vs.planning.hold import HoldRules, TickInputs
 from hybrid_vs.planning.timing import TimingParams, stop_trajectory, time_line
 
 GOAL_KINDS = ("point", "sphere_surface")
@@ -369,3 +369,20 @@ class SegmentScheduler:
         # Planning of the next segment starts at once, from this one's expected end state.
         self.next = self._plan(segment.q_goal, target_world, stamp_s)
         return segment
+
+
+def servo_tick(scheduler: SegmentScheduler, inputs: TickInputs) -> Optional[Segment]:
+    """One tick of ``scheduler`` on ``inputs`` (:meth:`ServoInputs.tick`), on the controller's
+    clock; what to send, if anything. Paused (speed scaling 0): nothing is sent and the segment
+    executing waits with the arm. Stopped (no robot program, a protective stop): the driver has
+    dropped the trajectory, so the scheduler forgets it and plans afresh once it clears."""
+    if inputs.q is None:
+        return None
+    if inputs.driver == "paused":
+        scheduler.status.state = f"holding: {inputs.hold}"
+        return None
+    if inputs.driver == "stopped":
+        scheduler.reset()
+        scheduler.status.state = f"holding: {inputs.hold}"
+        return None
+    return scheduler.tick(inputs.controller_s, inputs.q, inputs.target)

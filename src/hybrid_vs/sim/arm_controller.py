@@ -5,6 +5,14 @@
 - ``joint_group_vel_controller``: joint velocities; the arm stops when the last command is older
   than ``velocity_timeout_s``.
 
+Both follow the driver's speed scaling (the pendant's slider, ``speed_scaling`` in [0, 1]): the
+trajectory's time runs at that rate (the scaled trajectory controller), a velocity command is
+scaled by it, and at 0 (paused) the arm rests where it is until the slider comes back.
+
+A protective stop, or the robot program not running, halts the controllers (``set_halted``): the
+trajectory executing is dropped, the arm decelerates to rest, and every command is refused until
+it clears, as ur_robot_driver's controller_stopper and the robot do.
+
 Every command passes ``hybrid_vs.arm.trajectory``'s checks first. Joint acceleration is also
 enforced while executing: the executed motion is rate-limited to the velocity and acceleration
 limits, which only smooths corners of a linearly interpolated trajectory.
@@ -48,6 +56,9 @@ class ArmController:
     trajectory: Optional[Trajectory] = field(init=False, default=None)
     _velocity: Optional[np.ndarray] = field(init=False, default=None)
     _velocity_stamp: float = field(init=False, default=-np.inf)
+    speed_scaling: float = field(init=False, default=1.0)
+    halted: str = field(init=False, default="")       # why the controllers are stopped ('' running)
+    _lost_s: float = field(init=False, default=0.0)   # trajectory time not run (s): the scaling's
 
     def __post_init__(self) -> None:
         self.q = np.asarray(self.q, dtype=float).copy()
@@ -65,6 +76,8 @@ class ArmController:
 
     def command_trajectory(self, traj: Trajectory, now: float) -> None:
         """Replace what is executing with ``traj`` (starting at ``now``, s); CommandRefused if unsafe."""
+        if self.halted:
+            raise self.refuse("trajectory", f"the controller is stopped: {self.halted}")
         try:
             spliced = splice(traj, self.q, self.qd, self.tolerances)
             check_trajectory(spliced, self.limits, self.tip_of, self.tolerances, self.tips_of)
@@ -72,10 +85,13 @@ class ArmController:
             raise self.refuse("trajectory", str(err)) from None
         spliced.start_time = now
         self.trajectory = spliced
+        self._lost_s = 0.0
         self._velocity = None
 
     def command_velocity(self, velocities: Sequence[float], now: float) -> None:
         """Move at joint ``velocities`` (rad/s) until a newer command or the timeout."""
+        if self.halted:
+            raise self.refuse("velocity", f"the controller is stopped: {self.halted}")
         try:
             v = check_velocity_command(velocities, self.limits, self.tolerances)
         except CommandRefused as err:
@@ -83,6 +99,20 @@ class ArmController:
         self._velocity = v
         self._velocity_stamp = now
         self.trajectory = None
+
+    def set_speed_scaling(self, factor: float) -> None:
+        """The pendant's speed slider times the controller's scaling, in [0, 1]."""
+        factor = float(factor)
+        if not 0.0 <= factor <= 1.0:
+            raise ValueError(f"speed scaling {factor} is not in [0, 1]")
+        self.speed_scaling = factor
+
+    def set_halted(self, why: str) -> None:
+        """Stop the controllers for ``why`` (a protective stop, no robot program), or run them
+        again when ``why`` is ''."""
+        self.halted = str(why)
+        if self.halted:
+            self.stop()
 
     def stop(self) -> None:
         """Drop the trajectory and velocity command; the arm decelerates to rest."""
@@ -92,13 +122,15 @@ class ArmController:
     def step(self, now: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance to ``now`` (s) by ``dt`` (s); returns the new (q, qd)."""
         if self.trajectory is not None:
-            t_rel = now - self.trajectory.start_time
+            if self.speed_scaling != 1.0:
+                self._lost_s += dt * (1.0 - self.speed_scaling)
+            t_rel = now - self.trajectory.start_time - self._lost_s
             q_ref, _ = self.trajectory.sample(t_rel)
             qd_des = (q_ref - self.q) / dt
             if t_rel >= self.trajectory.duration and np.max(np.abs(q_ref - self.q)) < 1e-9:
                 self.trajectory = None
         elif self._velocity is not None and now - self._velocity_stamp <= self.velocity_timeout_s:
-            qd_des = self._velocity
+            qd_des = self._velocity * self.speed_scaling
         else:
             self._velocity = None
             qd_des = np.zeros_like(self.q)
