@@ -118,3 +118,10 @@ def test_servo_tick_pauses_without_dropping_and_forgets_the_segment_when_stopped
     assert s.calls == [] and s.resets == 1 and "protective stop" in s.status.state
     servo_tick(s, TickInputs(Q, (1.0, np.zeros(3)), "", "", 7.5))
     assert s.calls == [7.5]    # on the controller's clock
+
+
+def test_at_full_speed_the_controllers_clock_is_exactly_the_nodes():
+    inputs = fresh()
+    for k in range(1000):
+        inputs.speed_scaling(10.0 + 0.008 * k, 1.0)
+    assert inputs.controller_time(17.993) == 17.993

@@ -71,27 +71,28 @@ class ServoInputs:
         self.target_received_s = -math.inf
         self.target_lost = False
         self.scaling = 1.0              # the latest /speed_scaling_factor (1 until one comes)
-        self._scaled_s: Optional[float] = None   # the controller's clock at _scaling_stamp_s
-        self._scaling_stamp_s = 0.0
+        self._lost_s = 0.0              # time the controller's clock fell behind by (s), up to:
+        self._scaling_stamp_s: Optional[float] = None
         self.program_running: Optional[bool] = None   # None: the driver does not say
         self.safety_mode: Optional[int] = None
 
     def speed_scaling(self, stamp_s: float, factor: float) -> None:
         """The driver's speed scaling factor (in [0, 1]) from ``stamp_s`` (s) on."""
         stamp_s = float(stamp_s)
-        if self._scaled_s is None:
-            self._scaled_s = stamp_s
+        if self._scaling_stamp_s is None:
+            self._scaling_stamp_s = stamp_s
         elif stamp_s > self._scaling_stamp_s:
-            self._scaled_s += (stamp_s - self._scaling_stamp_s) * self.scaling
-        self._scaling_stamp_s = max(self._scaling_stamp_s, stamp_s)
+            if self.scaling != 1.0:   # at full speed the clock is the node's, exactly
+                self._lost_s += (stamp_s - self._scaling_stamp_s) * (1.0 - self.scaling)
+            self._scaling_stamp_s = stamp_s
         self.scaling = min(1.0, max(0.0, float(factor)))
 
     def controller_time(self, now_s: float) -> float:
         """The trajectory controller's clock at ``now_s`` (s): it runs at the speed scaling
         factor; ``now_s`` itself where the driver gives no factor."""
-        if self._scaled_s is None:
-            return float(now_s)
-        return self._scaled_s + max(0.0, now_s - self._scaling_stamp_s) * self.scaling
+        if self._scaling_stamp_s is None or self.scaling == 1.0:
+            return float(now_s) - self._lost_s
+        return float(now_s) - self._lost_s - max(0.0, now_s - self._scaling_stamp_s) * (1.0 - self.scaling)
 
     def driver_state(self, program_running: Optional[bool] = None, safety_mode: Optional[int] = None) -> None:
         """robot_program_running and the safety mode (ur_dashboard_msgs/SafetyMode), as they come."""
