@@ -5,8 +5,8 @@ find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msg
 
 catkin_python_setup()
 
-# The package's own messages (msg/): the Master's selection and the stereo's estimate.
-add_message_files(FILES MasterSelection.msg StereoEstimate.msg)
+# The package's own messages (msg/): the Master's selection, the stereo's estimate and the experiment's info.
+add_message_files(FILES ExperimentInfo.msg MasterSelection.msg StereoEstimate.msg)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
 catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)

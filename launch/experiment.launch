@@ -43,6 +43,7 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="trials" value="$(arg trials)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param name="build" value="$(arg build)"/>
     <param name="results_dir" value="$(arg results_dir)"/>
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>

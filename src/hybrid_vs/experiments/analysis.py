@@ -68,12 +68,15 @@ class Series:
 def read_bag(path: Path) -> dict:
     """The experiment topics of a bag as Series (positions as arrays)."""
     from rosbags.rosbag1 import Reader
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC)
     series = {topic: Series() for topic in TOPICS}
     with Reader(path) as reader:
         connections = [c for c in reader.connections if c.topic in TOPICS]
+        for conn in connections:   # the package's own messages, from the definitions the bag holds
+            if conn.msgtype.startswith("hybrid_vs/") and conn.msgtype not in store.types:
+                store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
         joint_names = None
         for conn, stamp_ns, raw in reader.messages(connections=connections):
             msg = store.deserialize_ros1(raw, conn.msgtype)
@@ -85,7 +88,11 @@ def read_bag(path: Path) -> dict:
                 value = np.asarray(msg.position, dtype=float)
             elif topic in ("/master/target", "/sim/demonstrator/arrived", "/sim/goal_truth", "/sim/tip_truth"):
                 value = np.array([msg.point.x, msg.point.y, msg.point.z])
-            elif topic in ("/master/mode", "/experiment/info"):
+            elif topic == "/experiment/info":   # hybrid_vs/ExperimentInfo; std_msgs/String JSON in older bags
+                value = (json.loads(msg.data) if hasattr(msg, "data") else
+                         {"scenario": msg.scenario, "mode": msg.mode, "seed": int(msg.seed), "trials": int(msg.trials),
+                          "build": int(msg.build)})
+            elif topic == "/master/mode":
                 value = msg.data
             elif topic == "/sim/trial/outcome":
                 value = json.loads(msg.data)
@@ -104,7 +111,7 @@ def replay(series: dict) -> tuple[dict, list]:
     """The experiment's info and its trials' results, replayed from the bag's series."""
     if not series["/experiment/info"].values:
         raise BagError("no /experiment/info: was the bag recorded with experiment.launch record:=true?")
-    info = json.loads(series["/experiment/info"].values[-1])
+    info = series["/experiment/info"].values[-1]
     starts = series["/experiment/trial"]
     if not starts.times or not series["/joint_states"].times:
         raise BagError("no /experiment/trial or /joint_states in the bag")
