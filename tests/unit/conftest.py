@@ -25,6 +25,11 @@ def paper_sim_config() -> dict:
     return _load_yaml(hv_config.config_path("sim"))
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "slow: runs the in-process simulation for seconds of wall time "
+                                       "(`-m 'not slow'` leaves them out; make test runs them)")
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _ideal_world() -> Iterator[None]:
     with pytest.MonkeyPatch.context() as patch:

@@ -14,6 +14,8 @@ from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.sim.rendering import Frame
 from hybrid_vs.sim.simulation import Simulation
 
+pytestmark = pytest.mark.slow  # in-process simulations
+
 MIN_TOUCHED = {"depth_holes": 0.5}  # holes over a third of an image can hide the ball from every camera
 
 

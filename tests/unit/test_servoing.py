@@ -98,6 +98,7 @@ def test_the_table_puts_ours_beside_the_papers(tmp_path):
     assert (tmp_path / "bars.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_a_short_ball_run_in_process_writes_results_and_plots(tmp_path):
     waypoints = tmp_path / "waypoints.yaml"
     waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n")
@@ -113,6 +114,7 @@ def test_a_short_ball_run_in_process_writes_results_and_plots(tmp_path):
         assert (out / png).stat().st_size > 1000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["bullseye", "straw"])
 def test_one_static_target_trial_converges(tmp_path, scenario):
     out = tmp_path / scenario
@@ -125,6 +127,7 @@ def test_one_static_target_trial_converges(tmp_path, scenario):
     assert float(row["error_mm"]) < (15.0 if scenario == "bullseye" else 10.0)
 
 
+@pytest.mark.slow
 def test_one_hand_delivery_puts_the_cube_on_the_palm(tmp_path):
     out = tmp_path / "hand"
     assert cli.main(["--scenario", "hand", "--mode", "hybrid", "--trials", "1", "--seed", "3", "--out", str(out),
@@ -134,6 +137,7 @@ def test_one_hand_delivery_puts_the_cube_on_the_palm(tmp_path):
     assert float(row["error_mm"]) < 40.0
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_resumes_with_its_finished_trials(tmp_path):
     waypoints = tmp_path / "waypoints.yaml"
     waypoints.write_text("- [0.15, 0.25, 0.55]\n- [0.15, 0.05, 0.65]\n")

@@ -3,6 +3,7 @@ the number of workers."""
 import json
 
 import numpy as np
+import pytest
 
 from hybrid_vs.experiments import sweep
 
@@ -17,6 +18,7 @@ def test_bootstrap_median_and_interval():
     assert sweep.bootstrap_median([1.0, 2.0, 9.0]) == sweep.bootstrap_median([1.0, 2.0, 9.0])  # fixed generator
 
 
+@pytest.mark.slow
 def test_a_sweep_does_not_depend_on_the_number_of_workers(tmp_path):
     rows = {}
     for workers in (1, 2):
