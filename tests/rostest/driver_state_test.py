@@ -11,6 +11,7 @@ import rostest
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from ur_dashboard_msgs.msg import SafetyMode
 
@@ -24,6 +25,9 @@ class DriverStateTest(unittest.TestCase):
         self.diag, self.ball, self.scaling, self.safety = {}, None, [], []
         rospy.Subscriber("/diagnostics", DiagnosticArray, self._on_diag, queue_size=50)
         rospy.Subscriber("/sim/target_truth", PoseStamped, self._on_truth, queue_size=5)
+        self.joints = None
+        rospy.Subscriber("/joint_states", JointState, lambda m: setattr(self, "joints", np.array(m.position)),
+                         queue_size=5)
         rospy.Subscriber("/speed_scaling_factor", Float64, lambda m: self._keep(self.scaling, m.data), queue_size=50)
         rospy.Subscriber("/ur_hardware_interface/safety_mode", SafetyMode,
                          lambda m: self._keep(self.safety, m.mode), queue_size=5)
@@ -97,8 +101,11 @@ class DriverStateTest(unittest.TestCase):
         self.scaling_pub.publish(Float64(data=0.0))
         self.wait("the replanner paused", lambda: self.replanner()[1].get("driver") == "paused")
         self.wait("the arm at rest", None, sim_s=0.5)
-        held, sent = self.tip(), self.replanner()[1].get("segments_sent")
+        held, sent, q_held = self.tip(), self.replanner()[1].get("segments_sent"), self.joints.copy()
         self.wait("2 s of sim time paused", None, sim_s=2.0)
+        rospy.loginfo("driver_state: paused 2 s: the tip moved %.2f mm, the joints %.5f rad",
+                      1000 * np.linalg.norm(self.tip() - held), np.abs(self.joints - q_held).max())
+        self.assertLess(np.abs(self.joints - q_held).max(), 1e-4, "the joints moved at 0 speed scaling")
         self.assertLess(np.linalg.norm(self.tip() - held), 1e-3, "the arm moved at 0 speed scaling")
         self.assertEqual(self.replanner()[1].get("segments_sent"), sent, "a segment was sent while paused")
 

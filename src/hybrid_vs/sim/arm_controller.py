@@ -7,7 +7,10 @@
 
 Both follow the driver's speed scaling (the pendant's slider, ``speed_scaling`` in [0, 1]): the
 trajectory's time runs at that rate (the scaled trajectory controller), a velocity command is
-scaled by it, and at 0 (paused) the arm rests where it is until the slider comes back.
+scaled by it, and at 0 (paused) the arm rests where it is until the slider comes back. The factor
+ramps to a new setting over ``SCALING_RAMP_S`` (the path decelerates instead of its reference
+stopping dead, which the position servo would overshoot); ``speed_scaling`` is the factor in
+effect, what the driver publishes.
 
 A protective stop, or the robot program not running, halts the controllers (``set_halted``): the
 trajectory executing is dropped, the arm decelerates to rest, and every command is refused until
@@ -37,6 +40,9 @@ from hybrid_vs.arm.trajectory import (
 )
 
 
+SCALING_RAMP_S = 0.25   # s from 0 to full speed scaling (chosen: no figure found for the UR's ramp)
+
+
 @dataclass
 class ArmController:
     """Executes trajectories and velocity commands on a joint state (q, qd), within the limits.
@@ -57,6 +63,7 @@ class ArmController:
     _velocity: Optional[np.ndarray] = field(init=False, default=None)
     _velocity_stamp: float = field(init=False, default=-np.inf)
     speed_scaling: float = field(init=False, default=1.0)
+    _scaling_set: float = field(init=False, default=1.0)
     halted: str = field(init=False, default="")       # why the controllers are stopped ('' running)
     _lost_s: float = field(init=False, default=0.0)   # trajectory time not run (s): the scaling's
 
@@ -105,7 +112,7 @@ class ArmController:
         factor = float(factor)
         if not 0.0 <= factor <= 1.0:
             raise ValueError(f"speed scaling {factor} is not in [0, 1]")
-        self.speed_scaling = factor
+        self._scaling_set = factor
 
     def set_halted(self, why: str) -> None:
         """Stop the controllers for ``why`` (a protective stop, no robot program), or run them
@@ -121,6 +128,10 @@ class ArmController:
 
     def step(self, now: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance to ``now`` (s) by ``dt`` (s); returns the new (q, qd)."""
+        if self.speed_scaling != self._scaling_set:
+            step = dt / SCALING_RAMP_S
+            self.speed_scaling = min(self._scaling_set, self.speed_scaling + step) \
+                if self._scaling_set > self.speed_scaling else max(self._scaling_set, self.speed_scaling - step)
         if self.trajectory is not None:
             if self.speed_scaling != 1.0:
                 self._lost_s += dt * (1.0 - self.speed_scaling)
