@@ -39,7 +39,6 @@ from hybrid_vs.arm.trajectory import (
     splice,
 )
 
-
 SCALING_RAMP_S = 0.25   # s from 0 to full speed scaling (chosen: no figure found for the UR's ramp)
 
 
