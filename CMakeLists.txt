@@ -1,15 +1,17 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(hybrid_vs)
 
-find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
+find_package(catkin REQUIRED COMPONENTS actionlib_msgs geometry_msgs message_generation std_msgs)
 
 catkin_python_setup()
 
 # The package's own messages (msg/): the Master's selection, the stereo's estimate and the experiment's info.
 add_message_files(FILES ExperimentInfo.msg MasterSelection.msg StereoEstimate.msg)
-generate_messages(DEPENDENCIES geometry_msgs std_msgs)
+# ... and its action: a trial's set-up or finish by the simulator's stage.
+add_action_files(FILES TrialStage.action)
+generate_messages(DEPENDENCIES actionlib_msgs geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
+catkin_package(CATKIN_DEPENDS actionlib_msgs geometry_msgs message_runtime std_msgs)
 
 include_directories(${catkin_INCLUDE_DIRS})
 

@@ -15,10 +15,12 @@
   <build_depend>message_generation</build_depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>actionlib_msgs</depend>
   <build_export_depend>message_runtime</build_export_depend>
   <exec_depend>message_runtime</exec_depend>
 
   <exec_depend>rospy</exec_depend>
+  <exec_depend>actionlib</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

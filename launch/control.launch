@@ -18,7 +18,7 @@
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
-  <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (/sim/trial/begin, /sim/trial/end; experiment.launch sets it)"/>
+  <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
 

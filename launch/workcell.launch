@@ -60,5 +60,5 @@
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record" machine="control"
-        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /kinect1/target /kinect2/target /kinect3/target /kinect4/target /etoh/target /einh/target /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics /master/mode /master/target /master/target_lost /master/etoh_cameras /replanner/goal /sim/goal_truth /sim/tip_truth /sim/demonstrator/arrived /sim/trial/begin /sim/trial/ready /sim/trial/end /sim/trial/outcome /replanner/enabled /experiment/info /experiment/trial"/>
+        args="--lz4 -o $(arg results_dir)/hybrid_vs /tf /tf_static /joint_states /clock /sim/target_truth /kinect1/target /kinect2/target /kinect3/target /kinect4/target /etoh/target /einh/target /scaled_pos_joint_traj_controller/command /joint_group_vel_controller/command /diagnostics /master/mode /master/target /master/target_lost /master/etoh_cameras /replanner/goal /sim/goal_truth /sim/tip_truth /sim/demonstrator/arrived /sim/trial/goal /sim/trial/result /replanner/enabled /experiment/info /experiment/trial"/>
 </launch>

@@ -23,11 +23,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Float64MultiArray, Header, Int32, String
+from std_msgs.msg import Float64MultiArray, Header, String
 from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from hybrid_vs.msg import MasterSelection, StereoEstimate
+from hybrid_vs.msg import MasterSelection, StereoEstimate, TrialStageActionGoal, TrialStageGoal
 
 JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
           "wrist_3_joint"]
@@ -114,6 +114,16 @@ SELECTION_CASES = [("a wrong frame", lambda: selection("base_link", (0.3, 0.0, 0
                    ("a stamp in the future", lambda: selection("world", (0.3, 0.0, 0.5), ahead_s=FUTURE_S))]
 
 
+def trial_goal(trial, phase):
+    """A sim/trial action goal, as actionlib's client would send it (its own goal id)."""
+    msg = TrialStageActionGoal()
+    msg.header.stamp = rospy.Time.now()
+    msg.goal_id.stamp = msg.header.stamp
+    msg.goal_id.id = f"malformed-{trial}-{phase}-{time.monotonic_ns()}"
+    msg.goal = TrialStageGoal(trial=trial, phase=phase)
+    return msg
+
+
 def cases():
     """(topic, message class, [(what, message factory)], the nodes that must refuse it)."""
     out = []
@@ -162,13 +172,10 @@ def cases():
                 ["/etoh_fusion"]))
     out.append(("/master/mode", String, [("an unknown mode", lambda: String(data="EyeToNowhere"))],
                 ["/experiment_runner"]))
-    out.append(("/sim/trial/outcome", String,
-                [("not JSON", lambda: String(data="{trial: one")),
-                 ("a wrong field", lambda: String(data='{"trial": "x", "ok": true, "why": ""}'))],
-                ["/experiment_runner"]))
-    out.append(("/sim/trial/ready", Int32, [("out of range", lambda: Int32(data=-3))], ["/experiment_runner"]))
-    for topic in ("/sim/trial/begin", "/sim/trial/end"):
-        out.append((topic, Int32, [("out of range", lambda: Int32(data=-1))], ["/pybullet_bridge"]))
+    out.append(("/sim/trial/goal", TrialStageActionGoal,
+                [("a negative trial", lambda: trial_goal(-1, TrialStageGoal.BEGIN)),
+                 ("an unknown phase", lambda: trial_goal(3, 7))],
+                ["/pybullet_bridge"]))
     out.append(("/scaled_pos_joint_traj_controller/command", JointTrajectory,
                 [("NaN", lambda: trajectory(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
                  ("a wrong size", lambda: trajectory(JOINTS[:5], [0.0, -1.5, 1.5, -1.5, 1.57])),

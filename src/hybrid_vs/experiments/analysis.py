@@ -6,10 +6,10 @@
 writes DIR/summary.json, DIR/trials.csv and the plots, as the runners do. The trials are
 replayed with the runner's own rules (hybrid_vs.experiments.servoing.TrialMonitor) from what
 the bag holds: /experiment/info (scenario, mode, seed, trials) and /experiment/trial (each
-trial's start), /joint_states (the tip, by forward kinematics), /sim/goal_truth,
-/master/target, /master/target_lost, /master/mode, the segments sent
+trial's start), /joint_states (the tip the servo knows, by forward kinematics), /sim/goal_truth and
+/sim/tip_truth (scored), /master/target, /master/target_lost, /master/mode, the segments sent
 (/scaled_pos_joint_traj_controller/command), /sim/demonstrator/arrived and the stage's verdicts
-(/sim/trial/outcome). Times are the bag's (sim time).
+(the sim/trial action's goals and results). Times are the bag's (sim time).
 """
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
-from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules, with_outcome
+from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
+from hybrid_vs.experiments.trials import with_outcome
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.master import ETOH
 from hybrid_vs.planning.replanner import goal_axis
@@ -37,7 +38,7 @@ from hybrid_vs.urdf_chain import UrdfModel
 
 TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/sim/tip_truth",
           "/master/target", "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
-          "/sim/demonstrator/arrived", "/sim/trial/outcome")
+          "/sim/demonstrator/arrived", "/sim/trial/goal", "/sim/trial/result")
 SAMPLE_RATE_HZ = 50.0  # as experiment_runner
 
 
@@ -94,8 +95,10 @@ def read_bag(path: Path) -> dict:
                           "build": int(msg.build)})
             elif topic == "/master/mode":
                 value = msg.data
-            elif topic == "/sim/trial/outcome":
-                value = json.loads(msg.data)
+            elif topic == "/sim/trial/goal":     # the sim/trial action's goals: (goal id, trial, phase)
+                value = (msg.goal_id.id, int(msg.goal.trial), int(msg.goal.phase))
+            elif topic == "/sim/trial/result":   # ... and their results: (goal id, ok, why)
+                value = (msg.status.goal_id.id, bool(msg.result.ok), str(msg.result.why))
             elif topic == "/master/target_lost":
                 value = bool(msg.data)
             elif topic == "/experiment/trial":
@@ -120,7 +123,8 @@ def replay(series: dict) -> tuple[dict, list]:
                        "the trials cannot be scored against the true tip")
     scenario = load_config("scenarios")["scenarios"][info["scenario"]]
     stage = stage_class(info["scenario"])
-    outcomes = {int(o["trial"]): (bool(o["ok"]), str(o["why"])) for o in series["/sim/trial/outcome"].values}
+    finishes = {gid: trial for gid, trial, phase in series["/sim/trial/goal"].values if phase == 1}   # END
+    outcomes = {finishes[gid]: (ok, why) for gid, ok, why in series["/sim/trial/result"].values if gid in finishes}
     config = replanner_config(scenario["target"])
     rules = TrialRules.of(scenario)
     solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")

@@ -33,6 +33,7 @@ from hybrid_vs.experiments.faults import Fault
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.servo import ServoLoop
+from hybrid_vs.experiments.trials import run_trial_sequence
 from hybrid_vs.master import EINH, ETOH
 from hybrid_vs.planning.replanner import ScenarioGoal
 from hybrid_vs.sim.simulation import Simulation
@@ -64,14 +65,6 @@ class TrialRules:
             "check_rate_hz": lambda v, n: as_float(v, n, 1.0, 1000.0)}, "scenarios.trial"))
 
 
-def with_outcome(result: TrialResult, ok: bool, why: str) -> TrialResult:
-    """``result`` failed by the stage's outcome (the box pushed, the cube off the palm) if not ok."""
-    if not ok:
-        result.success = False
-        result.note = (result.note + "; " if result.note else "") + why
-    return result
-
-
 def run_trials(sim: Simulation, mode: str, trials: int,
                progress: Optional[Callable[[list], None]] = None, fault: Optional[Fault] = None,
                done: Sequence[TrialResult] = (), calibration: Optional[Calibration] = None) -> list[TrialResult]:
@@ -81,45 +74,49 @@ def run_trials(sim: Simulation, mode: str, trials: int,
     ``calibration``: the sensors' extrinsics (default config/calibration.yaml)."""
     if fault is not None:
         fault.prepare(sim)
-    stage = make_stage(sim)
-    rules = TrialRules.of(sim.scenario)
     loop = ServoLoop(sim, mode, fault=fault,
                      pipeline=PerceptionPipeline(sim, calibration) if calibration is not None else None)
-    planner = loop.scheduler.planner
-    results: list[TrialResult] = list(done)
-    stage.start_at(len(results))
-    for k in range(len(results), trials):
-        if stage.pauses_servo:
-            loop.pause()
-        try:
-            stage.begin(k)
-            _stage_until_idle(loop, stage)
-        except CommandRefused as err:
-            # as the bridge does: a set-up the arm refuses is abandoned, and the trial has failed
-            stage.abort()
-            results.append(TrialResult(k, False, note=f"the begin of the trial failed: {err}"))
-            if progress is not None:
-                progress(results)
-            continue
-        if stage.pauses_servo:
-            loop.resume()
-        monitor = TrialMonitor(k, sim.time, loop.config.goal, planner.axis_for, rules,
-                               loop.scheduler.status.segments_sent, loop.master.switches,
-                               success_on_convergence=stage.success_on_convergence)
-        result = _servo_until_done(loop, stage, monitor)
-        if stage.pauses_servo:
-            loop.pause()
-        try:
-            stage.end(k)
-            _stage_until_idle(loop, stage)
-        except CommandRefused as err:
-            stage.abort()
-            results.append(with_outcome(result, False, f"the end of the trial failed: {err}"))
+    backend = InProcessTrials(loop, make_stage(sim), TrialRules.of(sim.scenario))
+    backend.stage.start_at(len(done))
+    return run_trial_sequence(backend, trials, done, progress)
+
+
+class InProcessTrials:
+    """The trial sequence's backend (hybrid_vs.experiments.trials) in the simulation's own loop:
+    the stage steps with the servo loop, as the bridge steps it."""
+
+    def __init__(self, loop: ServoLoop, stage: Stage, rules: TrialRules) -> None:
+        self.loop, self.stage, self.rules = loop, stage, rules
+        self.pauses_servo = stage.pauses_servo
+
+    def set_servo(self, enabled: bool) -> None:
+        if enabled:
+            self.loop.resume()
         else:
-            results.append(with_outcome(result, *stage.outcome()))
-        if progress is not None:
-            progress(results)
-    return results
+            self.loop.pause()
+
+    def _stage(self, kind: str, trial: int) -> tuple[bool, str]:
+        try:
+            (self.stage.begin if kind == "begin" else self.stage.end)(trial)
+            _stage_until_idle(self.loop, self.stage)
+        except CommandRefused as err:
+            # as the bridge does: a set-up or finish the arm refuses is abandoned, and the trial has failed
+            self.stage.abort()
+            return False, f"the {kind} of the trial failed: {err}"
+        return (True, "") if kind == "begin" else self.stage.outcome()
+
+    def begin(self, trial: int) -> tuple[bool, str]:
+        return self._stage("begin", trial)
+
+    def end(self, trial: int) -> tuple[bool, str]:
+        return self._stage("end", trial)
+
+    def servo(self, trial: int) -> TrialResult:
+        loop = self.loop
+        monitor = TrialMonitor(trial, loop.sim.time, loop.config.goal, loop.scheduler.planner.axis_for, self.rules,
+                               loop.scheduler.status.segments_sent, loop.master.switches,
+                               success_on_convergence=self.stage.success_on_convergence)
+        return _servo_until_done(loop, self.stage, monitor)
 
 
 class TrialMonitor:
