@@ -125,7 +125,3 @@ def matrix_from_quaternion(quat_xyzw: Vector) -> np.ndarray:
     ])
 
 
-def rotation_angle(a_R_b: np.ndarray) -> float:
-    """Angle (rad) of a 3x3 rotation."""
-    cos = (np.trace(a_R_b) - 1.0) / 2.0
-    return math.acos(max(-1.0, min(1.0, cos)))

@@ -187,11 +187,6 @@ class UrdfModel:
                 return joint
         raise ValueError(f"URDF has no joint {name!r}")
 
-    def joint_by_child(self, link: str) -> Optional[UrdfJoint]:
-        """The joint whose child is ``link``; None for a root link, ValueError for an unknown link."""
-        if link not in self.links:
-            raise ValueError(f"URDF has no link {link!r}")
-        return self._by_child.get(link)  # type: ignore[attr-defined]
 
     def chain_joints(self, root_link: str, tip_link: str) -> List[UrdfJoint]:
         """Joints from ``root_link`` down to ``tip_link``, in order (empty when they are equal).

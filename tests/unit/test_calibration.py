@@ -245,8 +245,7 @@ def test_aprilgrid_rendered_on_the_table_is_detected_at_its_pose(xy, yaw):
     world_T_board = make_transform(rot_z(yaw), (xy[0], xy[1], grid.thickness_m))
     dp, dr = pose_error(det.camera_T_board, invert(world_T_cam) @ world_T_board)
     assert dp < 0.003 and dr < 0.003 and det.reprojection_rms_px < 0.3
-    np.testing.assert_allclose(grid.detect(bgr, intr.K), det.camera_T_board)
-    assert grid.detect(np.full_like(bgr, 200), intr.K) is None
+    assert grid.detect_full(np.full_like(bgr, 200), intr.K) is None
 
 
 # --- the procedure in the simulator ------------------------------------------------------------

@@ -3,6 +3,8 @@ synthetic images (hit, miss, largest blob, min_area, bad input), the cropped seg
 trackers, and the profiles on a few simulator renders."""
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 import pybullet
@@ -231,7 +233,8 @@ def render_with_links(world, camera):
 def test_profiles_on_simulator_renders(sim_world):
     """Ball held by the demonstrator, the gloved hand and the cube in the cell: each profile's
     blob lies on its target, and the person, table and robot match no profile."""
-    from hybrid_vs.sim.world import yaw_quat
+    def yaw_quat(yaw_rad):   # a rotation about world z, as pybullet takes it
+        return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
 
     w = sim_world
     ball = np.array([0.15, 0.0, 0.60])

@@ -1,4 +1,6 @@
 """The simulator without ROS: schedule of what is published, hidden mounts, determinism."""
+import math
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,7 @@ from hybrid_vs.calibration.io import nominal_calibration
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.kinematics import load_ur_model
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.transforms import invert, rotation_angle
+from hybrid_vs.transforms import invert
 
 NAMES = list(load_ur_model().joint_names)
 
@@ -54,7 +56,7 @@ def test_true_mounts_differ_from_the_design_by_a_hidden_error(sim):
     for i in range(1, 5):
         err = invert(cal.frame(f"kinect{i}_ir_optical_frame").parent_T_child) @ sim.world.kinect_pose(f"kinect{i}")
         offset = np.linalg.norm(err[:3, 3])
-        angle = rotation_angle(err[:3, :3])
+        angle = math.acos(max(-1.0, min(1.0, (np.trace(err[:3, :3]) - 1.0) / 2.0)))
         assert 1e-4 < offset < 0.1 and 1e-4 < angle < 0.1
 
 

@@ -262,8 +262,8 @@ def test_frustum_signed_distance_inside():
     n_right = np.array([-math.cos(HALF_H), 0.0, math.sin(HALF_H)])     # inward normal
     on_side = np.array([0.30 * math.tan(HALF_H), 0.0, 0.30])
     assert EINH.signed_distance(on_side + 0.01 * n_right) == pytest.approx(0.01)
-    assert EINH.contains((0.0, 0.0, 0.30), margin_m=0.05)
-    assert not EINH.contains((0.0, 0.0, 0.23), margin_m=0.05)
+    assert EINH.signed_distance((0.0, 0.0, 0.30)) > 0.05
+    assert EINH.signed_distance((0.0, 0.0, 0.23)) <= 0.05
 
 
 def test_frustum_signed_distance_on_the_boundary_and_outside():
@@ -278,7 +278,7 @@ def test_frustum_signed_distance_on_the_boundary_and_outside():
     assert EINH.signed_distance((0.0, 0.0, -0.3)) < -0.4                              # behind
     assert EINH.signed_distance((0.0, 0.2, 0.30)) < 0.0                               # below
     assert EINH.signed_distance((np.nan, 0.0, 0.3)) == -math.inf
-    assert not EINH.contains((0.0, 0.0, 0.10))
+    assert EINH.signed_distance((0.0, 0.0, 0.10)) <= 0.0
     with pytest.raises(ValueError):
         EINH.signed_distance((0.0, 0.3))
 

@@ -98,7 +98,7 @@ def test_frame_matrix_round_trip():
 def test_parse_joints(small):
     assert small.name == "small"
     assert small.links == ("a", "b", "c", "d", "e", "s")
-    b_c = small.joint_by_child("c")
+    b_c = small.joint("b_c")
     assert (b_c.name, b_c.type, b_c.parent, b_c.child) == ("b_c", "revolute", "b", "c")
     np.testing.assert_allclose(b_c.axis, np.array([0, 1, 1]) / math.sqrt(2))
     np.testing.assert_allclose(b_c.origin, transform_from_xyz_rpy([0.5, 0, -0.1], [-1.2, 0.3, 2.0]))
@@ -107,9 +107,9 @@ def test_parse_joints(small):
     assert b_s.type == "continuous" and b_s.lower is None and b_s.upper is None
     np.testing.assert_allclose(b_s.origin, np.eye(4))
     np.testing.assert_allclose(b_s.axis, [1, 0, 0])  # URDF default axis
-    assert small.joint_by_child("a") is None  # the root
+    assert all(j.child != "a" for j in small.joints)  # the root
     with pytest.raises(ValueError, match="nope"):
-        small.joint_by_child("nope")
+        small.joint("nope")
 
 
 def test_chain_joints_order_and_errors(small):

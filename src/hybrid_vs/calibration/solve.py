@@ -426,14 +426,6 @@ class AprilGrid:
         rms = float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
         return AprilGridDetection(make_transform(cv2.Rodrigues(rvec)[0], tvec.reshape(3)), n_tags, len(obj), rms)
 
-    def detect(self, bgr: np.ndarray, camera_matrix: np.ndarray,
-               dist_coeffs: Optional[np.ndarray] = None, min_tags: int = 2,
-               refinement: str = "apriltag") -> Optional[np.ndarray]:
-        """``camera_T_board`` (4x4: board points into the camera's optical frame; the camera's
-        pose in the board frame is its inverse) of the grid in the image, or None (see
-        :meth:`detect_full`)."""
-        det = self.detect_full(bgr, camera_matrix, dist_coeffs, min_tags, refinement)
-        return None if det is None else det.camera_T_board
 
 
 # ----------------------------------------------------------------------------------------------

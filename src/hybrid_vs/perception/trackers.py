@@ -468,7 +468,3 @@ class Frustum:
             return -math.inf
         sides = self._side_planes() @ p
         return float(min(p[2] - self.z_min_m, self.z_max_m - p[2], float(sides.min())))
-
-    def contains(self, point_optical: np.ndarray, margin_m: float = 0.0) -> bool:
-        """True when the point (3,) (m, optical frame) is inside by more than ``margin_m`` (m)."""
-        return self.signed_distance(point_optical) > margin_m

@@ -6,7 +6,6 @@ here and nowhere else: nothing outside the simulator reads them; calibration est
 """
 from __future__ import annotations
 
-import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -204,7 +203,3 @@ def quat_of(rotation: np.ndarray) -> tuple[float, ...]:
     """Quaternion (x, y, z, w) of a 3x3 rotation, as pybullet takes it."""
     return tuple(float(v) for v in quaternion_from_matrix(rotation))
 
-
-def yaw_quat(yaw_rad: float) -> tuple[float, ...]:
-    """Quaternion of a rotation about world z."""
-    return (0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
