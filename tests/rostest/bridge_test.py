@@ -10,6 +10,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
@@ -47,12 +48,7 @@ for i in range(1, 5):
 
 
 def wait_for(predicate, wall_timeout_s=WALL_TIMEOUT_S, what="condition"):
-    deadline = time.monotonic() + wall_timeout_s
-    while time.monotonic() < deadline and not rospy.is_shutdown():
-        if predicate():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"timed out after {wall_timeout_s} s waiting for {what}")
+    waits.wait_for(predicate, what, wall_timeout_s, poll_s=0.02)
 
 
 class BridgeTest(unittest.TestCase):

@@ -9,6 +9,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
@@ -54,14 +55,11 @@ class DriverStateTest(unittest.TestCase):
 
     def wait(self, what, predicate, sim_s=None):
         """Wait (wall-bounded) until predicate() holds, or for sim_s of sim time if given."""
-        start = rospy.get_time()
-        while time.monotonic() < self.deadline and not rospy.is_shutdown():
-            if sim_s is not None and rospy.get_time() - start >= sim_s:
-                return
-            if sim_s is None and predicate():
-                return
-            time.sleep(0.05)
-        self.fail(f"timed out waiting for {what}")
+        left = max(1.0, self.deadline - time.monotonic())
+        if sim_s is not None:
+            waits.wait_sim(sim_s, left)
+        else:
+            waits.wait_for(predicate, what, left)
 
     def tip(self):
         try:

@@ -9,6 +9,7 @@ import unittest
 import rosnode
 import rospy
 import rostest
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from std_msgs.msg import String
@@ -46,13 +47,7 @@ class RosFaultsTest(unittest.TestCase):
                     cls.stereo_diag = {"message": status.message, **{kv.key: kv.value for kv in status.values}}
 
     def _wait(self, predicate, what):
-        deadline = time.monotonic() + self.wall_timeout
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with self.lock:
-                if predicate():
-                    return
-            time.sleep(0.1)
-        self.fail(f"timed out after {self.wall_timeout:.0f} s waiting for {what() if callable(what) else what}")
+        waits.wait_for(predicate, what, self.wall_timeout, poll_s=0.1, lock=self.lock)
 
     def count_since(self, topic, since):
         with self.lock:

@@ -22,6 +22,7 @@ import rosnode
 import rospy
 import rostest
 import tf2_ros
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rosgraph_msgs.msg import Clock
@@ -102,12 +103,7 @@ class IntegrationTest(unittest.TestCase):
     def _wait(self, predicate, what):
         """Wait (wall s) until predicate(); fail naming ``what`` (a string, or a callable for one
         that says how far it got)."""
-        deadline = time.monotonic() + self.wall_timeout
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.05)
-        self.fail(f"timed out after {self.wall_timeout:.0f} s waiting for {what() if callable(what) else what}")
+        waits.wait_for(predicate, what, self.wall_timeout)
 
     def _tip(self):
         try:

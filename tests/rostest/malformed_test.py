@@ -19,6 +19,7 @@ from pathlib import Path
 import rosgraph
 import rospy
 import rostest
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Log
@@ -233,12 +234,7 @@ class MalformedInputTest(unittest.TestCase):
             cls.targets.append(time.monotonic())
 
     def _wait(self, predicate, what, timeout_s=None):
-        deadline = time.monotonic() + (timeout_s or self.wall_timeout)
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.1)
-        self.fail(f"timed out waiting for {what() if callable(what) else what}")
+        waits.wait_for(predicate, what, timeout_s or self.wall_timeout, poll_s=0.1)
 
     def _subscribers(self):
         _pubs, subs, _srvs = self.master.getSystemState()

@@ -15,6 +15,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+import waits  # tests/rostest/waits.py
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Bool, String
@@ -60,15 +61,11 @@ class MasterTest(unittest.TestCase):
             self.got["selection"].append((msg.mode, msg.has_target, msg.source, msg.target_lost))
 
     def _wait(self, predicate, what):
-        deadline = time.monotonic() + WALL_TIMEOUT_S
-        while time.monotonic() < deadline and not rospy.is_shutdown():
+        def how_far():
             with self.lock:
-                if predicate(self.got):
-                    return
-            self._publish_round()
-            time.sleep(0.05)
-        with self.lock:
-            self.fail(f"timed out waiting for {what}: {self.got['mode']} {self.got['cameras'][-1:]}")
+                return f"{what}: {self.got['mode']} {self.got['cameras'][-1:]}"
+        waits.wait_for(lambda: predicate(self.got), how_far, WALL_TIMEOUT_S, lock=self.lock,
+                       between=self._publish_round)
 
     def _publish_round(self):
         now = rospy.get_time()

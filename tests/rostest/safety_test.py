@@ -8,6 +8,7 @@ import fuzz  # tests/rostest/fuzz.py
 import numpy as np
 import rospy
 import rostest
+import waits  # tests/rostest/waits.py
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -73,12 +74,7 @@ class SafetyTest(unittest.TestCase):
 
     @staticmethod
     def wait(predicate, what, timeout_s=TIMEOUT_S):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.02)
-        raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+        waits.wait_for(predicate, what, timeout_s, poll_s=0.02)
 
     def count(self, box):
         with self.lock:
