@@ -113,9 +113,16 @@ class DriverStateTest(unittest.TestCase):
             tip, ball = self.tip(), self.ball
             return tip is not None and abs(np.linalg.norm(tip - ball) - RADIUS_M) < TOLERANCE_M
 
-        self.wait("the tip on the ball's surface at 50 %", on_the_ball)
-        self.wait("1 s more of sim time", None, sim_s=1.0)
-        self.assertTrue(on_the_ball())
+        since = []
+
+        def settled():   # on the surface for 1 s of sim time on end
+            if not on_the_ball():
+                since.clear()
+                return False
+            since.append(rospy.get_time())
+            return since[-1] - since[0] >= 1.0
+
+        self.wait("the tip on the ball's surface for 1 s at 50 %", settled)
         values = self.replanner()[1]
         rospy.loginfo("driver_state: replanner %s, bridge refusals %d", values, self.bridge_refusals())
         self.assertEqual(values.get("segments_lost"), "0", values)
