@@ -4,7 +4,9 @@
     python bench/run.py --json bench/results.json [--quick]
 
 Figures (medians over repeats; machines are noisy, so compare ratios within one run):
-- ik_solve_rate, ik_solve_ms_median: IK on random reachable poses (random seeds).
+- ik_solve_rate, ik_solve_ms_median: IK on random reachable poses (random seeds); the same with
+  _calibrated: on an arm with a factory calibration (joint origins off by a real UR's
+  deviations, 0.4 mm and 3 mrad), solved from the closed form refined on its chain.
 - sim_rtf: simulated / wall seconds of the full simulator (four Kinects at 5 Hz, the stereo
   sensor at 10 Hz, rendered by the configured workers), without ROS.
 - render_ms_median: per camera kind, wall time a worker spends on one frame.
@@ -29,11 +31,13 @@ import subprocess
 import sys
 import tempfile
 import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
 from hybrid_vs.description import workcell_urdf
+from hybrid_vs.factory_kinematics import LINK_JOINTS, apply_factory_kinematics
 from hybrid_vs.kinematics import IKSolver, ik_benchmark
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.urdf_chain import UrdfModel
@@ -48,7 +52,26 @@ def bench_ik(n: int, seed: int) -> dict:
     solver = IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
     out = ik_benchmark(solver, n, np.random.default_rng(seed))
     out["ik_poses"] = out.pop("n")
+    calibrated = IKSolver(UrdfModel.from_string(calibrated_urdf(seed)), "world", "tip", calibrated=True)
+    cal = ik_benchmark(calibrated, max(1, n // 10), np.random.default_rng(seed))
+    out["ik_solve_rate_calibrated"] = cal["ik_solve_rate"]
+    out["ik_solve_ms_median_calibrated"] = cal["ik_solve_ms_median"]
     return out
+
+
+def calibrated_urdf(seed: int, size_m: float = 4e-4, size_rad: float = 3e-3) -> str:
+    """The touch tool's workcell URDF with its six arm joint origins off the nominal by uniform
+    deviations of a real UR's factory calibration size (../shared/DRIVERS.md)."""
+    rng = np.random.default_rng(seed)
+    urdf = workcell_urdf("touch")
+    joints = {j.get("name"): j for j in ET.fromstring(urdf).iter("joint")}
+    origins = {}
+    for name in LINK_JOINTS.values():
+        origin = joints[name].find("origin")
+        xyz = [float(v) + rng.uniform(-size_m, size_m) for v in origin.get("xyz").split()]
+        rpy = [float(v) + rng.uniform(-size_rad, size_rad) for v in origin.get("rpy").split()]
+        origins[name] = (*xyz, *rpy)
+    return apply_factory_kinematics(urdf, origins)
 
 
 def bench_sim(scenario: str, sim_seconds: float, workers: int | None) -> dict:

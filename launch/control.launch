@@ -17,10 +17,11 @@
   <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
+  <arg name="kinematics_file" default="" doc="the arm's factory calibration as ur_calibration writes it (calibration_correction.launch target_filename): tf and the planner follow it; empty: the nominal kinematics"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
 
-  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario)"/>
+  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario) --kinematics '$(arg kinematics_file)'"/>
 
   <node if="$(arg sim)" name="pybullet_bridge" pkg="hybrid_vs" type="pybullet_bridge" output="screen" required="true"
        >

@@ -262,6 +262,70 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> Tuple[float, float]:
     return dp, abs(angle)
 
 
+REFINE_ITERATIONS = 20     # Newton steps from a closed-form seed on a calibrated chain
+
+
+class ChainKinematics:
+    """Forward kinematics and the geometric Jacobian of a URDF chain in numpy, joint by joint
+    (a calibrated arm: its joint origins are not the DH table's). ``pre[i]`` is the fixed
+    transform up to joint i's frame, ``axes[i]`` its unit axis there, ``post`` the fixed rest."""
+
+    def __init__(self, model: UrdfModel, root_link: str, tip_link: str) -> None:
+        self.pre: List[np.ndarray] = []
+        self.axes: List[np.ndarray] = []
+        acc = np.eye(4)
+        for joint in model.chain_joints(root_link, tip_link):
+            acc = acc @ joint.origin
+            if joint.is_fixed:
+                continue
+            self.pre.append(acc)
+            self.axes.append(np.asarray(joint.axis, dtype=float) / float(np.linalg.norm(joint.axis)))
+            acc = np.eye(4)
+        self.post = acc
+
+    def _rotations(self, qs: np.ndarray, i: int) -> np.ndarray:
+        """(N, 4, 4) rotations about joint i's axis by ``qs[:, i]`` (Rodrigues)."""
+        kx, ky, kz = self.axes[i]
+        k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+        s, c = np.sin(qs[:, i])[:, None, None], np.cos(qs[:, i])[:, None, None]
+        out = np.zeros((len(qs), 4, 4))
+        out[:, :3, :3] = np.eye(3) + s * k + (1.0 - c) * (k @ k)
+        out[:, 3, 3] = 1.0
+        return out
+
+    def fk_batch(self, qs: np.ndarray) -> np.ndarray:
+        """(N, 4, 4) tip poses (root frame, m) for joint angles ``qs`` (N, 6, rad)."""
+        qs = np.asarray(qs, dtype=float).reshape(-1, len(self.pre))
+        T = np.broadcast_to(np.eye(4), (len(qs), 4, 4))
+        for i, pre in enumerate(self.pre):
+            T = T @ pre @ self._rotations(qs, i)
+        return T @ self.post
+
+    def pose_and_jacobian(self, q: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """The tip pose (4x4) and its 6x6 geometric Jacobian (linear rows first) at ``q`` (6, rad)."""
+        qs = np.asarray(q, dtype=float)[None, :]
+        T = np.eye(4)
+        axes, origins = [], []
+        for i, pre in enumerate(self.pre):
+            T = T @ pre
+            axes.append(T[:3, :3] @ self.axes[i])
+            origins.append(T[:3, 3].copy())
+            T = T @ self._rotations(qs, i)[0]
+        T = T @ self.post
+        jac = np.empty((6, len(self.pre)))
+        for i, (axis, origin) in enumerate(zip(axes, origins)):
+            jac[:3, i] = np.cross(axis, T[:3, 3] - origin)
+            jac[3:, i] = axis
+        return T, jac
+
+
+def _rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Axis times angle (rad) of a 3x3 rotation well short of pi (a Newton step's error)."""
+    angle = math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0)))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return 0.5 * v if angle < 1e-9 else angle / (2.0 * math.sin(angle)) * v
+
+
 def _to_jnt_array(q: np.ndarray) -> PyKDL.JntArray:
     array = PyKDL.JntArray(len(q))
     for i, value in enumerate(q):
@@ -282,6 +346,11 @@ class IKSolver:
     and ``tool_link`` -> tip are taken from the URDF; the arm between them is solved in closed form
     with the DH table, and the URDF arm is checked against that table at construction.
     Joint limits are those of the :class:`URModel` (config/ur10.yaml).
+
+    ``calibrated``: the URDF is the arm as its factory calibration measured it (ur_calibration's
+    kinematics, :mod:`hybrid_vs.factory_kinematics`), so it may differ from the DH table. Then
+    the closed-form solutions on the nominal table are the seeds, refined by Newton steps on the
+    URDF's own chain, and :meth:`fk_batch` and :meth:`pose_and_jacobian` follow that chain.
     """
 
     def __init__(self, model: UrdfModel, root_link: str = "world", tip_link: str = "tip",
@@ -291,7 +360,7 @@ class IKSolver:
                  orientation_tolerance: float = DEFAULT_ORIENTATION_TOLERANCE,
                  consistency_tolerance: float = DEFAULT_CONSISTENCY_TOLERANCE,
                  polish_eps: float = DEFAULT_POLISH_EPS,
-                 polish_iterations: int = DEFAULT_POLISH_ITERATIONS) -> None:
+                 polish_iterations: int = DEFAULT_POLISH_ITERATIONS, calibrated: bool = False) -> None:
         """Build the KDL chains; ``weights`` (6, default ones) weight the joint distance to the seed;
         tolerances are in m (position) and rad (orientation)."""
         self.ur_model = default_ur_model() if ur_model is None else ur_model
@@ -329,13 +398,18 @@ class IKSolver:
         self._nr_jl = PyKDL.ChainIkSolverPos_NR_JL(
             self.chain, _to_jnt_array(self.ur_model.lower), _to_jnt_array(self.ur_model.upper),
             self._fk_solver, self._vel_solver, polish_iterations, polish_eps)
+        self.chain_kinematics: Optional[ChainKinematics] = None
         for probe in CONSISTENCY_PROBES:
             q = np.array(probe)
             expected = self.root_T_base @ forward_kinematics(q, self.ur_model) @ self.tool0_T_tip
             dp, dr = pose_error(self.fk(q), expected)
             if dp > consistency_tolerance or dr > consistency_tolerance:
+                if calibrated:   # the arm as measured: solve on its own chain
+                    self.chain_kinematics = ChainKinematics(model, root_link, tip_link)
+                    break
                 raise ValueError(f"URDF arm {root_link!r} -> {tip_link!r} disagrees with the DH table "
-                                 f"at q = {probe} (error {dp:.3g} m, {dr:.3g} rad)")
+                                 f"at q = {probe} (error {dp:.3g} m, {dr:.3g} rad); a factory-calibrated "
+                                 "arm's URDF needs calibrated=True")
 
     @staticmethod
     def _fixed(model: UrdfModel, root_link: str, tip_link: str) -> np.ndarray:
@@ -376,6 +450,8 @@ class IKSolver:
         """(N, 4, 4) tip poses in the root frame (m) for joint configurations ``qs`` (N, 6, rad),
         from the DH table in numpy (agrees with :meth:`fk`, tested)."""
         qs = np.asarray(qs, dtype=float).reshape(-1, N_JOINTS)
+        if self.chain_kinematics is not None:
+            return self.chain_kinematics.fk_batch(qs)
         links = self._links(qs)
         T = np.broadcast_to(self.root_T_base, (len(qs), 4, 4))
         for i in range(N_JOINTS):
@@ -386,6 +462,8 @@ class IKSolver:
         """The tip pose (4x4, root frame, m) and its 6x6 geometric Jacobian (as :meth:`jacobian`)
         from the DH table in one numpy pass: several times faster than KDL through Python, for
         the planner's inner loop. Agrees with :meth:`fk` / :meth:`jacobian` (tested)."""
+        if self.chain_kinematics is not None:
+            return self.chain_kinematics.pose_and_jacobian(_joint_vector(q))
         links = self._links(_joint_vector(q)[None, :])[0]
         frames = [self.root_T_base]
         for i in range(N_JOINTS):
@@ -425,8 +503,28 @@ class IKSolver:
         wrapped = (wrap_to_limits(q, seed, self.ur_model)
                    for q in analytic_ik(goal, self.ur_model, q6_free=float(seed[5])))
         result = [q for q in wrapped if q is not None]
+        if self.chain_kinematics is not None:
+            refined = (self._refine(q, np.asarray(root_T_tip, dtype=float)) for q in result)
+            result = [q for q in refined if q is not None]
         result.sort(key=lambda q: self.distance(q, seed))
         return result
+
+    def _refine(self, q: np.ndarray, root_T_tip: np.ndarray) -> Optional[np.ndarray]:
+        """Newton steps from ``q`` (a closed-form seed) to ``root_T_tip`` on the calibrated chain;
+        None if it leaves the limits or does not get within the tolerances."""
+        assert self.chain_kinematics is not None
+        q = q.copy()
+        for _ in range(REFINE_ITERATIONS):
+            T, jac = self.chain_kinematics.pose_and_jacobian(q)
+            err = np.concatenate([root_T_tip[:3, 3] - T[:3, 3],
+                                  _rotation_vector(root_T_tip[:3, :3] @ T[:3, :3].T)])
+            if np.linalg.norm(err[:3]) <= self.position_tolerance and \
+                    np.linalg.norm(err[3:]) <= self.orientation_tolerance:
+                break
+            q += np.linalg.lstsq(jac, err, rcond=None)[0]
+        if np.any(q < self.ur_model.lower) or np.any(q > self.ur_model.upper):
+            return None
+        return q
 
     def _polish(self, q: np.ndarray, goal: PyKDL.Frame) -> np.ndarray:
         q_out = PyKDL.JntArray(N_JOINTS)
