@@ -18,6 +18,7 @@
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's kinematics file); empty: nominal"/>
+  <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
@@ -53,6 +54,7 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
+    <arg name="driver_ns" value="$(arg driver_ns)"/>
     <arg name="build" value="$(arg build)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
