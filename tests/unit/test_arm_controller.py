@@ -308,3 +308,20 @@ def test_a_halted_controller_drops_its_trajectory_and_refuses_commands(controlle
     assert np.max(np.abs(controller.qd)) < 1e-9     # at rest
     controller.set_halted("")
     controller.command_velocity([0.0] * 6, now=t)
+
+
+def test_a_trajectory_is_done_replaced_or_aborted(controller):
+    controller.command_trajectory(small_move(duration=1.0), now=0.0)
+    first = controller.trajectory_id
+    assert controller.trajectory_state(first) == "executing"
+    t = run(controller, 1.3)
+    assert controller.trajectory_state(first) == "done"
+    controller.command_trajectory(small_move(offset=(0.0,) * 6, duration=1.0), now=t)
+    second = controller.trajectory_id
+    assert controller.trajectory_state(first) == "replaced"
+    controller.command_velocity([0.0] * 6, now=t)      # a velocity command replaces it too
+    assert controller.trajectory_state(second) == "replaced"
+    controller.command_trajectory(small_move(offset=(0.0,) * 6, duration=1.0), now=t)
+    third = controller.trajectory_id
+    controller.set_halted("protective stop")
+    assert controller.trajectory_state(third) == "aborted"

@@ -36,8 +36,9 @@ from hybrid_vs.planning.replanner import goal_axis
 from hybrid_vs.sim.staging import stage_class
 from hybrid_vs.urdf_chain import UrdfModel
 
+GOALS = "/scaled_pos_joint_traj_controller/follow_joint_trajectory/goal"   # the segments sent as action goals
 TOPICS = ("/experiment/info", "/experiment/trial", "/joint_states", "/sim/goal_truth", "/sim/tip_truth",
-          "/master/target", "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command",
+          "/master/target", "/master/target_lost", "/master/mode", "/scaled_pos_joint_traj_controller/command", GOALS,
           "/sim/demonstrator/arrived", "/sim/trial/goal", "/sim/trial/result")
 SAMPLE_RATE_HZ = 50.0  # as experiment_runner
 
@@ -76,7 +77,7 @@ def read_bag(path: Path) -> dict:
     with Reader(path) as reader:
         connections = [c for c in reader.connections if c.topic in TOPICS]
         for conn in connections:   # the package's own messages, from the definitions the bag holds
-            if conn.msgtype.startswith("hybrid_vs/") and conn.msgtype not in store.types:
+            if conn.msgtype not in store.types:   # and control_msgs', where the store lacks them
                 store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
         joint_names = None
         for conn, stamp_ns, raw in reader.messages(connections=connections):
@@ -132,7 +133,7 @@ def replay(series: dict) -> tuple[dict, list]:
     modes = series["/master/mode"]
     switch_times = [t for i, t in enumerate(modes.times) if i and modes.values[i] != modes.values[i - 1]]
     arrivals = series["/sim/demonstrator/arrived"]
-    segments = series["/scaled_pos_joint_traj_controller/command"]
+    segments = Series(sorted(series["/scaled_pos_joint_traj_controller/command"].times + series[GOALS].times))
     results = []
     end_of_bag = max(series["/joint_states"].times[-1], starts.times[-1])
     for start, k in zip(starts.times, starts.values):  # a resumed run's first trial is not 0

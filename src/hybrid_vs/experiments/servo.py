@@ -123,9 +123,10 @@ class ServoLoop:
                 try:
                     self.sim.command_trajectory(sent.trajectory)
                 except CommandRefused as err:
-                    # as the bridge (and the real driver) does: the command is dropped, counted in
-                    # sim.refusals, and the arm carries on; the scheduler notices the segment lost
+                    # as the bridge's follow_joint_trajectory does: the goal is rejected, counted in
+                    # sim.refusals, the arm carries on, and the scheduler hears of it at once
                     self.refused.append((now, str(err)))
+                    self.scheduler.refused(sent.index, str(err))
         return ServoStep(out, decided, sent, estimates)
 
     @property

@@ -261,6 +261,7 @@ class SchedulerStatus:
     detail: str = ""
     segments_sent: int = 0
     segments_lost: int = 0
+    segments_refused: int = 0
     unreachable: int = 0
     stops: int = 0
     plan_ms: list = field(default_factory=list)
@@ -287,6 +288,16 @@ class SegmentScheduler:
         next tick plans from the measured state."""
         self.executing = None
         self.next = None
+
+    def refused(self, index: int, why: str) -> None:
+        """The controller refused (or aborted) segment ``index``, as its action's result says at
+        once: forget it and what was planned from its end; the next tick plans from the
+        measured state."""
+        if self.executing is not None and self.executing.index == index:
+            self.executing = None
+            self.next = None
+        self.status.segments_refused += 1
+        self.status.detail = f"segment {index} refused: {why}; re-planning from the measured state"
 
     def _plan(self, q_start: np.ndarray, target_world: np.ndarray, stamp_s: float) -> PlanOutcome:
         outcome = self.planner.plan(q_start, target_world, stamp_s)

@@ -64,6 +64,8 @@ class ArmController:
     speed_scaling: float = field(init=False, default=1.0)
     _scaling_set: float = field(init=False, default=1.0)
     halted: str = field(init=False, default="")       # why the controllers are stopped ('' running)
+    trajectory_id: int = field(init=False, default=0)  # counts the trajectories accepted
+    _ended_id: int = field(init=False, default=-1)     # the last one that reached its end
     _lost_s: float = field(init=False, default=0.0)   # trajectory time not run (s): the scaling's
 
     def __post_init__(self) -> None:
@@ -91,6 +93,7 @@ class ArmController:
             raise self.refuse("trajectory", str(err)) from None
         spliced.start_time = now
         self.trajectory = spliced
+        self.trajectory_id += 1
         self._lost_s = 0.0
         self._velocity = None
 
@@ -105,6 +108,18 @@ class ArmController:
         self._velocity = v
         self._velocity_stamp = now
         self.trajectory = None
+
+    def trajectory_state(self, trajectory_id: int) -> str:
+        """Where trajectory ``trajectory_id`` (as :attr:`trajectory_id` was after accepting it)
+        stands: 'executing', 'done' (reached its end), 'replaced' (by a newer command or a
+        stop) or 'aborted' (the controllers were halted)."""
+        if trajectory_id != self.trajectory_id:
+            return "replaced"
+        if self.trajectory is not None:
+            return "executing"
+        if self.halted:
+            return "aborted"
+        return "done" if self._velocity is None and self._ended_id == trajectory_id else "replaced"
 
     def set_speed_scaling(self, factor: float) -> None:
         """The pendant's speed slider times the controller's scaling, in [0, 1]."""
@@ -139,6 +154,7 @@ class ArmController:
             qd_des = (q_ref - self.q) / dt
             if t_rel >= self.trajectory.duration and np.max(np.abs(q_ref - self.q)) < 1e-9:
                 self.trajectory = None
+                self._ended_id = self.trajectory_id
         elif self._velocity is not None and now - self._velocity_stamp <= self.velocity_timeout_s:
             qd_des = self._velocity * self.speed_scaling
         else:
