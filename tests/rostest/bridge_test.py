@@ -5,12 +5,15 @@ import threading
 import time
 import unittest
 
+import actionlib
 import fuzz  # tests/rostest/fuzz.py
 import numpy as np
 import rospy
 import rostest
 import tf2_ros
 import waits  # tests/rostest/waits.py
+from actionlib_msgs.msg import GoalStatus
+from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal, FollowJointTrajectoryResult
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
@@ -137,6 +140,35 @@ class BridgeTest(unittest.TestCase):
         self.sim_sleep(4.0)
         err = np.max(np.abs(self.q_now() - goal))
         self.assertLess(err, 1e-3, f"joint error {err:.5f} rad after the trajectory")
+
+    def test_03b_the_trajectory_action_has_the_controllers_semantics(self):
+        client = actionlib.SimpleActionClient("/scaled_pos_joint_traj_controller/follow_joint_trajectory",
+                                              FollowJointTrajectoryAction)
+        wait_for(lambda: client.wait_for_server(rospy.Duration(0.1)), what="the follow_joint_trajectory server")
+
+        def goal(positions, t):
+            msg = JointTrajectory(joint_names=NAMES, points=[JointTrajectoryPoint(
+                positions=list(positions), velocities=[0.0] * 6, time_from_start=conv.duration(t))])
+            return FollowJointTrajectoryGoal(trajectory=msg)
+
+        def finished():
+            return client.get_state() not in (GoalStatus.PENDING, GoalStatus.ACTIVE)
+
+        start = self.q_now()
+        client.send_goal(goal(start + 0.05, 1.5))            # a safe goal: succeeds at its end
+        wait_for(finished, what="the goal's result")
+        self.assertEqual(client.get_state(), GoalStatus.SUCCEEDED, client.get_goal_status_text())
+        self.assertLess(np.max(np.abs(self.q_now() - (start + 0.05))), 1e-3)
+        client.send_goal(goal(start + np.array([0.0, 0.0, 9.0, 0.0, 0.0, 0.0]), 2.0))   # beyond the elbow's limit
+        wait_for(finished, what="the unsafe goal's result")
+        self.assertEqual(client.get_state(), GoalStatus.REJECTED)
+        self.assertEqual(client.get_result().error_code, FollowJointTrajectoryResult.INVALID_GOAL)
+        client.send_goal(goal(start, 3.0))                   # then a topic command cancels it
+        wait_for(lambda: client.get_state() == GoalStatus.ACTIVE, what="the goal accepted")
+        self.send(NAMES, [(self.q_now(), 0.5, [0.0] * 6)])
+        wait_for(finished, what="the cancelled goal's result")
+        self.assertIn(client.get_state(), (GoalStatus.PREEMPTED, GoalStatus.RECALLED))
+        self.sim_sleep(1.0)
 
     def test_04_stays_put_under_malformed_commands(self):
         self.sim_sleep(0.5)
