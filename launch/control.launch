@@ -69,8 +69,5 @@
     <rosparam file="$(find hybrid_vs)/config/replanner.yaml" command="load"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
-    <!-- the action against the bridge; on the real arm the command topic, through the safety
-         node (which does not relay the action yet) -->
-    <param name="command_interface" value="$(eval 'action' if str(sim).lower() == 'true' else 'topic')"/>
   </node>
 </launch>

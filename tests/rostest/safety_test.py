@@ -4,11 +4,14 @@ import threading
 import time
 import unittest
 
+import actionlib
 import fuzz  # tests/rostest/fuzz.py
 import numpy as np
 import rospy
 import rostest
 import waits  # tests/rostest/waits.py
+from actionlib_msgs.msg import GoalStatus
+from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal, FollowJointTrajectoryResult
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -91,6 +94,37 @@ class SafetyTest(unittest.TestCase):
             last = self.relayed[-1]
         self.assertEqual(list(last.name), NAMES)
         np.testing.assert_allclose(last.position, HOME)
+
+    def test_0b_the_action_relays_safe_goals_and_rejects_unsafe_ones(self):
+        driver_goals = []
+
+        def execute(goal):   # the mock driver's trajectory controller: every goal succeeds
+            driver_goals.append(goal)
+            server.set_succeeded(FollowJointTrajectoryResult(error_code=0))
+
+        server = actionlib.SimpleActionServer("/mock_driver/scaled_pos_joint_traj_controller/follow_joint_trajectory",
+                                              FollowJointTrajectoryAction, execute, auto_start=False)
+        server.start()
+        client = actionlib.SimpleActionClient("/scaled_pos_joint_traj_controller/follow_joint_trajectory",
+                                              FollowJointTrajectoryAction)
+        self.wait(lambda: client.wait_for_server(rospy.Duration(0.1)), "the safety node's action server")
+
+        def goal(q):
+            return FollowJointTrajectoryGoal(trajectory=conv.joint_trajectory_msg(
+                Trajectory(times=np.array([2.0]), positions=np.asarray(q)[None, :]), NAMES))
+
+        def finished():
+            return client.get_state() not in (GoalStatus.PENDING, GoalStatus.ACTIVE)
+
+        client.send_goal(goal(HOME + np.array([0.05, -0.03, 0.04, 0.05, -0.05, 0.1])))
+        self.wait(finished, "the safe goal's result")
+        self.assertEqual(client.get_state(), GoalStatus.SUCCEEDED, client.get_goal_status_text())
+        self.assertEqual(len(driver_goals), 1)
+        client.send_goal(goal(HOME + np.array([0.0, 0.0, 9.0, 0.0, 0.0, 0.0])))   # beyond the elbow's limit
+        self.wait(finished, "the unsafe goal's result")
+        self.assertEqual(client.get_state(), GoalStatus.REJECTED)
+        self.assertEqual(client.get_result().error_code, FollowJointTrajectoryResult.INVALID_GOAL)
+        self.assertEqual(len(driver_goals), 1, "an unsafe goal reached the driver")
 
     def test_1_a_safe_trajectory_and_velocity_go_through_and_the_velocities_stop(self):
         before = self.count(self.forwarded)
