@@ -11,15 +11,15 @@
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration calibration_correction.launch target_filename): given to the driver and to the planner's model"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="the sensors' extrinsics (kinect{i}_ir_optical_frame in world, stereo_optical_frame in tool0)"/>
   <arg name="kinect1_serial" default="" doc="kinect2_bridge's sensor serial for kinect1 (empty: the default device)"/>
-  <arg name="kinect2_serial" default=""/>
-  <arg name="kinect3_serial" default=""/>
-  <arg name="kinect4_serial" default=""/>
+  <arg name="kinect2_serial" default="" doc="kinect2_bridge's sensor serial for kinect2"/>
+  <arg name="kinect3_serial" default="" doc="kinect2_bridge's sensor serial for kinect3"/>
+  <arg name="kinect4_serial" default="" doc="kinect2_bridge's sensor serial for kinect4"/>
   <arg name="stereo_driver" default="" doc="a launch file starting the stereo camera's driver in namespace stereo (left/right image_raw and camera_info); empty: it runs elsewhere"/>
   <arg name="drivers" default="true" doc="start the drivers here"/>
   <arg name="driver_ns" default="/ur_driver" doc="the namespace ur_robot_driver runs in, behind the safety node"/>
-  <arg name="rviz" default="true"/>
-  <arg name="record" default="false"/>
-  <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results"/>
+  <arg name="rviz" default="true" doc="open rviz with rviz/workcell.rviz"/>
+  <arg name="record" default="false" doc="record the experiment topics to a bag in results_dir"/>
+  <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where recordings and results go"/>
 
   <arg name="_check_robot_ip" value="$(eval robot_ip if robot_ip or not drivers else int('invalid value for arg robot_ip (required with drivers:=true): ' + repr(robot_ip)))"/>
 
