@@ -6,7 +6,7 @@ find_package(catkin REQUIRED COMPONENTS actionlib_msgs geometry_msgs message_gen
 catkin_python_setup()
 
 # The package's own messages (msg/): the Master's selection, the stereo's estimate and the experiment's info.
-add_message_files(FILES ExperimentInfo.msg MasterSelection.msg StereoEstimate.msg)
+add_message_files(FILES ExperimentInfo.msg ExperimentTrial.msg MasterSelection.msg StereoEstimate.msg)
 # ... and its action: a trial's set-up or finish by the simulator's stage.
 add_action_files(FILES TrialStage.action)
 generate_messages(DEPENDENCIES actionlib_msgs geometry_msgs std_msgs)

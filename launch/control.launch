@@ -18,6 +18,7 @@
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration as ur_calibration writes it (calibration_correction.launch target_filename): tf and the planner follow it; empty: the nominal kinematics"/>
+  <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command) or action (follow_joint_trajectory: a refused segment is re-planned at once)"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
 
@@ -69,5 +70,6 @@
     <rosparam file="$(find hybrid_vs)/config/replanner.yaml" command="load"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
+    <param name="command_interface" value="$(arg command_interface)"/>
   </node>
 </launch>

@@ -16,6 +16,7 @@
   <arg name="kinect4_serial" default="" doc="kinect2_bridge's sensor serial for kinect4"/>
   <arg name="stereo_driver" default="" doc="a launch file starting the stereo camera's driver in namespace stereo (left/right image_raw and camera_info); empty: it runs elsewhere"/>
   <arg name="drivers" default="true" doc="start the drivers here"/>
+  <arg name="command_interface" default="topic" doc="the replanner's segments: topic, or action (follow_joint_trajectory through the safety node)"/>
   <arg name="driver_ns" default="/ur_driver" doc="the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="rviz" default="true" doc="open rviz with rviz/workcell.rviz"/>
   <arg name="record" default="false" doc="record the experiment topics to a bag in results_dir"/>
@@ -67,6 +68,7 @@
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
+    <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="results_dir" value="$(arg results_dir)"/>

@@ -19,6 +19,7 @@
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's kinematics file); empty: nominal"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace ur_robot_driver runs in, behind the safety node"/>
+  <arg name="command_interface" default="topic" doc="the replanner's segments: topic or action (follow_joint_trajectory)"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
@@ -55,6 +56,7 @@
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
+    <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="build" value="$(arg build)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>

@@ -186,13 +186,14 @@ def cases():
                 [("a wrong size", lambda: Float64MultiArray(data=[0.01] * 3)),
                  ("NaN", lambda: Float64MultiArray(data=[0.0, 0.0, NAN, 0.0, 0.0, 0.0])),
                  ("out of range", lambda: Float64MultiArray(data=[9.0] * 6))], ["/pybullet_bridge", "/safety"]))
-    out.append(("/joint_states", JointState,
-                [("NaN", lambda: joints(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
-                 ("a wrong size", lambda: joints(JOINTS, [0.0] * 5)),
-                 ("a missing joint", lambda: joints(JOINTS[:5], [0.0] * 5)),
-                 ("a joint named twice", lambda: joints(JOINTS + JOINTS[:1], [0.0, -1.5, 1.5, -1.5, 1.57, 0.0, 0.0])),
-                 ("out of range", lambda: joints(JOINTS, [0.0, -1.5, 40.0, -1.5, 1.57, 0.0]))],
-                ["/replanner", "/safety"]))
+    bad_joints = [("NaN", lambda: joints(JOINTS, [0.0, -1.5, NAN, -1.5, 1.57, 0.0])),
+                  ("a wrong size", lambda: joints(JOINTS, [0.0] * 5)),
+                  ("a missing joint", lambda: joints(JOINTS[:5], [0.0] * 5)),
+                  ("a joint named twice", lambda: joints(JOINTS + JOINTS[:1], [0.0, -1.5, 1.5, -1.5, 1.57, 0.0, 0.0])),
+                  ("out of range", lambda: joints(JOINTS, [0.0, -1.5, 40.0, -1.5, 1.57, 0.0]))]
+    out.append(("/joint_states", JointState, bad_joints, ["/replanner"]))
+    # the safety node reads the driver's own joint states, in its namespace (malformed.test)
+    out.append(("/malformed_test_driver/joint_states", JointState, bad_joints, ["/safety"]))
     return out
 
 

@@ -102,8 +102,12 @@ def read_bag(path: Path) -> dict:
                 value = (msg.status.goal_id.id, bool(msg.result.ok), str(msg.result.why))
             elif topic == "/master/target_lost":
                 value = bool(msg.data)
-            elif topic == "/experiment/trial":
-                value = int(msg.data)
+            elif topic == "/experiment/trial":   # hybrid_vs/ExperimentTrial, timed by its stamp (the trial's start)
+                if hasattr(msg, "header"):
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    value = int(msg.trial)
+                else:   # std_msgs/Int32 in older bags: the bag's receive time
+                    value = int(msg.data)
             else:
                 value = 1
             series[topic].add(t, value)
