@@ -93,7 +93,6 @@ def main(argv: Optional[list] = None) -> int:
     print(f"held-out builds: {builds_of(root / 'ball')}; ideal world: {builds_of(root / 'ideal_table1')}\n")
     print(table_one(root))
     print(tracking(root))
-    print(runners(root))
     print(ros_over_builds(root, Path(args.ros) if args.ros else root / "ros_builds"))
     if args.json:
         out = {name: {f"{k[0]}/{k[1]}": v for k, v in rows_of(root / name).items()}
@@ -102,28 +101,6 @@ def main(argv: Optional[list] = None) -> int:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0
 
-
-
-def runners(root: Path) -> str:
-    """Each scenario through ROS (DIR/ros/<scenario>_hybrid_b21_s1) beside the in-process runner
-    on the same build and seed (the sweeps' task of it)."""
-    lines = ["| scenario (build 21, seed 1, hybrid) | success, ROS | success, in-process | gap (points) | "
-             "time to goal, ROS / in-process (s) |", "|---|---|---|---|---|"]
-    for scenario, sweep_dir in (("ball", "ball"), ("bullseye", "bullseye"), ("straw", "straw"), ("hand", "hand")):
-        ros_path = root / "ros" / f"{scenario}_hybrid_b21_s1" / "summary.json"
-        inproc_path = root / sweep_dir / f"{scenario}_hybrid_b21_s1" / "summary.json"
-        if not ros_path.exists() or not inproc_path.exists():
-            lines.append(f"| {scenario} | - | - | - | - |")
-            continue
-        ros = json.loads(ros_path.read_text(encoding="utf-8"))
-        inproc = json.loads(inproc_path.read_text(encoding="utf-8"))
-
-        def t(v):
-            return "-" if v is None else f"{v:.1f}"
-        gap = 100.0 * (ros["success_rate"] - inproc["success_rate"])
-        lines.append(f"| {scenario} | {100 * ros['success_rate']:.0f} % | {100 * inproc['success_rate']:.0f} % | "
-                     f"{gap:+.0f} | {t(ros['median_time_to_goal_s'])} / {t(inproc['median_time_to_goal_s'])} |")
-    return "\n".join(lines) + "\n"
 
 
 def ros_over_builds(root: Path, ros_dir: Path) -> str:
