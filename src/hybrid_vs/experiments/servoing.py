@@ -3,10 +3,10 @@
 A trial is one servoing action. The scenario's :class:`~hybrid_vs.sim.staging.Stage` sets it up
 (carries the ball to the next waypoint, places the bulls-eye or the smiley box and moves the arm
 to a start pose, or picks the cube and lets the demonstrator carry the hand on; see that module),
-then the servo runs until it has converged, or for the scenario's ``trial.timeout`` s.
+then the servo runs until it has converged, or for the trial's ``timeout_s``.
 Converged means: the target rests, and the servo's own view (the selected estimate's goal point
 against the tip as the servo knows it: the nominal kinematics at the measured joints, what tf
-gives) has stayed within the goal's tolerance for ``trial.settle`` s. Then the stage finishes the
+gives) has stayed within the goal's tolerance for ``settle_s``. Then the stage finishes the
 trial (releases the cube) and the trial is scored against the simulator's truth, the true tip
 (the arm as built, with its hidden kinematic deviations) against the true target:
 
