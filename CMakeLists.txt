@@ -7,8 +7,10 @@ catkin_python_setup()
 
 # The package's own messages (msg/): the Master's selection, the stereo's estimate and the experiment's info.
 add_message_files(FILES ExperimentInfo.msg ExperimentTrial.msg MasterSelection.msg StereoEstimate.msg)
-# ... and its action: a trial's set-up or finish by the simulator's stage.
+# ... its action: a trial's set-up or finish by the simulator's stage ...
 add_action_files(FILES TrialStage.action)
+# ... and its service: a calibration target placed in the simulated cell.
+add_service_files(FILES CalibrationTarget.srv)
 generate_messages(DEPENDENCIES actionlib_msgs geometry_msgs std_msgs)
 
 catkin_package(CATKIN_DEPENDS actionlib_msgs geometry_msgs message_runtime std_msgs)
@@ -24,6 +26,7 @@ install(TARGETS ${PROJECT_NAME}_loopback LIBRARY DESTINATION ${CATKIN_PACKAGE_LI
 # Every Python executable in scripts/ (tests/unit/test_package.py checks the list is complete).
 catkin_install_python(PROGRAMS
   scripts/calibrate
+  scripts/calibrate_cell
   scripts/calibration_publisher
   scripts/etoh_fusion
   scripts/experiment_runner

@@ -60,9 +60,10 @@ $(STAMPS)/venv: requirements.txt
 workspace: venv
 	@mkdir -p $(WS)/src
 	@[ -L $(WS)/src/hybrid_vs ] || ln -s $(ROOT) $(WS)/src/hybrid_vs
-	@# control_msgs and ur_dashboard_msgs (not in Debian): the package's own copy of the definitions it speaks, unless installed
-	@[ -e /usr/share/control_msgs ] || [ -L $(WS)/src/control_msgs ] || ln -s $(ROOT)/vendor/control_msgs $(WS)/src/control_msgs
-	@[ -e /usr/share/ur_dashboard_msgs ] || [ -L $(WS)/src/ur_dashboard_msgs ] || ln -s $(ROOT)/vendor/ur_dashboard_msgs $(WS)/src/ur_dashboard_msgs
+	@# control_msgs, controller_manager_msgs and ur_dashboard_msgs (not in Debian): the package's own
+	@# copy of the definitions it speaks, unless installed
+	@for pkg in control_msgs controller_manager_msgs ur_dashboard_msgs; do \
+	  [ -e /usr/share/$$pkg ] || [ -L $(WS)/src/$$pkg ] || ln -s $(ROOT)/vendor/$$pkg $(WS)/src/$$pkg; done
 	cd $(WS) && catkin_make -DPYTHON_EXECUTABLE=$(VENV)/bin/python -DCATKIN_ENABLE_TESTING=ON \
 	  -DCMAKE_BUILD_TYPE=Release > $(WS)/catkin_make.log 2>&1 \
 	  || { tail -40 $(WS)/catkin_make.log; exit 1; }

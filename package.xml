@@ -39,6 +39,10 @@
   <exec_depend>rospkg</exec_depend>
   <exec_depend>rosgraph</exec_depend>
   <exec_depend>rosnode</exec_depend>
+  <!-- the real drivers' messages: vendor/ has copies with the same md5sums where they are not installed -->
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>controller_manager_msgs</exec_depend>
+  <exec_depend>ur_dashboard_msgs</exec_depend>
   <!-- Python libraries with a rosdep key; the pip-only ones (pybullet, ruckig, moderngl,
        embreex, rosbags, ray) are in requirements.txt and the README's "Installing". -->
   <exec_depend>python3-numpy</exec_depend>
@@ -52,8 +56,6 @@
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <exec_depend>ur_dashboard_msgs</exec_depend>
-  <test_depend>control_msgs</test_depend>
 
   <export>
   </export>

@@ -5,7 +5,7 @@ joint_state_rate: 125.0        # the CB3's control loop
 clock_rate: 250.0              # /clock (Hz of sim time), every physics step: each node's sim-time
                                # resolution (the runner's and the bag's 50 Hz sampling rest on it)
 truth_rate: 50.0               # /sim/target_truth
-velocity_timeout: 0.1          # a velocity command older than this stops the arm (as the UR driver)
+velocity_timeout: 0.0          # s; 0: the last velocity command persists, as the UR driver's velocity controller (../shared/DRIVERS.md)
 real_time_factor: 1.0          # sim s per wall s; 0 runs as fast as it can
 render_workers: 2              # processes that render the cameras in parallel
 renderer: gl                   # gl: OpenGL on the CPU (Mesa llvmpipe); tinyrenderer: pybullet's, the reference

@@ -2,7 +2,8 @@
 <!-- The stack on the real cell (README "On the real cell"): the four kinect2_bridge instances,
      ur_robot_driver in its own namespace behind the safety node, a stereo camera driver with
      stereo_image_proc, and workcell.launch with sim:=false (and rviz). drivers:=false starts
-     only the package's nodes (the drivers run elsewhere, or the launch-file check). -->
+     only the package's nodes (the drivers run elsewhere, or the launch-file check); stack:=false
+     only the drivers (for calibrate.launch sim:=false). -->
 <launch>
   <arg name="scenario" default="ball" doc="ball | bullseye | straw | hand | tracking_etoh | tracking_einh | idle"/>
   <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
@@ -16,6 +17,7 @@
   <arg name="kinect4_serial" default="" doc="kinect2_bridge's sensor serial for kinect4"/>
   <arg name="stereo_driver" default="" doc="a launch file starting the stereo camera's driver in namespace stereo (left/right image_raw and camera_info); empty: it runs elsewhere"/>
   <arg name="drivers" default="true" doc="start the drivers here"/>
+  <arg name="stack" default="true" doc="start the package's nodes (false: the drivers only, for calibrate.launch sim:=false)"/>
   <arg name="command_interface" default="topic" doc="the replanner's segments: topic, or action (follow_joint_trajectory through the safety node)"/>
   <arg name="driver_ns" default="/ur_driver" doc="the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="rviz" default="true" doc="open rviz with rviz/workcell.rviz"/>
@@ -60,7 +62,7 @@
     <node ns="stereo" name="stereo_image_proc" pkg="stereo_image_proc" type="stereo_image_proc"/>
   </group>
 
-  <include file="$(find hybrid_vs)/launch/workcell.launch">
+  <include if="$(arg stack)" file="$(find hybrid_vs)/launch/workcell.launch">
     <arg name="sim" value="false"/>
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="mode" value="$(arg mode)"/>

@@ -23,5 +23,7 @@ if [ "$build_rc" -ne 0 ] || [ "$rc" -ne 0 ] || [ "$n_tests" -eq 0 ]; then
   echo "--- tail of $log ---"; tail -n 60 "$log"
   [ "$n_tests" -eq 0 ] && echo "rostest: no test ran" && bad=$((bad + 1))
 fi
+# the failing tests by name, last, where a truncated log still shows them
+grep -hE '\]\[(FAILURE|ERROR)\]' "$log" | sort -u | sed 's/^/rostest: failed: /'
 echo "rostest: $((n_tests - bad < 0 ? 0 : n_tests - bad)) passed, $bad failed"
 [ "$bad" -eq 0 ] && [ "$rc" -eq 0 ]

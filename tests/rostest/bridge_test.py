@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """rostest against a running pybullet bridge (tests/bridge.test): sim time, every topic at its
-rate, trajectory execution to 1 mrad, refusals of malformed commands, tf of the arm."""
+rate, trajectory execution to 1 mrad, refusals of malformed commands, the controller switching, tf of
+the arm."""
 import threading
 import time
 import unittest
@@ -14,6 +15,7 @@ import tf2_ros
 import waits  # tests/rostest/waits.py
 from actionlib_msgs.msg import GoalStatus
 from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal, FollowJointTrajectoryResult
+from controller_manager_msgs.srv import ListControllers, SwitchController, SwitchControllerRequest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
@@ -22,6 +24,7 @@ from std_msgs.msg import Float64MultiArray
 from stereo_msgs.msg import DisparityImage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from hybrid_vs.arm.controllers import TRAJECTORY_CONTROLLER, VELOCITY_CONTROLLER
 from hybrid_vs.arm.trajectory import ArmLimits
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
@@ -199,17 +202,40 @@ class BridgeTest(unittest.TestCase):
                  what="the refusals to show in /diagnostics")
         self.assertGreaterEqual(int(self.diagnostics["refused_velocity_commands"]), 2)
 
-    def test_05_velocity_command_moves_and_times_out(self):
+    def test_05_the_velocity_controller_runs_only_once_switched_to_and_its_command_persists(self):
+        rospy.wait_for_service("/controller_manager/switch_controller", WALL_TIMEOUT_S)
+        switch = rospy.ServiceProxy("/controller_manager/switch_controller", SwitchController)
+        listed = rospy.ServiceProxy("/controller_manager/list_controllers", ListControllers)
+
+        def running():
+            return {c.name for c in listed().controller if c.state == "running"}
+
+        self.assertEqual(running(), {TRAJECTORY_CONTROLLER})
         before = self.q_now()
-        for _ in range(10):
-            self.vel_pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, 0.2]))
-            self.sim_sleep(0.05)
-        self.sim_sleep(0.5)  # no more commands: the arm stops after 0.1 s
+        spin = Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0, 0.0, 0.2])
+        self.vel_pub.publish(spin)                     # the velocity controller is stopped: ignored
+        self.sim_sleep(0.5)
+        self.assertLess(abs(self.q_now()[5] - before[5]), 1e-6)
+        self.assertFalse(switch(start_controllers=[VELOCITY_CONTROLLER], stop_controllers=[],
+                                strictness=SwitchControllerRequest.STRICT).ok, "both controllers would run")
+        self.assertTrue(switch(start_controllers=[VELOCITY_CONTROLLER], stop_controllers=[TRAJECTORY_CONTROLLER],
+                               strictness=SwitchControllerRequest.STRICT).ok)
+        self.assertEqual(running(), {VELOCITY_CONTROLLER})
+        self.vel_pub.publish(spin)                     # one command: it persists, as the driver's does
+        self.sim_sleep(1.0)
         moved = self.q_now()[5] - before[5]
-        self.assertGreater(moved, 0.02)
+        self.assertGreater(moved, 0.1)
+        self.vel_pub.publish(Float64MultiArray(data=[0.0] * 6))
+        self.sim_sleep(0.5)
         with self.lock:
             velocity = np.array(self.joint_state.velocity)
         self.assertLess(np.max(np.abs(velocity)), 1e-6)
+        self.send(NAMES, [(before, 2.0, [0.0] * 6)])   # the trajectory controller is stopped: ignored
+        self.sim_sleep(0.5)
+        self.assertGreater(self.q_now()[5] - before[5], 0.1)
+        self.assertTrue(switch(start_controllers=[TRAJECTORY_CONTROLLER], stop_controllers=[VELOCITY_CONTROLLER],
+                               strictness=SwitchControllerRequest.STRICT).ok)
+        self.assertEqual(running(), {TRAJECTORY_CONTROLLER})
 
     def test_06_fuzz_never_takes_the_arm_beyond_a_limit(self):
         """FUZZ_MESSAGES random trajectories, mostly malformed or unsafe, some small valid moves:

@@ -12,6 +12,7 @@ import rostest
 import waits  # tests/rostest/waits.py
 from actionlib_msgs.msg import GoalStatus
 from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal, FollowJointTrajectoryResult
+from controller_manager_msgs.srv import SwitchController, SwitchControllerResponse
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -125,6 +126,29 @@ class SafetyTest(unittest.TestCase):
         self.assertEqual(client.get_state(), GoalStatus.REJECTED)
         self.assertEqual(client.get_result().error_code, FollowJointTrajectoryResult.INVALID_GOAL)
         self.assertEqual(len(driver_goals), 1, "an unsafe goal reached the driver")
+
+    def test_0c_the_controller_switch_is_the_drivers_own(self):
+        requests = []
+
+        def switch(req):   # the mock driver's controller manager: only a stop-and-start switch is ok
+            requests.append(req)
+            return SwitchControllerResponse(ok=bool(req.start_controllers) and bool(req.stop_controllers))
+
+        client = rospy.ServiceProxy("/controller_manager/switch_controller", SwitchController)
+        rospy.wait_for_service("/controller_manager/switch_controller", TIMEOUT_S)
+        self.assertFalse(client(start_controllers=["joint_group_vel_controller"]).ok,
+                         "a switch with no driver service succeeded")
+        service = rospy.Service("/mock_driver/controller_manager/switch_controller", SwitchController, switch)
+        try:
+            self.assertFalse(client(start_controllers=["joint_group_vel_controller"], stop_controllers=[]).ok)
+            self.assertTrue(client(start_controllers=["joint_group_vel_controller"],
+                                   stop_controllers=["scaled_pos_joint_traj_controller"], strictness=2).ok)
+        finally:
+            service.shutdown()
+        self.assertEqual([(list(r.start_controllers), list(r.stop_controllers)) for r in requests],
+                         [(["joint_group_vel_controller"], []),
+                          (["joint_group_vel_controller"], ["scaled_pos_joint_traj_controller"])])
+        self.assertEqual(requests[-1].strictness, 2)
 
     def test_1_a_safe_trajectory_and_velocity_go_through_and_the_velocities_stop(self):
         before = self.count(self.forwarded)

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from hybrid_vs.arm.controllers import TRAJECTORY_CONTROLLER, VELOCITY_CONTROLLER, SwitchRefused
 from hybrid_vs.arm.trajectory import ArmLimits, CommandRefused, Trajectory, check_trajectory, trajectory_from_points
 from hybrid_vs.config import load_config
 from hybrid_vs.description import workcell_urdf
@@ -31,6 +32,12 @@ def make_limits(tcp_speed_limit=0.25):
 @pytest.fixture
 def controller(tip_of):
     return ArmController(make_limits(), tip_of, HOME.copy())
+
+
+def velocity_mode(ctrl):
+    """Switch ``ctrl`` from the trajectory controller to the velocity controller, as a client must."""
+    ctrl.switch_controllers([VELOCITY_CONTROLLER], [TRAJECTORY_CONTROLLER])
+    return ctrl
 
 
 def run(ctrl, seconds, t0=0.0):
@@ -152,7 +159,53 @@ def test_refusals_are_counted(controller):
     assert controller.refusals["trajectory"] == 3
 
 
-def test_velocity_command_moves_then_stops_after_the_timeout(controller):
+def test_a_velocity_command_persists_until_the_next_as_the_drivers_does(controller):
+    velocity_mode(controller)
+    controller.command_velocity([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], now=0.0)
+    t = run(controller, 1.0)
+    assert controller.qd[5] == pytest.approx(0.3)
+    assert controller.q[5] - HOME[5] > 0.25
+    controller.command_velocity([0.0] * 6, now=t)      # the client stops it
+    run(controller, 0.5, t)
+    assert np.max(np.abs(controller.qd)) < 1e-9
+
+
+def test_velocity_commands_go_only_to_the_velocity_controller_when_it_runs(controller):
+    with pytest.raises(CommandRefused, match="joint_group_vel_controller is not running"):
+        controller.command_velocity([0.0] * 6, now=0.0)
+    velocity_mode(controller)
+    with pytest.raises(CommandRefused, match="scaled_pos_joint_traj_controller is not running"):
+        controller.command_trajectory(small_move(), now=0.0)
+    assert controller.refusals == {"velocity": 1, "trajectory": 1}
+
+
+def test_switching_drops_what_the_stopped_controller_executes(controller):
+    controller.command_trajectory(small_move(duration=2.0), now=0.0)
+    t = run(controller, 0.5)
+    velocity_mode(controller)
+    assert controller.trajectory is None
+    t = run(controller, 0.5, t)
+    assert np.max(np.abs(controller.qd)) < 1e-9     # at rest, at zero velocity
+    controller.command_velocity([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], now=t)
+    t = run(controller, 0.2, t)
+    controller.switch_controllers([TRAJECTORY_CONTROLLER], [VELOCITY_CONTROLLER])
+    run(controller, 0.5, t)
+    assert np.max(np.abs(controller.qd)) < 1e-9
+
+
+def test_a_refused_switch_changes_nothing(controller):
+    controller.command_trajectory(small_move(duration=2.0), now=0.0)
+    with pytest.raises(SwitchRefused, match="both claim"):
+        controller.switch_controllers([VELOCITY_CONTROLLER], [])
+    assert controller.running == TRAJECTORY_CONTROLLER and controller.trajectory is not None
+    controller.set_halted("the robot program is not running")
+    with pytest.raises(SwitchRefused, match="not running"):
+        controller.switch_controllers([VELOCITY_CONTROLLER], [TRAJECTORY_CONTROLLER])
+    assert controller.running == TRAJECTORY_CONTROLLER
+
+
+def test_a_velocity_timeout_when_one_is_set_stops_the_arm(tip_of):
+    controller = velocity_mode(ArmController(make_limits(), tip_of, HOME.copy(), velocity_timeout_s=0.1))
     v = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.3])
     controller.command_velocity(v, now=0.0)
     run(controller, 0.08)
@@ -170,6 +223,7 @@ def test_velocity_command_moves_then_stops_after_the_timeout(controller):
     ([0.0, 0.0, 0.0, 0.0, 0.0, 9.0], "exceeds"),
 ])
 def test_bad_velocity_commands_are_refused(controller, cmd, match):
+    velocity_mode(controller)
     with pytest.raises(CommandRefused, match=match):
         controller.command_velocity(cmd, now=0.0)
     assert controller.refusals["velocity"] == 1
@@ -192,6 +246,7 @@ def test_executed_motion_respects_velocity_and_acceleration_limits(controller):
 
 
 def test_velocity_mode_never_leaves_the_bounds(controller, tip_of):
+    velocity_mode(controller)
     limits = make_limits()
     t = 0.0
     for _ in range(3000):  # keep pushing the shoulder lift for 12 s
@@ -307,7 +362,7 @@ def test_a_halted_controller_drops_its_trajectory_and_refuses_commands(controlle
     run(controller, 0.5, t)
     assert np.max(np.abs(controller.qd)) < 1e-9     # at rest
     controller.set_halted("")
-    controller.command_velocity([0.0] * 6, now=t)
+    controller.command_trajectory(small_move(duration=2.0), now=t)
 
 
 def test_a_trajectory_is_done_replaced_or_aborted(controller):
@@ -319,8 +374,9 @@ def test_a_trajectory_is_done_replaced_or_aborted(controller):
     controller.command_trajectory(small_move(offset=(0.0,) * 6, duration=1.0), now=t)
     second = controller.trajectory_id
     assert controller.trajectory_state(first) == "replaced"
-    controller.command_velocity([0.0] * 6, now=t)      # a velocity command replaces it too
+    velocity_mode(controller)                          # stopping the controller drops it too
     assert controller.trajectory_state(second) == "replaced"
+    controller.switch_controllers([TRAJECTORY_CONTROLLER], [controller.running])
     controller.command_trajectory(small_move(offset=(0.0,) * 6, duration=1.0), now=t)
     third = controller.trajectory_id
     controller.set_halted("protective stop")

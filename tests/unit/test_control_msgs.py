@@ -1,7 +1,8 @@
-"""vendor/control_msgs and vendor/ur_dashboard_msgs generate the same messages as control_msgs 1.5.2
-and ur_robot_driver's ur_dashboard_msgs (../shared/DRIVERS.md): each md5sum equals the one genmsg
-computes from the upstream definition, so a real trajectory controller's action server and our
-client, and the real driver's safety mode and our subscriber, interoperate."""
+"""vendor/control_msgs, vendor/controller_manager_msgs and vendor/ur_dashboard_msgs generate the
+same messages as control_msgs 1.5.2, ros_control's controller_manager_msgs 0.20.0 and
+ur_robot_driver's ur_dashboard_msgs (../shared/DRIVERS.md): each md5sum equals the one genmsg
+computes from the upstream definition, so the real trajectory controller's action server, the
+real controller manager and the real driver's safety mode interoperate with our nodes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -71,3 +72,33 @@ def test_the_safety_mode_is_ur_dashboard_msgs_own(tmp_path):
     spec = loader.load_msg_by_type(context, "ur_dashboard_msgs/SafetyMode", {"ur_dashboard_msgs": [str(tmp_path)]})
     assert SafetyMode._md5sum == genmsg.compute_md5(context, spec)
     assert (SafetyMode.NORMAL, SafetyMode.PROTECTIVE_STOP) == (1, 3)
+
+
+# controller_manager_msgs 0.20.0's definitions (ros-controls/ros_control, ROS Noetic), fields only
+CONTROLLER_MANAGER = {
+    "msg/HardwareInterfaceResources.msg": "string hardware_interface\nstring[] resources\n",
+    "msg/ControllerState.msg": ("string name\nstring state\nstring type\n"
+                                "controller_manager_msgs/HardwareInterfaceResources[] claimed_resources\n"),
+    "srv/SwitchController.srv": ("string[] start_controllers\nstring[] stop_controllers\nint32 strictness\n"
+                                 "int32 BEST_EFFORT=1\nint32 STRICT=2\nbool start_asap\nfloat64 timeout\n---\n"
+                                 "bool ok\n"),
+    "srv/ListControllers.srv": "---\nControllerState[] controller\n",
+}
+
+
+@pytest.mark.parametrize("name", ["SwitchController", "ListControllers"])
+def test_the_services_are_controller_manager_msgs_own(name, tmp_path):
+    import controller_manager_msgs.srv as srvs  # built by the workspace from vendor/controller_manager_msgs
+    for path, text in CONTROLLER_MANAGER.items():
+        (tmp_path / path).parent.mkdir(exist_ok=True)
+        (tmp_path / path).write_text(text)
+    search = {"controller_manager_msgs": [str(tmp_path / "msg")]}
+    context = loader.MsgContext.create_default()
+    spec = loader.load_srv_by_type(context, f"controller_manager_msgs/{name}", {"controller_manager_msgs":
+                                                                                [str(tmp_path / "srv")]})
+    loader.load_depends(context, spec.request, search)
+    loader.load_depends(context, spec.response, search)
+    generated = getattr(srvs, name)
+    assert generated._type == f"controller_manager_msgs/{name}"
+    assert generated._md5sum == genmsg.compute_md5(context, spec)
+    assert srvs.SwitchControllerRequest.STRICT == 2

@@ -133,8 +133,9 @@ def load_calibration(path: Path | str = CALIBRATION_FILE) -> Calibration:
 
 
 def save_calibration(cal: Calibration, path: Path | str = CALIBRATION_FILE, header: str = "") -> None:
-    """Write ``cal`` atomically (a temporary file renamed over the target)."""
+    """Write ``cal`` atomically (a temporary file renamed over the target), making its folder."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
     text = header + yaml.safe_dump(cal.to_dict(), sort_keys=False, default_flow_style=None)
     tmp.write_text(text, encoding="utf-8")

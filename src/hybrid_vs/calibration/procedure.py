@@ -142,7 +142,10 @@ class KinectCalibrationParams:
     Kinect and the reference for its registration. max_pair_residual_m: after a first
     registration, pairs farther apart than this (m) are dropped one by one (gross errors).
     board_frames: frames of each Kinect averaged before the AprilGrid is detected in it.
-    frame_timeout_s: simulated time to wait for the frames of one location (s). stow_q: joint
+    frame_timeout_s: simulated time to wait for the frames of one location (s). settle_s: only
+    frames stamped at least this long after the marker was placed are used (s): a driver's stamp
+    is off the exposure by some milliseconds, so a frame stamped just after the placement may
+    show the marker where it was. stow_q: joint
     positions (rad) the arm is moved to for this part, folded up under the gantry out of the
     Kinects' views (at home it hides 12 of 48 locations from kinect2, 6 from kinect3); None
     leaves it where it is.
@@ -159,6 +162,7 @@ class KinectCalibrationParams:
     max_pair_residual_m: float = 0.06
     board_frames: int = 1
     frame_timeout_s: float = 2.0
+    settle_s: float = 0.1
     stow_q: Optional[tuple[float, ...]] = STOW_Q
     fit: MarkerFitParams = field(default_factory=MarkerFitParams)
 
@@ -197,17 +201,22 @@ class StereoCalibrationParams:
     scale factor of the sensor (a wrong factory baseline); False writes the rigid mount, which
     absorbs a scale error into its translation and so stays consistent with the driver's
     disparity-to-depth conversion near the calibration distance; True writes the mount of the
-    fit with the scale (nearer the true mount, but the tracker then needs that scale). fit: the
-    marker fit ('sphere': the tool tip hides part of the marker, see MarkerFitParams;
-    far more points than a Kinect gets). frame_timeout_s: simulated time to wait
-    for a fresh frame or the end of a move (s).
+    fit with the scale (nearer the true mount, but the tracker then needs that scale).
+    frames_per_pose: frames at each pose whose marker centres are averaged (the arm is still, so
+    they differ by the sensor's noise only). fit: the marker fit ('sphere': the tool tip hides
+    part of the marker, see MarkerFitParams; far more points than a Kinect gets).
+    frame_timeout_s: simulated time to wait for a fresh frame or the end of a move (s).
+    settle_s: only frames stamped at least this long after the arm came to rest (or the target
+    was placed) are used (s), as for the Kinects.
     """
 
     marker_world: tuple[float, float, float] = (0.0, 0.0, 0.60)
     n_poses: int = 10
     min_poses: int = 4
     use_depth_scale: bool = False
+    frames_per_pose: int = 1
     frame_timeout_s: float = 2.0
+    settle_s: float = 0.1
     offset_frames: int = 8         # frames per pose averaged to measure a glossy target's centre offset
     fit: MarkerFitParams = field(default_factory=lambda: MarkerFitParams(method="sphere", erode_px=2, min_points=200,
                                                                         max_rms_m=0.006, outlier_floor_m=0.006))
@@ -246,6 +255,29 @@ class CalibrationParams:
             raise ValueError(f"CalibrationParams.motion: {self.motion!r} is not 'trajectory' or 'jump'")
         if not 0.0 < self.speed_fraction <= 1.0:
             raise ValueError(f"CalibrationParams.speed_fraction: {self.speed_fraction} is not in (0, 1]")
+
+
+def calibration_params(locations: int = KinectCalibrationParams.n_locations,
+                       poses: int = StereoCalibrationParams.n_poses,
+                       pattern_seed: int = KinectCalibrationParams.pattern_seed,
+                       motion: str = CalibrationParams.motion,
+                       use_depth_scale: bool = False,
+                       frames_per_location: int = KinectCalibrationParams.frames_per_location,
+                       frames_per_pose: int = StereoCalibrationParams.frames_per_pose) -> CalibrationParams:
+    """The procedure's parameters with the numbers a user sets (the command line's, the
+    calibrate.launch node's): marker locations, stereo poses, the location pattern's seed, how
+    the arm moves, which stereo mount is written, and the frames averaged at each marker
+    location and each stereo pose. ValueError on a bad one."""
+    for name, count in (("locations", locations), ("frames_per_location", frames_per_location),
+                        ("frames_per_pose", frames_per_pose)):
+        if count < 1:
+            raise ValueError(f"{name}: {count} is not a positive count")
+    return CalibrationParams(
+        motion=motion,
+        kinect=KinectCalibrationParams(n_locations=locations, pattern_seed=pattern_seed,
+                                       frames_per_location=frames_per_location),
+        stereo=StereoCalibrationParams(n_poses=poses, use_depth_scale=use_depth_scale,
+                                       frames_per_pose=frames_per_pose))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -516,7 +548,8 @@ def _glossy_offsets(cell: Cell, params: CalibrationParams, stereo: StereoResult,
         for q_goal in stereo.joint_positions:
             move_arm(cell, q_goal, params)
             per_frame = []
-            frames = cell.frames_after([STEREO], cell.time, sp.offset_frames, sp.frame_timeout_s * sp.offset_frames)
+            frames = cell.frames_after([STEREO], cell.time + sp.settle_s, sp.offset_frames,
+                                       sp.settle_s + sp.frame_timeout_s * sp.offset_frames)
             for frame in frames[STEREO]:
                 if frame.disparity is None:
                     continue
@@ -542,7 +575,8 @@ def _board_views(cell: Cell, params: CalibrationParams,
                  cameras: Sequence[str]) -> dict[str, Optional[AprilGridDetection]]:
     """The AprilGrid in each Kinect's colour image (``board_frames`` frames averaged), or None."""
     n = max(1, params.kinect.board_frames)
-    frames = cell.frames_after(cameras, cell.time, n, params.kinect.frame_timeout_s)
+    frames = cell.frames_after(cameras, cell.time + params.kinect.settle_s, n,
+                               params.kinect.settle_s + params.kinect.frame_timeout_s)
     out: dict[str, Optional[AprilGridDetection]] = {}
     for name in cameras:
         image = np.mean([f.bgr.astype(np.float32) for f in frames[name]], axis=0)
@@ -584,7 +618,8 @@ def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfil
     rejected: dict[str, dict[str, int]] = {n: {} for n in names}
     for k, loc in enumerate(locations):
         cell.place_target("marker", loc)
-        frames = cell.frames_after(names, cell.time, kp.frames_per_location, kp.frame_timeout_s)
+        frames = cell.frames_after(names, cell.time + kp.settle_s, kp.frames_per_location,
+                                   kp.settle_s + kp.frame_timeout_s)
         for name in names:
             fits = []
             for frame in frames[name]:
@@ -671,14 +706,20 @@ def _calibrate_stereo(cell: Cell, params: CalibrationParams, profile: LabProfile
             rejected["refused"] = rejected.get("refused", 0) + 1
             continue
         seed = q_goal
-        frame = cell.frames_after([STEREO], cell.time, 1, sp.frame_timeout_s)[STEREO][0]
-        fit, why = marker_in_stereo(frame, intr, model, profile, params.marker_radius_m, sp.fit)
-        if fit is None:
-            rejected[why] = rejected.get(why, 0) + 1
+        frames = cell.frames_after([STEREO], cell.time + sp.settle_s, sp.frames_per_pose,
+                                   sp.settle_s + sp.frame_timeout_s * sp.frames_per_pose)[STEREO]
+        centres = []
+        for frame in frames:
+            fit, why = marker_in_stereo(frame, intr, model, profile, params.marker_radius_m, sp.fit)
+            if fit is None:
+                rejected[why] = rejected.get(why, 0) + 1
+            else:
+                centres.append(fit.centre)
+        if not centres:
             continue
-        q = cell.joint_state_at(frame.capture_time)
+        q = cell.joint_state_at(frames[0].capture_time)
         poses.append(tool0_solver.fk(q))
-        points.append(fit.centre)
+        points.append(np.mean(centres, axis=0))
         joints.append([float(v) for v in q])
     if len(poses) < max(3, sp.min_poses):
         raise CalibrationError(f"stereo: only {len(poses)} usable arm poses (need {max(3, sp.min_poses)})")
@@ -749,6 +790,7 @@ def write_result(result: CalibrationResult, params: CalibrationParams, output: P
     print(f"wrote {output}")
     if report is not None:
         report_path = Path(report) if report else output.with_suffix(".json")
+        report_path.parent.mkdir(parents=True, exist_ok=True)
         data = result.report()
         data["params"] = _jsonable(asdict(params))
         report_path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")

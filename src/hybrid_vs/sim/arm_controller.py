@@ -2,8 +2,13 @@
 
 - ``scaled_pos_joint_traj_controller``: executes a joint trajectory; a new one replaces the one
   executing (spliced at the current state, as ros_control's JointTrajectoryController does).
-- ``joint_group_vel_controller``: joint velocities; the arm stops when the last command is older
-  than ``velocity_timeout_s``.
+- ``joint_group_vel_controller``: joint velocities. As the driver's forward_command_controller,
+  the last command persists (``velocity_timeout_s`` 0, the default) unless a timeout is set;
+  the controller starts at zero velocity.
+
+At most one of them runs (``hybrid_vs.arm.controllers``): the trajectory controller at first, as
+ur_robot_driver's bring-up starts it; ``switch_controllers`` switches as the controller manager's
+switch_controller does. A command to a controller that is not running is refused.
 
 Both follow the driver's speed scaling (the pendant's slider, ``speed_scaling`` in [0, 1]): the
 trajectory's time runs at that rate (the scaled trajectory controller), a velocity command is
@@ -27,6 +32,13 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from hybrid_vs.arm.controllers import (
+    STRICT,
+    TRAJECTORY_CONTROLLER,
+    VELOCITY_CONTROLLER,
+    SwitchPlan,
+    plan_switch,
+)
 from hybrid_vs.arm.trajectory import (
     ArmLimits,
     CommandRefused,
@@ -53,7 +65,7 @@ class ArmController:
     limits: ArmLimits
     tip_of: TipFunction
     q: np.ndarray
-    velocity_timeout_s: float = 0.1
+    velocity_timeout_s: float = 0.0   # s; 0: a velocity command persists until the next
     tolerances: ValidationTolerances = field(default_factory=ValidationTolerances)
     tips_of: Optional[TipsFunction] = None
     qd: np.ndarray = field(init=False)
@@ -64,6 +76,7 @@ class ArmController:
     speed_scaling: float = field(init=False, default=1.0)
     _scaling_set: float = field(init=False, default=1.0)
     halted: str = field(init=False, default="")       # why the controllers are stopped ('' running)
+    running: str = field(init=False, default=TRAJECTORY_CONTROLLER)   # the arm controller running
     trajectory_id: int = field(init=False, default=0)  # counts the trajectories accepted
     _ended_id: int = field(init=False, default=-1)     # the last one that reached its end
     _lost_s: float = field(init=False, default=0.0)   # trajectory time not run (s): the scaling's
@@ -86,6 +99,8 @@ class ArmController:
         """Replace what is executing with ``traj`` (starting at ``now``, s); CommandRefused if unsafe."""
         if self.halted:
             raise self.refuse("trajectory", f"the controller is stopped: {self.halted}")
+        if self.running != TRAJECTORY_CONTROLLER:
+            raise self.refuse("trajectory", f"{TRAJECTORY_CONTROLLER} is not running ({self.running or 'none'} is)")
         try:
             spliced = splice(traj, self.q, self.qd, self.tolerances)
             check_trajectory(spliced, self.limits, self.tip_of, self.tolerances, self.tips_of)
@@ -98,9 +113,11 @@ class ArmController:
         self._velocity = None
 
     def command_velocity(self, velocities: Sequence[float], now: float) -> None:
-        """Move at joint ``velocities`` (rad/s) until a newer command or the timeout."""
+        """Move at joint ``velocities`` (rad/s) until a newer command (or the timeout, if set)."""
         if self.halted:
             raise self.refuse("velocity", f"the controller is stopped: {self.halted}")
+        if self.running != VELOCITY_CONTROLLER:
+            raise self.refuse("velocity", f"{VELOCITY_CONTROLLER} is not running ({self.running or 'none'} is)")
         try:
             v = check_velocity_command(velocities, self.limits, self.tolerances)
         except CommandRefused as err:
@@ -120,6 +137,17 @@ class ArmController:
         if self.halted:
             return "aborted"
         return "done" if self._velocity is None and self._ended_id == trajectory_id else "replaced"
+
+    def switch_controllers(self, start: Sequence[str], stop: Sequence[str], strictness: int = STRICT) -> SwitchPlan:
+        """Stop ``stop`` and start ``start`` in one step, by the controller manager's rule
+        (``hybrid_vs.arm.controllers``); SwitchRefused (nothing changes) if it breaks it. Stopping
+        a controller drops what it executes (the arm decelerates to rest); the velocity controller
+        starts at zero."""
+        plan = plan_switch(self.running, start, stop, strictness, blocked=self.halted)
+        if plan.stopped or plan.started:
+            self.stop()
+        self.running = plan.running
+        return plan
 
     def set_speed_scaling(self, factor: float) -> None:
         """The pendant's speed slider times the controller's scaling, in [0, 1]."""
@@ -155,7 +183,8 @@ class ArmController:
             if t_rel >= self.trajectory.duration and np.max(np.abs(q_ref - self.q)) < 1e-9:
                 self.trajectory = None
                 self._ended_id = self.trajectory_id
-        elif self._velocity is not None and now - self._velocity_stamp <= self.velocity_timeout_s:
+        elif self._velocity is not None and (self.velocity_timeout_s <= 0.0
+                                             or now - self._velocity_stamp <= self.velocity_timeout_s):
             qd_des = self._velocity * self.speed_scaling
         else:
             self._velocity = None

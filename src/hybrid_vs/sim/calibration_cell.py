@@ -28,6 +28,7 @@ from hybrid_vs.calibration.procedure import (
     StereoCalibrationParams,
     board_pose,
     calibrate,
+    calibration_params,
     write_result,
 )
 from hybrid_vs.config import load_config
@@ -169,6 +170,10 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
                         help="marker locations for the Kinects (default: %(default)s)")
     parser.add_argument("--poses", type=int, default=StereoCalibrationParams.n_poses,
                         help=f"arm poses for the stereo sensor (default: %(default)s, at most {len(STEREO_VIEWS)})")
+    parser.add_argument("--frames-per-location", type=int, default=KinectCalibrationParams.frames_per_location,
+                        help="Kinect frames averaged at each marker location (default: %(default)s)")
+    parser.add_argument("--frames-per-pose", type=int, default=StereoCalibrationParams.frames_per_pose,
+                        help="stereo frames averaged at each arm pose (default: %(default)s)")
     parser.add_argument("--pattern-seed", type=int, default=KinectCalibrationParams.pattern_seed,
                         help="seed of the marker location pattern (default: %(default)s)")
     parser.add_argument("--world", choices=WORLDS, default=None,
@@ -181,10 +186,11 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
     args = parser.parse_args(argv)
     if not 1 <= args.poses <= len(STEREO_VIEWS):
         parser.error(f"--poses must be in [1, {len(STEREO_VIEWS)}]")
-    params = CalibrationParams(
-        motion=args.motion,
-        kinect=KinectCalibrationParams(n_locations=args.locations, pattern_seed=args.pattern_seed),
-        stereo=StereoCalibrationParams(n_poses=args.poses, use_depth_scale=args.stereo_depth_scale))
+    try:
+        params = calibration_params(args.locations, args.poses, args.pattern_seed, args.motion,
+                                    args.stereo_depth_scale, args.frames_per_location, args.frames_per_pose)
+    except ValueError as err:
+        parser.error(str(err))
     try:
         result = run(args.seed, params, args.world)
     except CalibrationError as err:
