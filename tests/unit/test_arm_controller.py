@@ -165,9 +165,11 @@ def test_a_velocity_command_persists_until_the_next_as_the_drivers_does(controll
     t = run(controller, 1.0)
     assert controller.qd[5] == pytest.approx(0.3)
     assert controller.q[5] - HOME[5] > 0.25
+    assert controller.busy
     controller.command_velocity([0.0] * 6, now=t)      # the client stops it
     run(controller, 0.5, t)
     assert np.max(np.abs(controller.qd)) < 1e-9
+    assert not controller.busy                         # a zero command persists, and holds the arm
 
 
 def test_velocity_commands_go_only_to_the_velocity_controller_when_it_runs(controller):

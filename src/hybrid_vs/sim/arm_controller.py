@@ -92,8 +92,10 @@ class ArmController:
 
     @property
     def busy(self) -> bool:
-        """True while a trajectory or a fresh velocity command is moving the arm."""
-        return self.trajectory is not None or self._velocity is not None or bool(np.any(self.qd != 0.0))
+        """True while a trajectory or a velocity command is moving the arm (a persisting zero
+        velocity command holds it still)."""
+        moving_command = self._velocity is not None and bool(np.any(self._velocity != 0.0))
+        return self.trajectory is not None or moving_command or bool(np.any(self.qd != 0.0))
 
     def command_trajectory(self, traj: Trajectory, now: float) -> None:
         """Replace what is executing with ``traj`` (starting at ``now``, s); CommandRefused if unsafe."""
