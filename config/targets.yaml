@@ -21,6 +21,7 @@ profiles:
 #   depth_window_m   width of that window (m): the target's depth extent, with some margin
 #   center_offset_m  visible-surface centroid -> target centre along the viewing ray (m):
 #                    2r/3 for a sphere of radius r, 0 for flat targets
+#   min_depth_fraction  fewest of the blob's pixels with a valid depth, as a fraction (0: any)
 #   kinect: / stereo: overrides for that sensor kind
 # How each centre offset was obtained (no value comes from the simulator's truth):
 #   ball, Kinect: physics, 2r/3 (r 0.04 m): the centroid of a sphere's visible cap lies 2r/3 in
@@ -33,11 +34,16 @@ profiles:
 #   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
 #     corners) and s/2 face-on (the wrist).
 #   bulls-eye, mouth, glove, palm: flat or thin, 0.
+#   min_depth_fraction  the wrist stereo's (0.25, chosen): a target inside its 0.20-0.40 m range has
+#     depth over nearly all of its blob (the ball held in view: 100 % of it in every frame), one
+#     beyond it only where the tool in front bleeds its disparity into the target's pixels (the
+#     bulls-eye 0.45 m behind the pointer: 6 % of its blob, all of it at the pointer's depth).
 trackers:
-  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267}
-  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0}
-  mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0}
-  glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0}
-  palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0}
-  cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.0115, stereo: {center_offset_m: 0.020}}
+  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
+  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.0115,
+             stereo: {center_offset_m: 0.020, min_depth_fraction: 0.25}}
   marker:   {min_points: 15, depth_window_m: 0.06, center_offset_m: 0.0333}

@@ -340,3 +340,22 @@ def test_stereo_finds_the_ball_in_a_simulator_frame(sim):
     assert isinstance(result, Detection), result
     assert np.linalg.norm(result.position_world - ball) < 0.010
     assert EINH.signed_distance(result.position_optical) > 0.05
+
+
+def test_a_target_beyond_the_stereo_range_with_the_tool_bleeding_into_it_is_not_the_tool():
+    """The ball beyond the range, its depth valid only on a strip next to something nearer (the
+    tool's disparity spread over its pixels): with min_depth_fraction the tracker refuses it
+    (it would report the strip, at the tool's depth); inside the range it is found as before."""
+    bgr, disparity = stereo_frame()
+    params = TrackerParams(min_depth_fraction=0.25)
+    found = run_stereo(StereoTracker(BALL, params), bgr, disparity)
+    assert isinstance(found, Detection)
+    bled = np.zeros_like(disparity)
+    cols = np.flatnonzero(disparity.any(axis=0))
+    strip = cols[: max(1, len(cols) // 10)]          # the blob's leftmost tenth, at the tool's 0.27 m
+    bled[:, strip] = np.where(disparity[:, strip] > 0, F_PX * BASELINE_M / 0.27, 0.0)
+    assert isinstance(run_stereo(StereoTracker(BALL, TrackerParams()), bgr, bled), Detection)   # the old way
+    refused = run_stereo(StereoTracker(BALL, params), bgr, bled)
+    assert isinstance(refused, NoDetection) and refused.reason == "little_depth", refused
+    with pytest.raises(ConfigError, match="min_depth_fraction"):
+        TrackerParams(min_depth_fraction=1.5)

@@ -46,9 +46,10 @@ __all__ = [
     "Frustum",
 ]
 
-NO_DETECTION_REASONS = ("empty_mask", "no_valid_depth", "too_few_points", "bad_input")
-"""Why a tracker found nothing: no blob of the colour; a blob but no valid depth in it; fewer
-valid points than ``min_points`` (before or after outlier rejection); inputs that do not fit."""
+NO_DETECTION_REASONS = ("empty_mask", "no_valid_depth", "little_depth", "too_few_points", "bad_input")
+"""Why a tracker found nothing: no blob of the colour; a blob but no valid depth in it; valid
+depth on less of the blob than ``min_depth_fraction`` (mostly out of range); fewer valid points
+than ``min_points`` (before or after outlier rejection); inputs that do not fit."""
 
 SENSOR_KINDS = ("kinect", "stereo")
 """Sensor kinds that may override a target's tracker parameters in config/targets.yaml."""
@@ -70,6 +71,13 @@ class TrackerParams:
     one side the pixels' centroid lies about 2r/3 in front of its centre (0.0267 m for the
     0.04 m ball); 0 for flat targets.
 
+    ``min_depth_fraction``: the fewest of the blob's pixels, as a fraction, that must have a
+    valid depth (0: no such check). A target inside the sensor's range has depth over most of its
+    blob; one mostly beyond it (the wrist stereo's 0.40 m) has depth only where something nearer
+    bleeds into it, such as the tool in front of it, whose disparity block matching spreads over
+    the target's pixels next to it: the 3D centre of those pixels is the tool's, fixed in the
+    camera, and a servo that follows it never arrives.
+
     ``kinect`` / ``stereo``: the parameters to use instead with that sensor kind (None: these),
     e.g. a centre offset that also takes out a sensor's depth bias on the target's material.
     In YAML they are mappings of overrides; :meth:`for_sensor` resolves them, and the trackers
@@ -81,6 +89,7 @@ class TrackerParams:
     robust: bool = True             # densest depth window (False: the paper's plain centre of mass)
     depth_window_m: float = 0.05    # width of that window (m): the target's depth extent
     center_offset_m: float = 0.0    # visible-surface centroid -> target centre along the ray (m)
+    min_depth_fraction: float = 0.0  # fewest blob pixels with a valid depth, as a fraction (0: any)
     kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
     stereo: Optional["TrackerParams"] = None   # resolved parameters for the wrist stereo
 
@@ -93,6 +102,7 @@ class TrackerParams:
         if as_float(self.depth_window_m, f"{where}.depth_window_m", 0.0) == 0.0:
             raise ConfigError(f"{where}.depth_window_m: {self.depth_window_m!r} must be > 0")
         as_float(self.center_offset_m, f"{where}.center_offset_m")
+        as_float(self.min_depth_fraction, f"{where}.min_depth_fraction", 0.0, 1.0)
         for kind in SENSOR_KINDS:
             sub = getattr(self, kind)
             if sub is not None and (not isinstance(sub, TrackerParams) or any(getattr(sub, k) is not None
@@ -320,6 +330,10 @@ class _Tracker:
                 what: str) -> TrackResult:
         if points_optical.shape[0] == 0:
             return NoDetection("no_valid_depth", f"none of the blob's {seg.area_px} px has a valid {what}")
+        if points_optical.shape[0] < self.params.min_depth_fraction * seg.area_px:
+            return NoDetection("little_depth", f"{points_optical.shape[0]} of the blob's {seg.area_px} px have a "
+                                               f"valid {what}, under min_depth_fraction "
+                                               f"{self.params.min_depth_fraction:g}: mostly out of range")
         centre, n_used = target_centroid(points_optical, self._centroid_params)
         if centre is None:
             return NoDetection("too_few_points", f"{n_used} usable points of {points_optical.shape[0]} "
