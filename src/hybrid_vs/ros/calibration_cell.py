@@ -335,10 +335,12 @@ class RosCell:
             raise CalibrationError(f"the move ended {GOAL_STATES.get(state, state)}: "
                                    f"{self.action.get_goal_status_text()}")
 
-        def still() -> bool:
+        def still() -> bool:   # a driver that gives no velocities: the goal's success says it
             with self._lock:
-                qd = self._joints[-1][2] if self._joints else None
-            return qd is not None and float(np.max(np.abs(qd))) < STILL_RAD_S
+                if not self._joints:
+                    return False
+                qd = self._joints[-1][2]
+            return qd is None or float(np.max(np.abs(qd))) < STILL_RAD_S
 
         self._wait(still, timeout_s, "the arm did not come to rest")
 
