@@ -34,10 +34,11 @@ profiles:
 #   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
 #     corners) and s/2 face-on (the wrist).
 #   bulls-eye, mouth, glove, palm: flat or thin, 0.
-#   min_depth_fraction  the wrist stereo's (0.25, chosen): a target inside its 0.20-0.40 m range has
-#     depth over nearly all of its blob (the ball held in view: 100 % of it in every frame), one
-#     beyond it only where the tool in front bleeds its disparity into the target's pixels (the
-#     bulls-eye 0.45 m behind the pointer: 6 % of its blob, all of it at the pointer's depth).
+#   min_depth_fraction  the wrist stereo's (0.25, chosen on the dev build 7, no truth read): a
+#     target inside its 0.20-0.40 m range has depth over nearly all of its blob (the ball held in
+#     view: 100 % of it in every frame), one beyond it only where the tool in front bleeds its
+#     disparity into the target's pixels (the bulls-eye 0.45 m behind the pointer: 6 % of its blob,
+#     all of it at the pointer's depth).
 trackers:
   ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
   bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
