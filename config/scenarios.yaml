@@ -139,6 +139,23 @@ scenarios:
         - [0.10, 0.00, 0.70]
         - [-0.15, -0.35, 0.45]
     demonstrator: {waypoints: [[0.0, 0.0, 0.5]], speed: 0.1, pause: 1.0}
+  follow:
+    doc: Following (beyond the paper); the demonstrator holds the ball at a path's start until the servo has it in EinH, then carries it without pause round a circle and a figure eight at 5-20 cm/s, 60 s a speed; the tip keeps 3 cm off its surface, and the score is its distance from that goal point while the ball moves.
+    tool: touch
+    props: [ball]
+    target: ball
+    goal: ball_standoff               # replanner.yaml goals: the tip follows 3 cm off the ball
+    etoh_profile: ball
+    einh_profile: ball
+    demonstrator: {waypoints: [[0.25, 0.0, 0.50]], speed: 0.1, pause: 1.0}
+    # Closed paths in the vertical plane x = 0.25 m, in front of the arm (hybrid_vs.sim.demonstrator.PathDemonstrator)
+    paths:
+      circle: {kind: circle, centre: [0.25, 0.0, 0.60], width_m: 0.30, height_m: 0.30}
+      figure_eight: {kind: figure_eight, centre: [0.25, 0.0, 0.60], width_m: 0.50, height_m: 0.25}
+    speeds_mps: [0.05, 0.10, 0.15, 0.20]
+    duration_s: 60.0                  # at each speed, on each path
+    warmup_s: 5.0                     # not scored: the servo catches up
+    lead_in_s: 3.0                    # the ball is carried onto the path's start first, and held there until caught
   tracking_einh:
     doc: EinH tracking accuracy; the bulls-eye is static and the arm places the stereo sensor in front of it, within its 45 deg view and 0.20-0.40 m range, from several poses; the error is the EinH estimate against the truth.
     tool: pointer

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Sequence
 
@@ -16,11 +17,13 @@ from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
+from hybrid_vs.experiments.follow import run_follow, summarise_follow
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import TrialRules, run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
+from hybrid_vs.planning.handover import CONTROLLERS, load_continuous_config
 from hybrid_vs.sim.errors import SOURCES, WORLDS, active_errors, with_world
 from hybrid_vs.sim.rendering import RENDERERS
 from hybrid_vs.sim.simulation import Simulation
@@ -68,6 +71,13 @@ def build_parser() -> argparse.ArgumentParser:
                              "(default: config/sim.yaml's world)")
     parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE", choices=sorted(SOURCES),
                         help="switch these error sources off (the error budget's rows)")
+    parser.add_argument("--controller", default=None, choices=CONTROLLERS,
+                        help="segmented: the paper's method throughout; hybrid: the velocity servo for the "
+                             "final approach (default: config/velocity_servo.yaml's)")
+    parser.add_argument("--speed", type=float, default=None, metavar="M_PER_S",
+                        help="follow: this speed only (default: the scenario's speeds_mps)")
+    parser.add_argument("--path", default=None, metavar="NAME",
+                        help="follow: this path only (circle or figure_eight; default: both)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
                         help="inject a fault (config/faults.yaml; default: %(default)s)")
     return parser
@@ -84,9 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         waypoints = _waypoints(args.waypoints) if args.waypoints else None
     except ConfigError as err:
         parser.error(str(err))
-    if not (is_tracking(args.scenario) or args.scenario in STAGES):
-        parser.error(f"--scenario {args.scenario}: only {', '.join(STAGES)} and the tracking scenarios "
+    if not (is_tracking(args.scenario) or args.scenario in STAGES or args.scenario == "follow"):
+        parser.error(f"--scenario {args.scenario}: only {', '.join(STAGES)}, follow and the tracking scenarios "
                      "(tracking_etoh, tracking_einh) run in-process so far")
+    if (args.speed is not None or args.path is not None) and args.scenario != "follow":
+        parser.error("--speed and --path belong to --scenario follow")
     if args.resume and args.scenario not in STAGES:
         parser.error(f"--resume: only the servoing experiments ({', '.join(STAGES)}) resume")
     if args.fault != "none" and args.scenario not in STAGES:
@@ -98,8 +110,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--build must be a non-negative integer")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    controller = load_continuous_config(args.controller).controller
     run = {"runner": "inprocess", "scenario": args.scenario, "mode": args.mode, "seed": args.seed,
-           "trials": args.trials, "waypoints": waypoints, "fault": args.fault}
+           "trials": args.trials, "waypoints": waypoints, "fault": args.fault, "controller": controller}
     if args.build is not None:
         run["build"] = args.build
     if args.world is not None or args.off:
@@ -135,18 +148,37 @@ def main(argv: Sequence[str] | None = None) -> int:
             def progress(so_far):
                 write_trials(out / "trials.csv", so_far)  # every finished trial is kept
                 bar.update(1)
-            if args.scenario in STAGES:
+            if args.scenario == "follow":
+                try:
+                    def keep_runs(so_far):   # every finished run is kept
+                        write_summary(out / "runs.json", {"runs": [{k: v for k, v in asdict(r).items()
+                                                                    if k != "errors_mm"} for r in so_far]})
+                        bar.update(1)
+                    runs = run_follow(sim, args.mode, controller, calibration,
+                                      None if args.speed is None else [args.speed],
+                                      None if args.path is None else [args.path], progress=keep_runs)
+                except ValueError as err:
+                    parser.error(str(err))
+                results = []
+            elif args.scenario in STAGES:
                 results = run_trials(sim, args.mode, args.trials, progress=progress, fault=fault, done=done,
-                                     calibration=calibration)
+                                     calibration=calibration, controller=controller)
             else:
                 results = run_tracking(sim, args.trials, progress=progress, calibration=calibration)
         extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
+        extra["controller"] = controller
         extra["world"] = str(sim_cfg.get("world", "paper"))
         extra["errors_on"] = sorted(active_errors(sim_cfg))
         extra["refused_commands"] = sim.refusals   # commands the arm refused (dropped, as the driver does)
         if calibration_file is not None:
             extra["calibration_file"] = str(calibration_file)
+        if args.scenario == "follow":
+            extra.update(sim_s=sim.time, wall_s=time.perf_counter() - wall0)
+            summary = summarise_follow(runs, controller, args.mode, args.seed, extra)
+            write_summary(out / "summary.json", summary)
+            print(json.dumps(summary, indent=2))
+            return 0
         timeout_s = TrialRules.of(sim.scenario).timeout_s if args.scenario in STAGES else None
         summary = summarise(args.scenario, args.mode, "inprocess", args.seed, results, sim.time,
                             time.perf_counter() - wall0, extra=extra, timeout_s=timeout_s)

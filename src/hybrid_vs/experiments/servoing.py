@@ -67,15 +67,18 @@ class TrialRules:
 
 def run_trials(sim: Simulation, mode: str, trials: int,
                progress: Optional[Callable[[list], None]] = None, fault: Optional[Fault] = None,
-               done: Sequence[TrialResult] = (), calibration: Optional[Calibration] = None) -> list[TrialResult]:
-    """Run ``trials`` trials of the simulation's scenario (ball, bullseye, straw or hand) in ``mode``,
+               done: Sequence[TrialResult] = (), calibration: Optional[Calibration] = None,
+               controller: Optional[str] = None) -> list[TrialResult]:
+    """Run ``trials`` trials of the simulation's scenario (ball, bullseye, straw or hand) in ``mode``
+    with ``controller`` ('segmented' or 'hybrid'; None: config/velocity_servo.yaml's),
     with ``fault`` injected if given (hybrid_vs.experiments.faults). ``done``: the finished trials
     of an interrupted run, which this one resumes after (the results include them).
     ``calibration``: the sensors' extrinsics (default config/calibration.yaml)."""
     if fault is not None:
         fault.prepare(sim)
     loop = ServoLoop(sim, mode, fault=fault,
-                     pipeline=PerceptionPipeline(sim, calibration) if calibration is not None else None)
+                     pipeline=PerceptionPipeline(sim, calibration) if calibration is not None else None,
+                     controller=controller)
     backend = InProcessTrials(loop, make_stage(sim), TrialRules.of(sim.scenario))
     backend.stage.start_at(len(done))
     return run_trial_sequence(backend, trials, done, progress)

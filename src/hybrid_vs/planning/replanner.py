@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Mapping, Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
@@ -38,6 +38,12 @@ DOWN = np.array([0.0, 0.0, -1.0])
 REPLAN_START_TOL_RAD = 1e-4  # a planned segment whose start moved more than this is planned again
 
 
+def _boolean(value: Any, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"{name}: expected true or false, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class ScenarioGoal:
     """Where the tip goes relative to the tracked target (m, world) and when it is there.
@@ -46,19 +52,23 @@ class ScenarioGoal:
     ``sphere_surface``: the point of a sphere of ``radius_m`` about the estimate that faces the
     approaching tool, i.e. the centre less ``radius_m`` along the tool axis a*.
     ``axis``: ``horizontal`` (eq. 1's yaw toward the operator) or ``down`` (the hand delivery).
-    ``tolerance_m``: the scored distance at which the servo has converged."""
+    ``tolerance_m``: the scored distance at which the servo has converged.
+    ``touches``: the tip ends in contact with the target (false: it keeps off it, as the follow
+    experiment's standoff does); the velocity servo never feeds the target's motion forward
+    along the axis of a goal that touches, since a target that yields moves away when pushed."""
 
     kind: str = "point"
     radius_m: float = 0.0
     offset_m: tuple = (0.0, 0.0, 0.0)
     axis: str = "horizontal"
     tolerance_m: float = 0.005
+    touches: bool = True
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "goal") -> "ScenarioGoal":
         goal = cls(**checked_fields(spec, {"kind": choice_of(GOAL_KINDS), "axis": choice_of(AXIS_MODES),
                                            "radius_m": float_in(0.0, 1.0), "offset_m": vector_of(3),
-                                           "tolerance_m": float_in(1e-4, 0.5)}, where))
+                                           "tolerance_m": float_in(1e-4, 0.5), "touches": _boolean}, where))
         if goal.kind == "sphere_surface" and goal.radius_m <= 0.0:
             raise ConfigError(f"{where}.radius_m: a sphere_surface goal needs a radius > 0")
         return goal

@@ -176,3 +176,78 @@ class HandTremor:
         for k, factor in enumerate((1.0, 1.7, 2.9)):
             out = out + amp * np.sin(2.0 * np.pi * t / (self.drift_period_s * factor) + self.phases[k + 1])
         return out
+
+
+PATH_KINDS = ("circle", "figure_eight")
+_PATH_SAMPLES = 2048   # points of the arc-length table of a closed path
+
+
+def _path_points(kind: str, centre: np.ndarray, width_m: float, height_m: float, u: np.ndarray) -> np.ndarray:
+    """Points (N, 3) of a closed path in the vertical plane x = centre x, at parameter u in [0, 2 pi):
+    a circle (an ellipse of width x height) or a figure eight (Gerono's lemniscate) of that size."""
+    if kind == "circle":
+        dy, dz = 0.5 * width_m * np.sin(u), 0.5 * height_m * (1.0 - np.cos(u)) - 0.5 * height_m
+    else:
+        dy, dz = 0.5 * width_m * np.sin(u), 0.5 * height_m * np.sin(2.0 * u)
+    return centre + np.stack([np.zeros_like(u), dy, dz], axis=1)
+
+
+@dataclass
+class PathDemonstrator:
+    """The target carried without pause along a closed path at a constant speed ``speed_mps``
+    (the follow experiment). From ``lead_from_s`` it is carried from ``from_position`` to the
+    path's start over ``lead_in_s`` (minimum jerk) and held there; :meth:`start` sends it round
+    and round the path from then on. ``waypoints`` is the path's start, as the plots expect of a
+    demonstrator."""
+
+    kind: str
+    centre: np.ndarray
+    width_m: float
+    height_m: float
+    speed_mps: float
+    lead_from_s: float = 0.0
+    from_position: Optional[np.ndarray] = None
+    lead_in_s: float = 0.0
+    start_s: Optional[float] = None   # when it leaves the path's start (None: held there)
+    waypoints: np.ndarray = field(init=False)
+    _s: np.ndarray = field(init=False, repr=False)
+    _u: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in PATH_KINDS:
+            raise ValueError(f"path kind {self.kind!r} is not one of {', '.join(PATH_KINDS)}")
+        self.centre = np.asarray(self.centre, dtype=float)
+        if self.centre.shape != (3,) or not (self.width_m > 0.0 and self.height_m > 0.0 and self.speed_mps > 0.0):
+            raise ValueError("a path needs a centre [x, y, z] and a width, height and speed > 0")
+        self._u = np.linspace(0.0, 2.0 * np.pi, _PATH_SAMPLES + 1)
+        pts = _path_points(self.kind, self.centre, self.width_m, self.height_m, self._u)
+        self._s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        self.waypoints = pts[:1].copy()
+        if self.from_position is None:
+            self.from_position = pts[0].copy()
+        self.from_position = np.asarray(self.from_position, dtype=float)
+
+    @property
+    def length_m(self) -> float:
+        """One lap's length (m)."""
+        return float(self._s[-1])
+
+    @property
+    def at_start_s(self) -> float:
+        """When the lead-in brings the target to the path's start (s)."""
+        return self.lead_from_s + self.lead_in_s
+
+    def start(self, t: float) -> None:
+        """Leave the path's start at time ``t`` (s; not before the lead-in is over)."""
+        self.start_s = max(float(t), self.at_start_s)
+
+    def position(self, t: float) -> np.ndarray:
+        """Target position (m, world) at time t (s)."""
+        if t < self.at_start_s:
+            s = 1.0 if self.lead_in_s <= 0.0 else (t - self.lead_from_s) / self.lead_in_s
+            return self.from_position + (self.waypoints[0] - self.from_position) * min_jerk(s)
+        if self.start_s is None or t <= self.start_s:
+            return self.waypoints[0].copy()
+        arc = (self.speed_mps * (t - self.start_s)) % self.length_m
+        u = float(np.interp(arc, self._s, self._u))
+        return _path_points(self.kind, self.centre, self.width_m, self.height_m, np.array([u]))[0]

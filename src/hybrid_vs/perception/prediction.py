@@ -1,0 +1,159 @@
+"""Target prediction: a constant-velocity Kalman filter per source, to aim where the target is now.
+
+An estimate is stamped when its frame was captured and reaches the servo a latency later (the
+stereo's ~0.1 s, the Kinects' and the fusion's); a target that moves has gone on meanwhile. The
+filter keeps position and velocity (m, m/s, world) from the stamped estimates of one source
+(``etoh`` or ``einh``) and predicts the position at any later time, so the latency it
+compensates is what each estimate's stamp says, measured, not a set figure.
+
+The motion model is a white-noise acceleration of ``accel_std_mps2``; the measurement noise is
+``measurement_std_m`` per axis. An estimate farther than ``gate_sigma`` standard deviations from
+the prediction is an outlier and left out (the stereo's false matches on a glossy highlight),
+unless ``max_rejections`` in a row were: then the target has moved, and the filter restarts at
+the estimate (at rest), as it does after a gap of ``reset_after_s`` or for an estimate stamped
+before the last one. Predictions are made at most
+``max_horizon_s`` ahead of the last estimate.
+
+Whether the target moves is judged apart, on a line fitted to the estimates of the last
+``rest_window_s``: the filter's own velocity is too noisy for it (at 10 Hz and 4 mm of scatter,
+a few cm/s), and a servo that takes noise for motion chases it. Slower than ``rest_speed_mps``
+on that line, the target rests (:meth:`ConstantVelocityFilter.moving_velocity`).
+
+ROS-free. Units: m, s.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from hybrid_vs.config import ConfigError, checked_fields, float_in
+
+
+def _count(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 100:
+        raise ConfigError(f"{name}: expected an integer in [0, 100], got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class PredictorParams:
+    """config/velocity_servo.yaml ``prediction`` (see the module docstring)."""
+
+    accel_std_mps2: float = 1.0
+    measurement_std_m: float = 0.004
+    gate_sigma: float = 6.0
+    reset_after_s: float = 0.5
+    max_horizon_s: float = 0.3
+    rest_speed_mps: float = 0.03
+    rest_window_s: float = 0.6
+    max_rejections: int = 3
+
+    @classmethod
+    def from_dict(cls, spec: Mapping[str, Any], where: str = "velocity_servo.prediction") -> "PredictorParams":
+        """From a mapping; ConfigError naming a bad value."""
+        return cls(**checked_fields(spec, {
+            "accel_std_mps2": float_in(1e-4, 100.0), "measurement_std_m": float_in(1e-5, 1.0),
+            "gate_sigma": float_in(1.0, 1e3), "reset_after_s": float_in(1e-3, 60.0),
+            "max_horizon_s": float_in(0.0, 5.0), "rest_speed_mps": float_in(0.0, 10.0),
+            "rest_window_s": float_in(0.05, 10.0),
+            "max_rejections": _count}, where))
+
+
+class ConstantVelocityFilter:
+    """One source's filter (see the module docstring). State: [x, y, z, vx, vy, vz]."""
+
+    def __init__(self, params: PredictorParams) -> None:
+        self.params = params
+        self.x: Optional[np.ndarray] = None      # state (m, m/s)
+        self.P = np.zeros((6, 6))
+        self.stamp_s = -math.inf                 # of the last estimate taken (s)
+        self.restarts = 0                        # how often it restarted (diagnostics)
+        self.rejected = 0                        # outliers left out (diagnostics)
+        self._rejections_in_row = 0
+        self._recent: deque = deque()           # (stamp s, position m) of the last rest_window_s
+
+    def _restart(self, stamp_s: float, position: np.ndarray) -> None:
+        p = self.params
+        self.x = np.concatenate([position, np.zeros(3)])
+        self.P = np.diag([p.measurement_std_m ** 2] * 3 + [0.5 ** 2] * 3)
+        self.stamp_s = stamp_s
+        self.restarts += 1
+        self._rejections_in_row = 0
+        self._recent.clear()
+        self._recent.append((stamp_s, position.copy()))
+
+    def _propagated(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        assert self.x is not None
+        F = np.eye(6)
+        F[:3, 3:] = dt * np.eye(3)
+        q = self.params.accel_std_mps2 ** 2
+        Q = np.zeros((6, 6))
+        Q[:3, :3] = q * dt ** 4 / 4.0 * np.eye(3)
+        Q[:3, 3:] = Q[3:, :3] = q * dt ** 3 / 2.0 * np.eye(3)
+        Q[3:, 3:] = q * dt ** 2 * np.eye(3)
+        return F @ self.x, F @ self.P @ F.T + Q
+
+    def update(self, stamp_s: float, position_world: np.ndarray) -> str:
+        """Take an estimate (m, world) stamped ``stamp_s`` (s); what became of it: 'fused',
+        'rejected' (an outlier) or 'restarted' (the filter starts again from it)."""
+        z = np.asarray(position_world, dtype=float)
+        if z.shape != (3,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"ConstantVelocityFilter.update: expected 3 finite numbers, got {z!r}")
+        dt = float(stamp_s) - self.stamp_s
+        if self.x is None or dt < 0.0 or dt > self.params.reset_after_s:
+            self._restart(float(stamp_s), z)
+            return "restarted"
+        x, P = self._propagated(dt)
+        S = P[:3, :3] + self.params.measurement_std_m ** 2 * np.eye(3)
+        innovation = z - x[:3]
+        if float(innovation @ np.linalg.solve(S, innovation)) > self.params.gate_sigma ** 2:
+            if self._rejections_in_row >= self.params.max_rejections:
+                self._restart(float(stamp_s), z)
+                return "restarted"
+            self._rejections_in_row += 1
+            self.rejected += 1
+            return "rejected"
+        K = P[:, :3] @ np.linalg.inv(S)
+        self.x = x + K @ innovation
+        self.P = P - K @ P[:3, :]
+        self.stamp_s = float(stamp_s)
+        self._rejections_in_row = 0
+        self._recent.append((self.stamp_s, z.copy()))
+        while self._recent and self._recent[0][0] < self.stamp_s - self.params.rest_window_s:
+            self._recent.popleft()
+        return "fused"
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The estimated velocity (m/s, world); zeros before the first estimate."""
+        return np.zeros(3) if self.x is None else self.x[3:].copy()
+
+    def moving_velocity(self) -> Optional[np.ndarray]:
+        """The filter's velocity (m/s, world) when the target moves: faster than
+        ``rest_speed_mps`` on the line through the last ``rest_window_s`` of estimates; else None
+        (at rest, too few estimates, or none yet)."""
+        if self.x is None or len(self._recent) < 3:
+            return None
+        t = np.array([r[0] for r in self._recent])
+        z = np.array([r[1] for r in self._recent])
+        dt = t - t.mean()
+        slope = (dt @ (z - z.mean(axis=0))) / float(dt @ dt)
+        if float(np.linalg.norm(slope)) <= self.params.rest_speed_mps:
+            return None
+        return self.x[3:].copy()
+
+    def predict(self, t_s: float) -> Optional[np.ndarray]:
+        """The position (m, world) at ``t_s`` (s), at most ``max_horizon_s`` past the last
+        estimate, for a target that moves; the filtered position for one at rest; None before
+        the first estimate."""
+        if self.x is None:
+            return None
+        velocity = self.moving_velocity()
+        if velocity is None:      # at rest: extrapolating the velocity's noise only adds to it
+            return self.x[:3].copy()
+        dt = min(max(0.0, float(t_s) - self.stamp_s), self.params.max_horizon_s)
+        return self.x[:3] + dt * velocity

@@ -1,0 +1,179 @@
+"""The final approach's velocity servo: damped least squares, the limits, halting, the jerk
+limiter, and closing on a goal against a kinematic arm that integrates its commands."""
+import math
+
+import numpy as np
+import pytest
+
+from hybrid_vs.arm.trajectory import ArmLimits
+from hybrid_vs.config import ConfigError, load_config
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.planning.replanner import ReplannerConfig, SegmentPlanner
+from hybrid_vs.planning.velocity import (
+    JerkLimiter,
+    VelocityServo,
+    VelocityServoParams,
+    damped_least_squares,
+    joint_limit_scale,
+)
+from hybrid_vs.urdf_chain import UrdfModel
+
+HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
+DT = 0.008
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+
+
+@pytest.fixture(scope="module")
+def limits():
+    return ArmLimits.from_config(0.25)
+
+
+def servo(solver, limits, goal="ball", **params):
+    cfg = ReplannerConfig.from_dict(load_config("replanner"), goal)
+    planner = SegmentPlanner(solver, limits, cfg)
+    spec = {**load_config("velocity_servo")["servo"], **params}
+    return VelocityServo(solver, limits, cfg.goal, planner.axis_for, VelocityServoParams.from_dict(spec), DT)
+
+
+def run(vs, q, target, seconds, velocity=None, target_at=None):
+    """Integrate the commands on a perfect arm; the tip positions and the commands."""
+    tips, commands = [], []
+    for k in range(int(round(seconds / DT))):
+        t = k * DT
+        where = target if target_at is None else target_at(t)
+        cmd = vs.update(t, q, t, (t, where), velocity)
+        q = q + cmd.qd * DT
+        tips.append(vs.solver.fk(q)[:3, 3])
+        commands.append(cmd)
+    return q, np.array(tips), commands
+
+
+def test_the_config_is_checked():
+    spec = load_config("velocity_servo")["servo"]
+    VelocityServoParams.from_dict(spec)
+    with pytest.raises(ConfigError, match="gain_per_s"):
+        VelocityServoParams.from_dict({**spec, "gain_per_s": -1.0})
+    with pytest.raises(ConfigError, match="condition_halt"):
+        VelocityServoParams.from_dict({**spec, "condition_halt": 10.0, "condition_slowdown": 20.0})
+    with pytest.raises(ConfigError, match="bogus"):
+        VelocityServoParams.from_dict({**spec, "bogus": 1})
+
+
+def test_dls_inverts_a_well_conditioned_jacobian_and_damps_a_singular_one(solver):
+    params = VelocityServoParams()
+    _, jac = solver.pose_and_jacobian(HOME)
+    twist = np.array([0.05, -0.02, 0.01, 0.0, 0.0, 0.0])
+    result = damped_least_squares(jac, twist, params)
+    assert result.scale == 1.0 and result.condition < params.condition_slowdown
+    np.testing.assert_allclose(jac @ result.qd, twist, atol=1e-9)
+    # a rank-deficient Jacobian: no blow-up, and the command halts
+    singular = jac.copy()
+    singular[:, 5] = singular[:, 3]
+    damped = damped_least_squares(singular, twist, params)
+    assert np.all(np.isfinite(damped.qd)) and damped.scale == 0.0 and np.allclose(damped.qd, 0.0)
+
+
+def test_the_singularity_scale_falls_linearly_between_the_thresholds():
+    params = VelocityServoParams(condition_slowdown=10.0, condition_halt=20.0, singular_value_threshold=1e-6)
+    jac = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 1.0 / 15.0])   # condition number 15
+    result = damped_least_squares(jac, np.ones(6), params)
+    assert result.condition == pytest.approx(15.0)
+    assert result.scale == pytest.approx(0.5)
+
+
+def test_a_joint_near_its_limit_slows_only_toward_it(limits):
+    q = HOME.copy()
+    q[2] = limits.upper[2] - 0.05
+    toward = np.zeros(6)
+    toward[2] = 1.0
+    assert joint_limit_scale(q, toward, limits, 0.1) == pytest.approx(0.5)
+    assert joint_limit_scale(q, -toward, limits, 0.1) == 1.0
+    q[2] = limits.upper[2]
+    assert joint_limit_scale(q, toward, limits, 0.1) == 0.0
+
+
+def test_the_jerk_limiter_keeps_acceleration_and_jerk():
+    limiter = JerkLimiter(DT, np.full(6, 2.0), np.full(6, 3.0), np.full(6, 30.0))
+    wanted = np.array([1.0, -0.5, 0.0, 0.0, 0.2, 0.0])
+    v, a_prev = [np.zeros(6)], np.zeros(6)
+    for _ in range(300):
+        v.append(limiter.step(wanted))
+    v = np.array(v)
+    acc = np.diff(v, axis=0) / DT
+    jerk = np.diff(acc, axis=0) / DT
+    assert np.max(np.abs(acc)) <= 3.0 + 1e-6
+    assert np.max(np.abs(jerk)) <= 30.0 + 1e-3
+    np.testing.assert_allclose(v[-1], wanted, atol=1e-9)
+    assert np.all(a_prev == 0.0)
+
+
+def test_it_closes_on_a_static_goal_within_the_tcp_limit(solver, limits):
+    vs = servo(solver, limits)
+    start_tip = solver.fk(HOME)[:3, 3]
+    ball = start_tip + np.array([0.18, 0.05, -0.04])
+    q, tips, commands = run(vs, HOME.copy(), ball, 4.0)
+    speeds = np.linalg.norm(np.diff(tips, axis=0), axis=1) / DT
+    assert speeds.max() <= limits.tcp_speed_limit + 1e-6
+    final = vs.goal.error_m(tips[-1], ball)
+    assert final < 0.003
+    assert commands[-1].halt == "" and np.allclose(commands[-1].qd, 0.0)   # in the deadband, at rest
+    assert vs.in_deadband
+
+
+def test_it_halts_on_stale_joint_states_and_stale_targets(solver, limits):
+    vs = servo(solver, limits)
+    ball = solver.fk(HOME)[:3, 3] + np.array([0.2, 0.0, 0.0])
+    q = HOME.copy()
+    for k in range(100):                       # get moving
+        q = q + vs.update(k * DT, q, k * DT, (k * DT, ball)).qd * DT
+    moving = np.abs(vs.limiter.velocity).max()
+    assert moving > 0.05
+    now = 100 * DT
+    stale_js = vs.update(now, q, now - 1.0, (now, ball))
+    assert "joint states" in stale_js.halt
+    vs.limiter.reset(np.full(6, 0.1))
+    stale_target = vs.update(now, q, now, (now - 5.0, ball))
+    assert "target" in stale_target.halt
+    # the halt is a deceleration to zero (a stream of commands), never a jump
+    vs.limiter.reset(np.full(6, 0.3))
+    last = vs.update(now, q, now, None)
+    assert last.halt == "no target" and 0.0 < np.abs(last.qd).max() < 0.3
+    for _ in range(200):
+        last = vs.update(now, q, now, None)
+    assert np.allclose(last.qd, 0.0)
+
+
+def test_feed_forward_cuts_the_lag_behind_a_moving_goal(solver, limits):
+    start = solver.fk(HOME)[:3, 3] + np.array([0.2, 0.0, 0.0])
+    velocity = np.array([0.0, 0.08, 0.0])
+
+    def target_at(t):
+        return start + velocity * t
+
+    errors = {}
+    for name, ff in (("p_only", None), ("feed_forward", velocity)):
+        vs = servo(solver, limits, goal="bullseye")      # a point goal: it moves as the target does
+        _, tips, commands = run(vs, HOME.copy(), None, 3.0, velocity=ff, target_at=target_at)
+        errors[name] = float(np.linalg.norm(tips[-1] - commands[-1].goal_world))
+    # a P controller alone trails by speed / gain (27 mm); the feed-forward leaves the jerk
+    # limiter's lag and the turning axis's (9 mm)
+    assert errors["p_only"] > 0.08 / 3.0 * 0.9
+    assert errors["feed_forward"] < 0.01
+    assert errors["p_only"] > 2.5 * errors["feed_forward"]
+
+
+def test_feed_forward_never_pushes_along_the_axis(solver, limits):
+    vs = servo(solver, limits)
+    ball = solver.fk(HOME)[:3, 3] + np.array([0.1, 0.0, 0.0])
+    pose = solver.fk(HOME)
+    axis = vs.axis_for(pose[:3, 3], ball, pose[:3, 2])
+    # the ball "runs away" along the axis at 0.2 m/s (a pushed ball): no extra advance
+    away = vs.update(0.0, HOME, 0.0, (0.0, ball), 0.2 * axis)
+    vs2 = servo(solver, limits)
+    still = vs2.update(0.0, HOME, 0.0, (0.0, ball), None)
+    assert math.isclose(float(np.linalg.norm(away.qd)), float(np.linalg.norm(still.qd)), rel_tol=1e-6)
