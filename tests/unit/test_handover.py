@@ -17,7 +17,7 @@ from hybrid_vs.planning.handover import (
 )
 from hybrid_vs.sim.simulation import Simulation
 
-P = HandoverParams(enter_m=0.3, leave_m=0.4, fallback_after_s=0.5, rest_speed_rad_s=0.01)
+P = HandoverParams(enter_m=0.3, leave_m=0.4, fallback_after_s=0.5, rest_speed_rad_s=0.01, max_condition=60.0)
 
 
 def test_segmented_never_switches():
@@ -89,3 +89,9 @@ def test_the_hybrid_loop_switches_the_arm_to_velocity_and_touches_a_static_ball(
     # pausing (the runner moves the arm) hands the arm back to the trajectory controller
     loop.pause()
     assert sim.controller.running == TRAJECTORY_CONTROLLER and loop.handover.phase == SEGMENTED
+
+
+def test_it_does_not_take_over_near_a_singularity():
+    h = Handover("hybrid", P)
+    assert h.decide(0.0, EINH, True, 0.1, "", 0.0, condition=P.max_condition * 2) == SEGMENTED
+    assert h.decide(0.1, EINH, True, 0.1, "", 0.0, condition=P.max_condition / 2) == VELOCITY

@@ -41,6 +41,10 @@ def test_a_target_at_rest_is_at_rest_and_a_slow_one_moves():
     assert seen_moving >= 90                               # ... and 5 cm/s is
     f = still
     assert np.linalg.norm(f.predict(10.0) - [0.3, 0.0, 0.6]) < 0.01
+    # at rest, the prediction is the mean of the rest window's estimates, not the last filtered state
+    window = np.mean([r[1] for r in f._recent], axis=0)
+    np.testing.assert_allclose(f.predict(10.0), window)
+    assert not np.allclose(f.predict(10.0), f.x[:3])
 
 
 def test_an_outlier_is_left_out_but_a_move_restarts_it():

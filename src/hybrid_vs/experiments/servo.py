@@ -155,8 +155,11 @@ class ServoLoop:
         distance = last.distance_m if phase == VELOCITY and last is not None else self._goal_distance(now)
         mode = self.decision.mode if self.decision is not None else ""
         has_target = self._selection is not None and not self.inputs.hold_reason(now)
+        condition = 1.0
+        if phase == SEGMENTED and self.inputs.q is not None:
+            condition = float(np.linalg.cond(self.sim.tip_solver.pose_and_jacobian(self.inputs.q)[1]))
         new = self.handover.decide(now, mode, has_target, distance, last.halt if last is not None else "",
-                                   float(np.max(np.abs(self._qd))))
+                                   float(np.max(np.abs(self._qd))), condition)
         if new != phase:
             self._switch(phase, new)
             self.velocity_command = None

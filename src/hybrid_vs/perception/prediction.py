@@ -17,7 +17,8 @@ before the last one. Predictions are made at most
 Whether the target moves is judged apart, on a line fitted to the estimates of the last
 ``rest_window_s``: the filter's own velocity is too noisy for it (at 10 Hz and 4 mm of scatter,
 a few cm/s), and a servo that takes noise for motion chases it. Slower than ``rest_speed_mps``
-on that line, the target rests (:meth:`ConstantVelocityFilter.moving_velocity`).
+on that line, the target rests (:meth:`ConstantVelocityFilter.moving_velocity`), and the
+prediction is the mean of that window's estimates.
 
 ROS-free. Units: m, s.
 """
@@ -148,12 +149,14 @@ class ConstantVelocityFilter:
 
     def predict(self, t_s: float) -> Optional[np.ndarray]:
         """The position (m, world) at ``t_s`` (s), at most ``max_horizon_s`` past the last
-        estimate, for a target that moves; the filtered position for one at rest; None before
-        the first estimate."""
+        estimate, for a target that moves; for one at rest, the mean of the last
+        ``rest_window_s`` of estimates; None before the first estimate."""
         if self.x is None:
             return None
         velocity = self.moving_velocity()
-        if velocity is None:      # at rest: extrapolating the velocity's noise only adds to it
-            return self.x[:3].copy()
+        if velocity is None:
+            # at rest: the mean of the window, smoother than the filter, whose process noise is a
+            # moving hand's; and extrapolating the velocity's noise would only add to it
+            return np.mean([r[1] for r in self._recent], axis=0) if self._recent else self.x[:3].copy()
         dt = min(max(0.0, float(t_s) - self.stamp_s), self.params.max_horizon_s)
         return self.x[:3] + dt * velocity

@@ -4,8 +4,10 @@
 ``controller`` (config/velocity_servo.yaml, the ``controller`` launch arg, ``--controller``):
 
 - ``segmented``: the paper's method throughout; nothing here ever switches.
-- ``hybrid``: the velocity servo takes over once the Master is in EinH with a target and the
-  goal is within ``enter_m`` of the tip; it hands back when the Master leaves EinH or loses the
+- ``hybrid``: the velocity servo takes over once the Master is in EinH with a target, the
+  goal is within ``enter_m`` of the tip and the arm is clear of singularities (the tip
+  Jacobian's condition number under ``max_condition``, where the velocity servo runs at full
+  speed); it hands back when the Master leaves EinH or loses the
   target, when the goal is farther than ``leave_m``, or when the velocity servo has halted (not
   at its goal) for ``fallback_after_s``. Handing back first brings the arm to rest on the
   velocity controller (``stopping``), since a trajectory must start from rest; then the
@@ -48,13 +50,15 @@ class HandoverParams:
     leave_m: float = 0.40
     fallback_after_s: float = 0.5
     rest_speed_rad_s: float = 0.01       # the arm is at rest below this joint speed
+    max_condition: float = 60.0          # enter only where the tip Jacobian is better conditioned
 
     @classmethod
     def from_dict(cls, spec: Mapping[str, Any], where: str = "velocity_servo.handover") -> "HandoverParams":
         """From a mapping; ConfigError naming a bad value."""
         params = cls(**checked_fields(spec, {
             "enter_m": float_in(0.0, 5.0), "leave_m": float_in(0.0, 5.0),
-            "fallback_after_s": float_in(0.0, 60.0), "rest_speed_rad_s": float_in(1e-5, 1.0)}, where))
+            "fallback_after_s": float_in(0.0, 60.0), "rest_speed_rad_s": float_in(1e-5, 1.0),
+            "max_condition": float_in(1.0, 1e6)}, where))
         if params.leave_m < params.enter_m:
             raise ConfigError(f"{where}.leave_m: {params.leave_m} must be >= enter_m {params.enter_m}")
         return params
@@ -102,15 +106,16 @@ class Handover:
         self._halted_since = math.inf
 
     def decide(self, now_s: float, mode: str, has_target: bool, goal_distance_m: float,
-               velocity_halt: str, joint_speed_rad_s: float) -> str:
+               velocity_halt: str, joint_speed_rad_s: float, condition: float = 1.0) -> str:
         """The phase at ``now_s`` (s) from the Master's ``mode`` and whether it has a (not lost)
         target, the goal's distance from the tip (m; NaN: unknown), the velocity servo's halt
-        reason ('' servoing or at its goal) and the arm's largest joint speed (rad/s)."""
+        reason ('' servoing or at its goal), the arm's largest joint speed (rad/s) and the tip
+        Jacobian's condition number at the arm's joints."""
         p = self.params
         if self.controller == "segmented":
             return self.phase
         if self.phase == SEGMENTED:
-            if mode == EINH and has_target and goal_distance_m < p.enter_m:
+            if mode == EINH and has_target and goal_distance_m < p.enter_m and condition < p.max_condition:
                 self._enter(VELOCITY, f"EinH, goal {goal_distance_m * 1e3:.0f} mm away: the velocity servo")
                 self._halted_since = math.inf
         elif self.phase == VELOCITY:
