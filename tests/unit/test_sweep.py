@@ -53,3 +53,42 @@ def test_a_resumed_sweep_keeps_only_the_tasks_that_asked_for_the_same_experiment
     (folder / "run.json").write_text(json.dumps({**run, "world": "paper", "errors_off": ["lighting"]}))
     assert finished_task(folder, "ball", "hybrid", 1, 22, 21) is None
     assert finished_task(folder, "ball", "hybrid", 1, 22, 21, off=["lighting"]) is not None
+
+
+def test_rows_part_by_controller_and_speed_and_follow_rows_carry_its_figures(tmp_path):
+    def task(controller, speed, rms, build):
+        return {"scenario": "follow", "mode": "hybrid", "seed": 1, "controller": controller, "speed_mps": speed,
+                "summary": {"build": build, "seed": 1, "rms_mm": rms, "p95_mm": 2 * rms, "lag_s": 0.1}}
+    tasks = [task(c, v, rms, b) for c, rms0 in (("segmented", 100.0), ("hybrid", 10.0))
+             for v in (0.05, 0.15) for b, rms in ((21, rms0 * v * 10), (22, rms0 * v * 10 + 1))]
+    rows = sweep.aggregate(tasks)
+    assert [(r["controller"], r["speed_mps"]) for r in rows] == [
+        ("segmented", 0.05), ("segmented", 0.15), ("hybrid", 0.05), ("hybrid", 0.15)]
+    assert rows[3]["runs"] == 2 and rows[3]["builds"] == [21, 22]
+    assert rows[3]["rms_mm"]["median"] == 15.5 and "success_rate" not in rows[3]
+    ball = {"scenario": "ball", "mode": "hybrid", "seed": 1, "summary": {"build": 21, "seed": 1, "success_rate": 0.5}}
+    (plain,) = sweep.aggregate([ball])
+    assert "controller" not in plain and plain["success_rate"]["median"] == 0.5
+    sweep.plot(rows + [plain], tmp_path / "sweep.png")       # both kinds of row in one figure
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+    assert sweep.task_dir(tmp_path, "follow", "hybrid", 21, 1, "hybrid", 0.15).name == "follow_hybrid_hybrid_v150_b21_s1"
+    assert sweep.task_dir(tmp_path, "ball", "hybrid", 21, 1).name == "ball_hybrid_b21_s1"
+
+
+def test_a_resumed_sweep_tells_controllers_and_speeds_apart(tmp_path):
+    from hybrid_vs.experiments.sweep import finished_task
+    folder = tmp_path / "t"
+    folder.mkdir()
+    run = {"scenario": "follow", "mode": "hybrid", "seed": 1, "trials": 1, "build": 21, "controller": "hybrid",
+           "speed_mps": 0.15}
+    (folder / "run.json").write_text(json.dumps(run))
+    (folder / "summary.json").write_text(json.dumps({"rms_mm": 9.0}))
+    assert finished_task(folder, "follow", "hybrid", 1, 1, 21, controller="hybrid", speed_mps=0.15) is not None
+    assert finished_task(folder, "follow", "hybrid", 1, 1, 21, controller="segmented", speed_mps=0.15) is None
+    assert finished_task(folder, "follow", "hybrid", 1, 1, 21, controller="hybrid", speed_mps=0.05) is None
+
+
+def test_speeds_belong_to_follow(capsys):
+    with pytest.raises(SystemExit):
+        sweep.main(["--scenarios", "ball", "--speeds", "0.1", "--out", "/tmp/never"])
+    assert "--speeds" in capsys.readouterr().err

@@ -115,6 +115,8 @@ def main(argv: Sequence[str] | None = None) -> int:
            "trials": args.trials, "waypoints": waypoints, "fault": args.fault, "controller": controller}
     if args.build is not None:
         run["build"] = args.build
+    if args.scenario == "follow":
+        run.update(speed_mps=args.speed, path=args.path)
     if args.world is not None or args.off:
         run["world"] = args.world or str(load_config("sim").get("world", "paper"))
         run["errors_off"] = sorted(args.off)

@@ -1,13 +1,16 @@
 """Sweeps over scenarios, modes, builds and seeds, each run as one task on Ray:
 
     python -m hybrid_vs.experiments.sweep --scenarios ball bullseye --modes hybrid kinect_only \\
-        --builds 31 32 --seeds 1 2 --trials 22 --out DIR [--address RAY] [--workers N]
+        --builds 31 32 --seeds 1 2 --trials 22 --out DIR [--controllers segmented hybrid] \\
+        [--speeds 0.05 0.15] [--address RAY] [--workers N]
 
-Every (scenario, mode, build, seed) is one in-process experiment (``python -m
-hybrid_vs.experiments``, cameras rendered inline) in its own folder DIR/<scenario>_<mode>_b<build>_s<seed>;
+Every (scenario, mode, controller, build, seed), and for ``follow`` every speed, is one in-process
+experiment (``python -m hybrid_vs.experiments``, cameras rendered inline) in its own folder
+DIR/<scenario>_<mode>[_<controller>][_v<speed, mm/s>]_b<build>_s<seed> (the controller is named
+when ``--controllers`` is given);
 the builds are calibrated first, one task each (cached, hybrid_vs.experiments.builds). Ray runs
 them on a local cluster of ``--workers`` CPUs (default: all) or on the cluster at ``--address``.
-DIR/sweep.json holds, per (scenario, mode), the median over its runs of each figure with a 95 %
+DIR/sweep.json holds, per (scenario, mode, controller, speed), the median over its runs of each figure with a 95 %
 bootstrap confidence interval of that median, and DIR/sweep.png draws them. Each task is
 deterministic for its seed and the bootstrap's generator is fixed, so a sweep's result does not
 depend on the number of workers.
@@ -27,8 +30,10 @@ from tqdm import tqdm
 
 from hybrid_vs.config import load_config
 from hybrid_vs.experiments.results import write_atomic
+from hybrid_vs.planning.handover import CONTROLLERS
 
 FIGURES = ("success_rate", "median_time_to_goal_s", "median_error_mm")
+FOLLOW_FIGURES = ("rms_mm", "p95_mm", "lag_s")
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 
@@ -47,15 +52,22 @@ def bootstrap_median(values: Sequence[float], resamples: int = BOOTSTRAP_RESAMPL
 
 
 def aggregate(tasks: Sequence[dict]) -> list[dict]:
-    """The rows of sweep.json: per (scenario, mode), in the order first met, over its runs."""
-    groups: dict[tuple[str, str], list[dict]] = {}
+    """The rows of sweep.json: per (scenario, mode, controller, speed), in the order first met,
+    over its runs (a row names its controller and speed where the tasks did)."""
+    groups: dict[tuple, list[dict]] = {}
     for task in tasks:
-        groups.setdefault((task["scenario"], task["mode"]), []).append(task["summary"])
+        key = (task["scenario"], task["mode"], task.get("controller"), task.get("speed_mps"))
+        groups.setdefault(key, []).append(task["summary"])
     rows = []
-    for (scenario, mode), summaries in groups.items():
-        row = {"scenario": scenario, "mode": mode, "runs": len(summaries),
-               "builds": sorted({s["build"] for s in summaries}), "seeds": sorted({s["seed"] for s in summaries})}
-        for key in FIGURES:
+    for (scenario, mode, controller, speed), summaries in groups.items():
+        row = {"scenario": scenario, "mode": mode}
+        if controller is not None:
+            row["controller"] = controller
+        if speed is not None:
+            row["speed_mps"] = speed
+        row.update(runs=len(summaries), builds=sorted({s["build"] for s in summaries}),
+                   seeds=sorted({s["seed"] for s in summaries}))
+        for key in FOLLOW_FIGURES if scenario == "follow" else FIGURES:
             row[key] = bootstrap_median([s.get(key) for s in summaries])
         rows.append(row)
     return rows
@@ -65,21 +77,32 @@ def aggregate(tasks: Sequence[dict]) -> list[dict]:
 FULL_LENGTH = {"ball": 22, "bullseye": 24, "straw": 24, "hand": 12}
 
 
-def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int) -> Path:
-    return out / f"{scenario}_{mode}_b{build}_s{seed}"
+def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int, controller: Optional[str] = None,
+             speed_mps: Optional[float] = None) -> Path:
+    name = f"{scenario}_{mode}"
+    if controller is not None:
+        name += f"_{controller}"
+    if speed_mps is not None:
+        name += f"_v{round(speed_mps * 1e3)}"
+    return out / f"{name}_b{build}_s{seed}"
 
 
 def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int, build: Optional[int],
-                  world: Optional[str] = None, off: Sequence[str] = ()) -> Optional[dict]:
+                  world: Optional[str] = None, off: Sequence[str] = (), controller: Optional[str] = None,
+                  speed_mps: Optional[float] = None) -> Optional[dict]:
     """The summary.json of a task an earlier sweep finished in ``folder``, if its run.json asked
-    for this experiment (scenario, mode, seed, trials, build, world and sources off, as
-    hybrid_vs.experiments.cli records them); else None."""
+    for this experiment (scenario, mode, seed, trials, build, world and sources off, controller
+    and follow's speed, as hybrid_vs.experiments.cli records them); else None."""
     try:
         run = json.loads((folder / "run.json").read_text(encoding="utf-8"))
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     wanted = {"scenario": scenario, "mode": mode, "seed": seed, "trials": trials, "build": build}
+    if controller is not None:
+        wanted["controller"] = controller
+    if speed_mps is not None:
+        wanted["speed_mps"] = speed_mps
     if world is not None or off:
         wanted.update(world=world or summary.get("world"), errors_off=sorted(off))
     if any(run.get(k) != v for k, v in wanted.items()) or ("world" not in wanted and "world" in run):
@@ -104,16 +127,19 @@ def _calibrate(build: int, world: Optional[str] = None, off: Sequence[str] = ())
 
 
 def plot(rows: Sequence[dict], path: Path) -> None:
-    """One panel per figure: each (scenario, mode)'s median with its 95 % interval."""
+    """One panel per figure that a row carries: each row's median with its 95 % interval."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, len(FIGURES), figsize=(4.5 * len(FIGURES), 3.6))
-    labels = [f"{r['scenario']}\n{r['mode']}" for r in rows]
-    for ax, key in zip(axes, FIGURES):
-        med = [r[key]["median"] if r[key] else np.nan for r in rows]
-        lo = [r[key]["median"] - r[key]["ci95"][0] if r[key] else 0.0 for r in rows]
-        hi = [r[key]["ci95"][1] - r[key]["median"] if r[key] else 0.0 for r in rows]
+    keys = [k for k in FIGURES + FOLLOW_FIGURES if any(k in r for r in rows)]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
+    labels = ["\n".join([r["scenario"], r["mode"]] + [str(r[k]) for k in ("controller", "speed_mps") if k in r])
+              for r in rows]
+    for ax, key in zip(axes[0], keys):
+        figs = [r.get(key) for r in rows]
+        med = [f["median"] if f else np.nan for f in figs]
+        lo = [f["median"] - f["ci95"][0] if f else 0.0 for f in figs]
+        hi = [f["ci95"][1] - f["median"] if f else 0.0 for f in figs]
         ax.bar(range(len(rows)), med, yerr=[lo, hi], capsize=4, color="#4477aa")
         ax.set_xticks(range(len(rows)), labels, fontsize=8)
         ax.set_title(key.replace("_", " "))
@@ -136,6 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE", help="error sources switched off")
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="every task on this calibration file (default: each build's own, calibrated first)")
+    parser.add_argument("--controllers", nargs="+", default=None, choices=CONTROLLERS,
+                        help="each task with each of these (default: config/velocity_servo.yaml's, unnamed)")
+    parser.add_argument("--speeds", nargs="+", type=float, default=None, metavar="M_PER_S",
+                        help="follow: one task per speed (default: one task with the scenario's speeds_mps)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the tasks that an interrupted sweep finished in --out (their run.json "
                              "asks for the same experiment) and run the rest")
@@ -152,6 +182,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     for scenario in args.scenarios:
         if scenario not in known:
             parser.error(f"--scenarios: {scenario!r} is not one of {', '.join(sorted(known))}")
+    if args.speeds is not None and ("follow" not in args.scenarios or min(args.speeds) <= 0.0):
+        parser.error("--speeds: positive speeds (m/s) for --scenarios follow")
     if (args.trials is not None and args.trials < 1) or (args.workers is not None and args.workers < 1):
         parser.error("--trials and --workers must be at least 1")
     out = Path(args.out)
@@ -167,13 +199,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         builds = args.builds
         if builds is not None and args.calibration is None:   # each build calibrated once, before its experiments
             ray.get([calibrate.remote(b, args.world, args.off) for b in builds])
-        combos = list(itertools.product(args.scenarios, args.modes, builds or [None], args.seeds))
+        combos = []
+        for scenario, mode, controller, build, seed in itertools.product(
+                args.scenarios, args.modes, args.controllers or [None], builds or [None], args.seeds):
+            speeds = args.speeds if scenario == "follow" and args.speeds else [None]
+            combos += [(scenario, mode, controller, speed, build, seed) for speed in speeds]
         refs, meta = [], {}
-        for scenario, mode, build, seed in combos:
-            folder = task_dir(out, scenario, mode, -1 if build is None else build, seed)
+        for scenario, mode, controller, speed, build, seed in combos:
+            folder = task_dir(out, scenario, mode, -1 if build is None else build, seed, controller, speed)
             trials = args.trials if args.trials is not None else FULL_LENGTH.get(scenario, 8)
             task_argv = ["--scenario", scenario, "--mode", mode, "--trials", str(trials), "--seed", str(seed),
                          "--out", str(folder), "--workers", "0"]
+            if controller is not None:
+                task_argv += ["--controller", controller]
+            if speed is not None:
+                task_argv += ["--speed", str(speed)]
             if args.world is not None:
                 task_argv += ["--world", args.world]
             if args.off:
@@ -182,11 +222,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 task_argv += ["--calibration", str(Path(args.calibration).resolve())]
             if build is not None:
                 task_argv += ["--build", str(build)]
-            done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off)
+            done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off, controller, speed)
                     if args.resume else None)
             ref = ray.put(done) if done is not None else experiment.remote(task_argv)
             refs.append(ref)
             meta[ref] = {"scenario": scenario, "mode": mode, "seed": seed, "out": str(folder)}
+            if controller is not None:
+                meta[ref]["controller"] = controller
+            if speed is not None:
+                meta[ref]["speed_mps"] = speed
         results = {}
         pending = list(refs)
         with tqdm(total=len(refs), desc="sweep tasks", unit="task") as bar:
