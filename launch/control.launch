@@ -20,6 +20,8 @@
   <arg name="kinematics_file" default="" doc="the arm's factory calibration as ur_calibration writes it (calibration_correction.launch target_filename): tf and the planner follow it; empty: the nominal kinematics"/>
   <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command) or action (follow_joint_trajectory: a refused segment is re-planned at once)"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
+  <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach, switching the driver's controllers); empty: config/velocity_servo.yaml's"/>
+  <arg name="_check_controller" value="$(eval controller if controller in ('', 'segmented', 'hybrid') else int('invalid value for arg controller: ' + controller))"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario) --kinematics '$(arg kinematics_file)'"/>
@@ -71,5 +73,6 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <param name="command_interface" value="$(arg command_interface)"/>
+    <param if="$(eval controller != '')" name="controller" value="$(arg controller)"/>
   </node>
 </launch>

@@ -14,6 +14,7 @@
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
+  <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
@@ -34,6 +35,7 @@
     <arg name="world" value="$(arg world)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="record" value="$(arg record)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
   </include>
@@ -47,5 +49,6 @@
     <param name="results_dir" value="$(arg results_dir)"/>
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>
+    <param name="controller" value="$(arg controller)"/>
   </node>
 </launch>

@@ -20,6 +20,7 @@
   <arg name="stack" default="true" doc="start the package's nodes (false: the drivers only, for calibrate.launch sim:=false)"/>
   <arg name="command_interface" default="topic" doc="the replanner's segments: topic, or action (follow_joint_trajectory through the safety node)"/>
   <arg name="driver_ns" default="/ur_driver" doc="the namespace ur_robot_driver runs in, behind the safety node"/>
+  <arg name="controller" default="" doc="segmented (the paper's method) or hybrid (the velocity servo for the final approach, on the driver's joint_group_vel_controller); empty: config/velocity_servo.yaml's (segmented)"/>
   <arg name="rviz" default="true" doc="open rviz with rviz/workcell.rviz"/>
   <arg name="record" default="false" doc="record the experiment topics to a bag in results_dir"/>
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where recordings and results go"/>
@@ -71,6 +72,7 @@
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="results_dir" value="$(arg results_dir)"/>

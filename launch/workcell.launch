@@ -22,6 +22,7 @@
   <arg name="command_interface" default="topic" doc="the replanner's segments: topic or action (follow_joint_trajectory)"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
+  <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
 
   <!-- Invalid values end the launch with an error naming the arg and the value. -->
@@ -57,6 +58,7 @@
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="build" value="$(arg build)"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>

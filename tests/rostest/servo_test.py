@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""rostest (tests/servo.test): the tip converges on a static ball, switching EtoH -> EinH."""
+"""rostest (tests/servo.test, tests/servo_hybrid.test): the tip converges on a static ball,
+switching EtoH -> EinH; with ~controller hybrid, the final approach on the velocity controller."""
 import threading
 import time
 import unittest
@@ -8,9 +9,10 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+from controller_manager_msgs.srv import ListControllers
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 
 
 class ServoTest(unittest.TestCase):
@@ -20,6 +22,7 @@ class ServoTest(unittest.TestCase):
         tolerance = rospy.get_param("~tolerance")
         hold_s = rospy.get_param("~hold")
         wall_timeout = rospy.get_param("~wall_timeout")
+        controller = rospy.get_param("~controller", "segmented")
         lock = threading.Lock()
         modes, truth, goals, replanner = [], [], [], {}
 
@@ -41,6 +44,9 @@ class ServoTest(unittest.TestCase):
         rospy.Subscriber("/sim/target_truth", PoseStamped, on_truth, queue_size=20)
         rospy.Subscriber("/replanner/goal", PoseStamped, lambda m: goals.append(m), queue_size=20)
         rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag, queue_size=50)
+        velocities = []
+        rospy.Subscriber("/joint_group_vel_controller/command", Float64MultiArray,
+                         lambda m: velocities.append(max(abs(v) for v in m.data)), queue_size=200)
         buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(buffer)
 
@@ -81,6 +87,18 @@ class ServoTest(unittest.TestCase):
         self.assertGreater(len(goals), 0, "no /replanner/goal")
         self.assertGreater(int(diag.get("segments_sent", "0")), 0, f"replanner diagnostics: {diag}")
         self.assertIn("plan_ms_median", diag)
+        self.assertEqual(diag.get("controller"), controller, f"replanner diagnostics: {diag}")
+        rospy.wait_for_service("/controller_manager/list_controllers", timeout=10.0)
+        listed = rospy.ServiceProxy("/controller_manager/list_controllers", ListControllers)()
+        running = {c.name for c in listed.controller if c.state == "running"}
+        if controller == "hybrid":   # the final approach ran on the velocity controller, and still does
+            self.assertEqual(running, {"joint_group_vel_controller"}, f"running: {running}")
+            self.assertEqual(diag.get("phase"), "velocity", f"replanner diagnostics: {diag}")
+            self.assertGreater(len(velocities), 100, "hardly any /joint_group_vel_controller/command")
+            self.assertGreater(max(velocities), 0.01, "the velocity commands never moved the arm")
+        else:
+            self.assertEqual(running, {"scaled_pos_joint_traj_controller"}, f"running: {running}")
+            self.assertEqual(velocities, [], "the segmented servo sent velocity commands")
 
 
 if __name__ == "__main__":

@@ -71,7 +71,8 @@ def test_rows_part_by_controller_and_speed_and_follow_rows_carry_its_figures(tmp
     assert "controller" not in plain and plain["success_rate"]["median"] == 0.5
     sweep.plot(rows + [plain], tmp_path / "sweep.png")       # both kinds of row in one figure
     assert (tmp_path / "sweep.png").stat().st_size > 0
-    assert sweep.task_dir(tmp_path, "follow", "hybrid", 21, 1, "hybrid", 0.15).name == "follow_hybrid_hybrid_v150_b21_s1"
+    named = sweep.task_dir(tmp_path, "follow", "hybrid", 21, 1, "hybrid", 0.15).name
+    assert named == "follow_hybrid_hybrid_v150_b21_s1"
     assert sweep.task_dir(tmp_path, "ball", "hybrid", 21, 1).name == "ball_hybrid_b21_s1"
 
 

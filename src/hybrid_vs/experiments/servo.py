@@ -4,9 +4,10 @@ that the ROS nodes run, at the rates of config/master.yaml and config/replanner.
 time.
 
 With ``controller="hybrid"`` (config/velocity_servo.yaml) the final approach is the velocity
-servo's (:mod:`hybrid_vs.planning.handover`): at every joint state it aims at the Master's
-target as predicted for now (:mod:`hybrid_vs.perception.prediction`) and commands the velocity
-controller, switching the arm's controllers as the driver's controller manager does.
+servo's (:mod:`hybrid_vs.planning.continuous`, as the replanner node runs it): at every joint
+state it aims at the Master's target as predicted for now (:mod:`hybrid_vs.perception.prediction`)
+and commands the velocity controller, switching the arm's controllers as the driver's controller
+manager does.
 """
 from __future__ import annotations
 
@@ -15,18 +16,18 @@ from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
-from hybrid_vs.arm.controllers import STRICT
+from hybrid_vs.arm.controllers import STRICT, SwitchRefused
 from hybrid_vs.arm.trajectory import CommandRefused
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
-from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
-from hybrid_vs.perception.prediction import ConstantVelocityFilter
+from hybrid_vs.master import Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
-from hybrid_vs.planning.handover import ARM_CONTROLLER, SEGMENTED, VELOCITY, Handover, load_continuous_config
+from hybrid_vs.planning.continuous import ContinuousServo, ControllerSwitch
+from hybrid_vs.planning.handover import SEGMENTED, Handover, load_continuous_config
 from hybrid_vs.planning.hold import ServoInputs
 from hybrid_vs.planning.replanner import ReplannerConfig, Segment, SegmentPlanner, SegmentScheduler, servo_tick
-from hybrid_vs.planning.velocity import VelocityCommand, VelocityServo
+from hybrid_vs.planning.velocity import VelocityCommand
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
 if TYPE_CHECKING:
@@ -86,22 +87,25 @@ class ServoLoop:
         self.refused: list[tuple[float, str]] = []   # (sim s, why) of each segment the arm refused
         continuous = load_continuous_config(controller)
         self.controller = continuous.controller
-        self.handover = Handover(continuous.controller, continuous.handover)
-        self.velocity_servo = VelocityServo(sim.tip_solver, sim.limits, self.config.goal,
-                                            self.scheduler.planner.axis_for, continuous.servo,
-                                            1.0 / float(sim.sim_cfg["joint_state_rate"]))
-        self.predictors = {source: ConstantVelocityFilter(continuous.prediction) for source in ("etoh", "einh")}
-        self.velocity_command: Optional[VelocityCommand] = None   # the last one sent
-        self._selection: Optional[tuple[str, float]] = None      # (source, stamp) of the Master's target
+        self.continuous = ContinuousServo(sim.tip_solver, sim.limits, self.config.goal,
+                                          self.scheduler.planner.axis_for, continuous,
+                                          1.0 / float(sim.sim_cfg["joint_state_rate"]))
         self._qd = np.zeros(6)                                   # the measured joint velocities (rad/s)
+
+    @property
+    def handover(self) -> Handover:
+        return self.continuous.handover
+
+    @property
+    def velocity_command(self) -> Optional[VelocityCommand]:
+        """The last command of the velocity servo (None: the trajectory controller has the arm)."""
+        return self.continuous.command
 
     def pause(self) -> None:
         """Stop sending segments (the runner moves the arm itself meanwhile); the trajectory
         controller runs again if the velocity servo had the arm."""
         self.paused = True
-        if self.handover.phase != SEGMENTED:
-            self._switch(self.handover.phase, SEGMENTED)
-            self.handover.reset("paused: the runner moves the arm")
+        self._switch(self.continuous.hand_back("paused: the runner moves the arm"))
 
     def resume(self) -> None:
         """Servo again, planning from the measured state."""
@@ -117,65 +121,25 @@ class ServoLoop:
         else:
             self.kinect_latest[est.source] = Sighting(est.stamp, est.position_world)
 
-    def _switch(self, old: str, new: str) -> None:
-        """Switch the arm's controllers from phase ``old``'s to phase ``new``'s (if they differ)."""
-        if ARM_CONTROLLER[old] != ARM_CONTROLLER[new]:
-            self.sim.controller.switch_controllers([ARM_CONTROLLER[new]], [ARM_CONTROLLER[old]], STRICT)
-        if new == VELOCITY and old == SEGMENTED:
-            self.velocity_servo.start(self._qd)
-        if new == SEGMENTED:
-            self.scheduler.reset()
-
-    def _feed_prediction(self, decided: Decision) -> None:
-        target = decided.target
-        if target is None or decided.target_lost:
-            self._selection = None
+    def _switch(self, switch: Optional[ControllerSwitch]) -> None:
+        """Switch the arm's controllers as the continuous servo asked (if it did)."""
+        if switch is None:
             return
-        source = "einh" if decided.mode == EINH else "etoh"
-        if self._selection != (source, target.stamp_s):
-            self.predictors[source].update(target.stamp_s, target.position_world)
-        self._selection = (source, target.stamp_s)
-
-    def _goal_distance(self, now: float) -> float:
-        """The tip's distance (m) from the goal point of the Master's target; NaN without one."""
-        if self._selection is None or self.inputs.q is None:
-            return float("nan")
-        source, _ = self._selection
-        target = self.predictors[source].predict(now)
-        if target is None:
-            return float("nan")
-        pose = self.sim.tip_solver.fk_batch(self.inputs.q)[0]
-        axis = self.scheduler.planner.axis_for(pose[:3, 3], target, pose[:3, 2])
-        return float(np.linalg.norm(self.config.goal.touch_point(target, axis) - pose[:3, 3]))
+        try:
+            self.sim.controller.switch_controllers([switch.start], [switch.stop], STRICT)
+        except SwitchRefused as err:
+            self.continuous.switch_failed(str(err))
 
     def _velocity_cycle(self, now: float) -> None:
         """One joint-state cycle of the handover and, while it has the arm, the velocity servo."""
-        phase = self.handover.phase
-        last = self.velocity_command
-        distance = last.distance_m if phase == VELOCITY and last is not None else self._goal_distance(now)
-        mode = self.decision.mode if self.decision is not None else ""
-        has_target = self._selection is not None and not self.inputs.hold_reason(now)
-        condition = 1.0
-        if phase == SEGMENTED and self.inputs.q is not None:
-            condition = float(np.linalg.cond(self.sim.tip_solver.pose_and_jacobian(self.inputs.q)[1]))
-        new = self.handover.decide(now, mode, has_target, distance, last.halt if last is not None else "",
-                                   float(np.max(np.abs(self._qd))), condition)
-        if new != phase:
-            self._switch(phase, new)
-            self.velocity_command = None
-        if new == SEGMENTED:
+        step = self.continuous.cycle(now, self.inputs, self._qd)
+        self._switch(step.switch)
+        if step.replan:
+            self.scheduler.reset()
+        if step.command is None or self.continuous.phase == SEGMENTED:
             return
-        target, velocity = None, None
-        if new == VELOCITY and self._selection is not None and not self.inputs.hold_reason(now):
-            source, stamp = self._selection
-            predictor = self.predictors[source]
-            predicted = predictor.predict(now)
-            target = None if predicted is None else (stamp, predicted)
-            velocity = predictor.moving_velocity()
-        command = self.velocity_servo.update(now, self.inputs.q, self.inputs.q_stamp_s, target, velocity)
-        self.velocity_command = command
         try:
-            self.sim.command_velocity(command.qd)
+            self.sim.command_velocity(step.command.qd)
         except CommandRefused as err:
             self.refused.append((now, str(err)))
 
@@ -204,7 +168,8 @@ class ServoLoop:
                                   decided.target_lost)
             self.pipeline.allowed_kinects = set(select_etoh_cameras(self.kinect_latest, now, self.master.params,
                                                                     KINECT_NAMES))
-            self._feed_prediction(decided)
+            self.continuous.selection(decided.mode, target.stamp_s if target is not None else now,
+                                      target.position_world if target is not None else None, decided.target_lost)
         if self.controller != "segmented" and out.joint_state is not None and not self.paused:
             self._velocity_cycle(now)
         sent = None
