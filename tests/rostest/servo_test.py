@@ -13,6 +13,7 @@ from controller_manager_msgs.srv import ListControllers
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float64MultiArray, String
+import waits  # tests/rostest/waits.py
 
 
 class ServoTest(unittest.TestCase):
@@ -93,7 +94,12 @@ class ServoTest(unittest.TestCase):
         running = {c.name for c in listed.controller if c.state == "running"}
         if controller == "hybrid":   # the final approach ran on the velocity controller, and still does
             self.assertEqual(running, {"joint_group_vel_controller"}, f"running: {running}")
-            self.assertEqual(diag.get("phase"), "velocity", f"replanner diagnostics: {diag}")
+            # the diagnostics come once a (sim) second: the next says the velocity servo has the arm
+            waits.wait_for(lambda: replanner.get("phase") == "velocity",
+                     lambda: f"the replanner's diagnostics to say phase velocity ({replanner})", 30.0, lock=lock)
+            with lock:
+                self.assertGreaterEqual(int(replanner["controller_switches"]), 1, f"{replanner}")
+                self.assertEqual(replanner["controller_switches_refused"], "0", f"{replanner}")
             self.assertGreater(len(velocities), 100, "hardly any /joint_group_vel_controller/command")
             self.assertGreater(max(velocities), 0.01, "the velocity commands never moved the arm")
         else:
