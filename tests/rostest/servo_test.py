@@ -9,11 +9,11 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+import waits  # tests/rostest/waits.py
 from controller_manager_msgs.srv import ListControllers
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float64MultiArray, String
-import waits  # tests/rostest/waits.py
 
 
 class ServoTest(unittest.TestCase):
