@@ -59,6 +59,7 @@ def test_a_short_follow_run_through_both_controllers():
             sim.close()
         (run,) = runs
         assert run.caught and run.samples == pytest.approx(5.0 * 50, abs=2) and run.refused == 0
+        assert 0.05 < run.max_tip_speed_mps <= 0.25 * 1.02          # it moved, within tcp_speed_limit
         summary = summarise_follow(runs, controller, "hybrid", 1, {})
         assert summary["rms_mm"] == pytest.approx(run.rms_mm, rel=1e-3) and summary["speed_mps"] == 0.1
         figures[controller] = run

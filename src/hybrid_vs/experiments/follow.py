@@ -55,6 +55,7 @@ class FollowRun:
     refused: int
     caught: bool = True            # the servo had caught the ball at rest before it moved
     errors_mm: Optional[list] = None
+    max_tip_speed_mps: float = 0.0  # the true tip's fastest between two samples (m/s)
 
 
 def lag_of(times: np.ndarray, tip: np.ndarray, goal: np.ndarray) -> float:
@@ -114,10 +115,11 @@ def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: f
     t, tip_a, goal_a = np.asarray(times), np.asarray(tips), np.asarray(goals)
     err = 1000.0 * np.linalg.norm(tip_a - goal_a, axis=1)
     n = len(err)
+    speeds = np.linalg.norm(np.diff(tip_a, axis=0), axis=1) / np.diff(t) if n > 1 else np.zeros(1)
     return FollowRun(path, speed, float(np.sqrt(np.mean(err ** 2))), float(np.percentile(err, 95)),
                      lag_of(t, tip_a, goal_a), n, einh / n, velocity / n,
                      loop.handover.switches - switches0, len(loop.refused) - refused0, caught,
-                     err.round(2).tolist())
+                     err.round(2).tolist(), float(np.max(speeds)))
 
 
 def run_follow(sim: Simulation, mode: str = "hybrid", controller: Optional[str] = None,
@@ -158,7 +160,8 @@ def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed
         err = np.concatenate([np.asarray(r.errors_mm) for r in group])
         speeds.append({"speed_mps": speed, "rms_mm": float(np.sqrt(np.mean(err ** 2))),
                        "p95_mm": float(np.percentile(err, 95)),
-                       "lag_s": float(np.median([r.lag_s for r in group])), "paths": [r.path for r in group]})
+                       "lag_s": float(np.median([r.lag_s for r in group])), "paths": [r.path for r in group],
+                       "max_tip_speed_mps": float(max(r.max_tip_speed_mps for r in group))})
     summary = {"scenario": "follow", "runner": "inprocess", "controller": controller, "mode": mode, "seed": seed,
                "speeds": speeds,
                "runs": [{k: v for k, v in asdict(r).items() if k != "errors_mm"} for r in runs], **extra}
