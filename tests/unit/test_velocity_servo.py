@@ -177,3 +177,21 @@ def test_feed_forward_never_pushes_along_the_axis(solver, limits):
     vs2 = servo(solver, limits)
     still = vs2.update(0.0, HOME, 0.0, (0.0, ball), None)
     assert math.isclose(float(np.linalg.norm(away.qd)), float(np.linalg.norm(still.qd)), rel_tol=1e-6)
+
+
+def test_no_command_exceeds_the_tcp_cap_when_the_goal_jumps_about(solver, limits):
+    """ruckig moves each joint on its own profile; between two commands within the TCP cap the
+    mix may exceed it, and what is sent is scaled back."""
+    vs = servo(solver, limits)
+    start = solver.fk(HOME)[:3, 3]
+    spots = [start + np.array(d) for d in ([0.25, 0.0, 0.0], [0.0, 0.25, -0.1], [0.2, -0.2, 0.1], [0.0, 0.0, -0.2])]
+    q = HOME.copy()
+    cap = vs.params.speed_fraction * limits.tcp_speed_limit
+    worst = 0.0
+    for k in range(int(4.0 / DT)):
+        t = k * DT
+        target = spots[int(t / 0.5) % len(spots)]
+        cmd = vs.update(t, q, t, (t, target), np.array([0.2, 0.0, 0.0]))   # moving: the fast gain
+        worst = max(worst, float(np.linalg.norm(solver.pose_and_jacobian(q)[1][:3] @ cmd.qd)))
+        q = q + cmd.qd * DT
+    assert cap * 0.9 < worst <= cap + 1e-9

@@ -20,7 +20,8 @@ controller, for ``/joint_group_vel_controller/command`` at the joint-state rate:
 3. joints inside ``joint_limit_margin_rad`` of a position limit slow the whole command as they
    move toward it, and the joint velocity and TCP limits scale it as a whole (the direction
    is kept);
-4. ruckig limits its acceleration and jerk online (:class:`JerkLimiter`).
+4. ruckig limits its acceleration and jerk online (:class:`JerkLimiter`); where its output's
+   TCP speed would exceed the cap (each joint follows its own profile), it is scaled back.
 
 It halts (decelerates to zero, jerk-limited) on a stale joint state or a stale target, and
 inside ``deadband_m`` of the goal. It never stops sending: the UR's velocity controller keeps its
@@ -145,6 +146,12 @@ class JerkLimiter:
         self.velocity = np.asarray(velocity, dtype=float).copy()
         self.acceleration = np.zeros(N_JOINTS)
 
+    def scale(self, factor: float) -> None:
+        """Scale the state it gives (velocity and acceleration) by ``factor`` (0..1): the
+        caller sends less than it gave."""
+        self.velocity = self.velocity * float(factor)
+        self.acceleration = self.acceleration * float(factor)
+
     def step(self, wanted: np.ndarray) -> np.ndarray:
         """The next cycle's velocities (rad/s) toward ``wanted``."""
         inp = self._inp
@@ -257,4 +264,10 @@ class VelocityServo:
             qd, scale = qd * (speed_max / tcp), scale * speed_max / tcp
         halt = "" if dls.scale > 0.0 else f"near a singularity (condition number {dls.condition:.0f})"
         command = self.limiter.step(qd)
+        # ruckig moves each joint on its own profile: on the way between two commands within the
+        # TCP limit, their mix may exceed it; what is sent never does
+        tcp = float(np.linalg.norm(jac[:3] @ command))
+        if tcp > speed_max:
+            self.limiter.scale(speed_max / tcp)
+            command = self.limiter.velocity.copy()
         return VelocityCommand(command, halt, goal, distance, dls.condition, scale)
