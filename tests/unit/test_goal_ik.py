@@ -34,9 +34,12 @@ def test_reaches_a_reachable_goal(solver):
 def test_joint_weight_steers_the_solution(solver):
     y, a = goal_near_home(solver, [0.05, 0.10, 0.0], yaw=0.2)
     free = solve_eq2(solver, y, a, HOME, UR.lower, UR.upper)
-    heavy = Eq2Weights(c=(1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 50.0))  # make wrist 3 expensive to move
+    # wrist 3 turns the tool about its own axis, which eq. 2 leaves free: the joint cost keeps it
+    # at the seed (this is why weighting it cannot steer anything)
+    assert free.q[5] == pytest.approx(HOME[5], abs=1e-9)
+    heavy = Eq2Weights(c=(50.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2))  # make the shoulder pan expensive to move
     steered = solve_eq2(solver, y, a, HOME, UR.lower, UR.upper, heavy)
-    assert abs(steered.q[5] - HOME[5]) < abs(free.q[5] - HOME[5])
+    assert abs(steered.q[0] - HOME[0]) < 0.7 * abs(free.q[0] - HOME[0])
     assert steered.position_error_m < 5e-3
 
 
