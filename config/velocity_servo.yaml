@@ -13,8 +13,8 @@ servo:
   jerk: [30.0, 30.0, 30.0, 30.0, 30.0, 30.0]   # rad/s^3, as replanner.yaml's timing
   singular_value_threshold: 0.05   # the tip Jacobian's smallest singular value where damping starts
   damping_max: 0.05
-  condition_slowdown: 60.0      # the workcell's poses are 10-30 (home: 28); near the wrist's singularity > 100
-  condition_halt: 150.0
+  condition_slowdown: 60.0      # the workcell's poses are 10-30 (home: 28); near the wrist's singularity > 100; raised from 40 on dev build 3
+  condition_halt: 150.0         # raised from 80 with it (dev build 3)
   joint_limit_margin_rad: 0.1   # as MoveIt Servo's joint_limit_margin
   deadband_m: 0.0025            # closer to the goal than this: zero velocity (out again at twice it); 1 mm ratchets the ball away on noise (dev build 3)
   joint_state_timeout_s: 0.05   # six joint-state periods at 125 Hz
@@ -33,4 +33,4 @@ handover:
   leave_m: 0.40
   fallback_after_s: 0.5
   rest_speed_rad_s: 0.01
-  max_condition: 60.0           # the velocity servo takes over only where it runs at full speed (condition_slowdown)
+  max_condition: 60.0           # the velocity servo takes over only where it runs at full speed (= servo.condition_slowdown; dev build 3)
