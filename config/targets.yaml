@@ -34,6 +34,9 @@ profiles:
 #   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
 #     corners) and s/2 face-on (the wrist).
 #   bulls-eye, mouth, glove, palm: flat or thin, 0.
+#   surface             geometry (hybrid_vs.perception.surface): circle for the bulls-eye, flat and
+#     round (its outer contour cast onto the plane of its points, and the circle through it, which
+#     holds where the pointer hides part of the ring); points, the centre of mass, for the rest.
 #   min_depth_fraction  the wrist stereo's (0.25, chosen on the dev build 7, no truth read): a
 #     target inside its 0.20-0.40 m range has depth over nearly all of its blob (the ball held in
 #     view: 100 % of it in every frame), one beyond it only where the tool in front bleeds its
@@ -41,7 +44,8 @@ profiles:
 #     all of it at the pointer's depth).
 trackers:
   ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
-  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0, surface: circle,
+             stereo: {min_depth_fraction: 0.25}}
   mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
   glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
   palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}

@@ -27,11 +27,20 @@ from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import (
     CentroidParams,
+    densest_depth_window,
     points_from_depth,
     points_from_disparity,
     target_centroid,
 )
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
+from hybrid_vs.perception.surface import (
+    SURFACE_MODELS,
+    circle_centre,
+    contour_rays,
+    fit_plane,
+    mask_rays,
+    planar_centre,
+)
 
 __all__ = [
     "NO_DETECTION_REASONS",
@@ -78,6 +87,13 @@ class TrackerParams:
     the target's pixels next to it: the 3D centre of those pixels is the tool's, fixed in the
     camera, and a servo that follows it never arrives.
 
+    ``surface``: how the points become the centre, one of
+    :data:`~hybrid_vs.perception.surface.SURFACE_MODELS`: ``points``, their (robust) centre of
+    mass, the paper's; ``plane``, for a flat target, the area-weighted centre of the blob's pixels
+    cast onto the plane fitted to the points (:mod:`hybrid_vs.perception.surface`), which the
+    centre of mass misses toward the nearer side when the target is seen at an angle; ``circle``,
+    for a flat circular target, the centre of the circle through the blob's outer contour on that
+    plane, which also holds where part of the target is hidden (the tool in front of it).
     ``kinect`` / ``stereo``: the parameters to use instead with that sensor kind (None: these),
     e.g. a centre offset that also takes out a sensor's depth bias on the target's material.
     In YAML they are mappings of overrides; :meth:`for_sensor` resolves them, and the trackers
@@ -90,6 +106,7 @@ class TrackerParams:
     depth_window_m: float = 0.05    # width of that window (m): the target's depth extent
     center_offset_m: float = 0.0    # visible-surface centroid -> target centre along the ray (m)
     min_depth_fraction: float = 0.0  # fewest blob pixels with a valid depth, as a fraction (0: any)
+    surface: str = "points"         # points (centre of mass), plane or circle (flat targets)
     kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
     stereo: Optional["TrackerParams"] = None   # resolved parameters for the wrist stereo
 
@@ -103,6 +120,8 @@ class TrackerParams:
             raise ConfigError(f"{where}.depth_window_m: {self.depth_window_m!r} must be > 0")
         as_float(self.center_offset_m, f"{where}.center_offset_m")
         as_float(self.min_depth_fraction, f"{where}.min_depth_fraction", 0.0, 1.0)
+        if self.surface not in SURFACE_MODELS:
+            raise ConfigError(f"{where}.surface: {self.surface!r} is not one of {', '.join(SURFACE_MODELS)}")
         for kind in SENSOR_KINDS:
             sub = getattr(self, kind)
             if sub is not None and (not isinstance(sub, TrackerParams) or any(getattr(sub, k) is not None
@@ -156,6 +175,9 @@ def _scalar_kwargs(spec: Mapping[str, Any], where: str) -> dict[str, Any]:
         if isinstance(default, bool):
             if not isinstance(value, bool):
                 raise ConfigError(f"{where}.{key}: expected true/false, got {value!r}")
+        elif isinstance(default, str):
+            if not isinstance(value, str):
+                raise ConfigError(f"{where}.{key}: expected a string, got {value!r}")
         elif isinstance(default, int):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ConfigError(f"{where}.{key}: expected an integer >= 1, got {value!r}")
@@ -314,20 +336,22 @@ class _Tracker:
         return seg
 
     def _track(self, bgr: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray], world_T_optical: np.ndarray,
-               what: str) -> TrackResult:
+               what: str, rays_of: Callable[[np.ndarray], np.ndarray]) -> TrackResult:
         """Segment ``bgr``, take the blob's 3D points with ``points_of(mask)`` (optical frame, m)
-        and finish; a ValueError from ``points_of`` is a bad input."""
+        and finish; ``rays_of(mask)``: the rays (z = 1) of the blob's pixels, for a flat target.
+        A ValueError from either is a bad input."""
         seg = self._segment(bgr)
         if isinstance(seg, NoDetection):
             return seg
         try:
             points = points_of(seg.mask)
+            rays = None if self.params.surface == "points" else rays_of(seg.mask)
         except ValueError as err:
             return NoDetection("bad_input", str(err))
-        return self._finish(seg, points, world_T_optical, what)
+        return self._finish(seg, points, world_T_optical, what, rays)
 
     def _finish(self, seg: Segmentation, points_optical: np.ndarray, world_T_optical: np.ndarray,
-                what: str) -> TrackResult:
+                what: str, rays: Optional[np.ndarray] = None) -> TrackResult:
         if points_optical.shape[0] == 0:
             return NoDetection("no_valid_depth", f"none of the blob's {seg.area_px} px has a valid {what}")
         if points_optical.shape[0] < self.params.min_depth_fraction * seg.area_px:
@@ -338,12 +362,36 @@ class _Tracker:
         if centre is None:
             return NoDetection("too_few_points", f"{n_used} usable points of {points_optical.shape[0]} "
                                                  f"(blob {seg.area_px} px) < min_points {self.params.min_points}")
+        if rays is not None:
+            centre = self._planar(points_optical, rays, centre)
         offset = self.params.center_offset_m
         if offset != 0.0:
             centre = centre + offset * centre / float(np.linalg.norm(centre))
         pose = np.asarray(world_T_optical, dtype=np.float64)
         position_world = pose[:3, :3] @ centre + pose[:3, 3]
         return Detection(position_world, centre, n_used, seg.area_px, seg.centroid_px)
+
+
+    def _rays(self, mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+        """The rays (z = 1) that the surface model casts: the outer contour's for ``circle``,
+        every pixel's for ``plane``."""
+        if self.params.surface == "circle":
+            return contour_rays(mask, fx, fy, cx, cy)
+        return mask_rays(mask, fx, fy, cx, cy)
+
+    def _planar(self, points_optical: np.ndarray, rays: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """A flat target's centre on the plane of the points that the robust centroid kept (those
+        within its depth window): the blob's pixels (``rays``) weighted by their areas there, or
+        for ``circle`` the circle through its outer contour (``rays`` then the contour's);
+        ``centre`` (the centre of mass) where no plane or circle fits."""
+        p = points_optical[np.isfinite(points_optical).all(axis=1)]
+        if self.params.robust:
+            p = p[densest_depth_window(p[:, 2], self.params.depth_window_m)]
+        plane = fit_plane(p, self.params.min_points)
+        if plane is None:
+            return centre
+        planar = circle_centre(plane, rays) if self.params.surface == "circle" else planar_centre(plane, rays)
+        return centre if planar is None else planar
 
 
 class KinectTracker(_Tracker):
@@ -371,7 +419,8 @@ class KinectTracker(_Tracker):
                    or _pose_problem(world_T_optical))
         if problem is not None:
             return NoDetection("bad_input", problem)
-        return self._track(bgr, lambda mask: points_from_depth(depth_mm, mask, intr), world_T_optical, "depth")
+        return self._track(bgr, lambda mask: points_from_depth(depth_mm, mask, intr), world_T_optical, "depth",
+                           lambda mask: self._rays(mask, intr.fx, intr.fy, intr.cx, intr.cy))
 
 
 class StereoTracker(_Tracker):
@@ -408,7 +457,8 @@ class StereoTracker(_Tracker):
             return NoDetection("bad_input", problem)
         return self._track(bgr, lambda mask: points_from_disparity(
             disparity, mask, float(f_px), float(baseline_m), float(cx), float(cy), float(min_disparity),
-            float(max_disparity)), world_T_optical, "disparity")
+            float(max_disparity)), world_T_optical, "disparity",
+            lambda mask: self._rays(mask, float(f_px), float(f_px), float(cx), float(cy)))
 
 
 def with_measured_offset(params: TrackerParams, sensor: str, offset_m: Optional[float]) -> TrackerParams:

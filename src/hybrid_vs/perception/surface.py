@@ -1,0 +1,224 @@
+"""A flat target's centre from its quantised 3D points: a plane, and the pixels' areas on it.
+
+The centre of mass of a blob's 3D points is not the centre of a flat target seen at an angle.
+Each pixel covers an area of the target that grows with its depth: a pixel whose ray meets the
+plane n . p = c (n a unit normal, p in the camera's optical frame) at depth z covers
+
+    dA = z^3 / (f_x f_y |c|)  (m^2 per px),
+
+so the nearer half of a tilted disk holds more pixels than the farther half and the plain mean
+moves toward the camera's side (about 3 sin(tilt) <r^2> / z: 3-4 mm for the bulls-eye's red rings
+seen 0.25 rad off their normal at 0.3 m). Here the points give the plane (a total least squares
+fit, refitted without its outliers), every pixel of the target's mask is cast onto it along its
+ray, and the centre is the area-weighted mean of those points. Casting onto the fitted plane also
+replaces each pixel's quantised depth (the wrist stereo's 7 mm planes) by the plane's.
+
+A circular target (the bulls-eye's rings) is also found where part of it is hidden, as the tool
+in front of it hides the bottom of the outer red ring from the wrist sensor: the blob's outer
+contour is cast onto the plane and a circle fitted to it, the contour's stretches inside the
+circle (along an occluder or the image's edge) dropped as outliers (:func:`circle_centre`).
+
+Points and rays are in the optical frame (x right, y down, z forward; m).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from hybrid_vs.perception.points import mask_roi
+
+__all__ = ["SURFACE_MODELS", "PlaneFit", "fit_plane", "mask_rays", "contour_rays", "planar_centre",
+           "fit_circle", "circle_centre"]
+
+SURFACE_MODELS = ("points", "plane", "circle")
+"""How a tracker turns a target's points into its centre: ``points``, the (robust) centre of mass
+of the points (the paper's); ``plane``, a flat target's area-weighted centre on its fitted plane;
+``circle``, a flat circular target's centre from its outer contour on that plane."""
+
+_MAD_TO_SIGMA = 1.4826      # a normal distribution's sigma over its median absolute deviation
+CLIP_SIGMAS = 3.0           # points beyond this many sigmas of the plane are outliers
+RESIDUAL_FLOOR_M = 0.001    # ... with sigma never taken below this (m): quantised depth can give MAD 0
+MIN_GRAZING_COS = 0.05      # rays meeting the plane at a lower |cos| than this are not cast (grazing)
+CIRCLE_FLOOR_M = 0.0005     # the circle fit's robust sigma is never taken below this (m)
+MIN_CONTOUR_POINTS = 12     # fewest contour points for a circle
+
+
+@dataclass(frozen=True)
+class PlaneFit:
+    """The plane n . p = offset_m (optical frame): ``normal`` (3,) unit, facing the camera
+    (n_z < 0); ``rms_m`` of the inliers' distances (m); ``inliers`` (N,) bool over the points."""
+
+    normal: np.ndarray
+    offset_m: float
+    rms_m: float
+    inliers: np.ndarray
+
+
+def _tls_plane(p: np.ndarray) -> tuple[np.ndarray, float]:
+    mean = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - mean, full_matrices=False)
+    normal = vt[-1]
+    if normal[2] > 0.0:
+        normal = -normal
+    return normal, float(normal @ mean)
+
+
+def fit_plane(points: np.ndarray, min_points: int = 3, iterations: int = 3) -> Optional[PlaneFit]:
+    """The total least squares plane of (N, 3) points (m), refitted ``iterations`` times without
+    the points beyond :data:`CLIP_SIGMAS` robust sigmas of it; None if fewer than
+    ``max(3, min_points)`` points (or inliers) or if they are collinear."""
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"fit_plane: expected (N, 3) points, got shape {p.shape}")
+    need = max(3, int(min_points))
+    keep = np.isfinite(p).all(axis=1)
+    if keep.sum() < need:
+        return None
+    normal, offset = _tls_plane(p[keep])
+    for _ in range(max(0, int(iterations))):
+        distance = np.abs(p @ normal - offset)
+        distance[~np.isfinite(distance)] = np.inf
+        inside = distance[keep]
+        sigma = max(_MAD_TO_SIGMA * float(np.median(inside)), RESIDUAL_FLOOR_M)
+        new_keep = distance <= CLIP_SIGMAS * sigma
+        if new_keep.sum() < need:
+            break
+        changed = not np.array_equal(new_keep, keep)
+        keep = new_keep
+        normal, offset = _tls_plane(p[keep])
+        if not changed:
+            break
+    sv = np.linalg.svd(p[keep] - p[keep].mean(axis=0), compute_uv=False)
+    if sv[1] <= 1e-9 * max(sv[0], 1e-12):
+        return None   # collinear: no plane
+    residual = p[keep] @ normal - offset
+    return PlaneFit(normal, offset, float(np.sqrt(np.mean(residual * residual))), np.asarray(keep, dtype=bool))
+
+
+def mask_rays(mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """The rays (N, 3) through the centres of the nonzero pixels of a uint8 / bool (H, W) mask,
+    scaled to z = 1: ((u - cx) / fx, (v - cy) / fy, 1), in row-major pixel order (px -> m/m)."""
+    m = np.asarray(mask)
+    if m.ndim != 2:
+        raise ValueError(f"mask_rays: mask must be (H, W), got shape {m.shape}")
+    if not (fx > 0.0 and fy > 0.0):
+        raise ValueError(f"mask_rays: need fx, fy > 0, got {fx}, {fy}")
+    roi = mask_roi(m)
+    if roi is None:
+        return np.zeros((0, 3))
+    rows, cols = roi
+    vv, uu = np.nonzero(m[rows, cols])
+    rays = np.ones((vv.size, 3))
+    rays[:, 0] = (uu + cols.start - cx) / fx
+    rays[:, 1] = (vv + rows.start - cy) / fy
+    return rays
+
+
+def contour_rays(mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """The rays (N, 3), z = 1, through the pixels of the outer contour of a uint8 / bool (H, W)
+    mask's largest blob, without those on the image's border (where the view, not the target,
+    ends the blob)."""
+    m = np.ascontiguousarray(np.asarray(mask).astype(np.uint8))
+    if m.ndim != 2:
+        raise ValueError(f"contour_rays: mask must be (H, W), got shape {m.shape}")
+    contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return np.zeros((0, 3))
+    uv = max(contours, key=cv2.contourArea).reshape(-1, 2)
+    h, w = m.shape
+    inside = (uv[:, 0] > 0) & (uv[:, 0] < w - 1) & (uv[:, 1] > 0) & (uv[:, 1] < h - 1)
+    edge = np.zeros(m.shape, np.uint8)
+    edge[uv[inside, 1], uv[inside, 0]] = 1
+    return mask_rays(edge, fx, fy, cx, cy)
+
+
+def planar_centre(plane: PlaneFit, rays: np.ndarray) -> Optional[np.ndarray]:
+    """The area-weighted centre (3,) (m, optical frame) of the pixels whose rays (N, 3), z = 1,
+    meet ``plane``: each ray cast onto the plane at depth z, weighted by z^3 (its area there);
+    rays at a grazing angle or meeting the plane behind the camera are left out. None if none is
+    left."""
+    r = np.asarray(rays, dtype=np.float64)
+    if r.ndim != 2 or r.shape[1] != 3:
+        raise ValueError(f"planar_centre: expected (N, 3) rays, got shape {r.shape}")
+    if r.shape[0] == 0:
+        return None
+    denom = r @ plane.normal
+    cos = np.abs(denom) / np.linalg.norm(r, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = plane.offset_m / denom
+    usable = (cos >= MIN_GRAZING_COS) & np.isfinite(z) & (z > 0.0)
+    if not usable.any():
+        return None
+    z = z[usable]
+    weights = z ** 3
+    cast = r[usable] * z[:, None]
+    return (weights[:, None] * cast).sum(axis=0) / weights.sum()
+
+
+def _plane_basis(normal: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal axes of the plane with unit ``normal``."""
+    seed = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = np.cross(normal, seed)
+    a /= np.linalg.norm(a)
+    return np.stack([a, np.cross(normal, a)])
+
+
+def _kasa(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    a = np.column_stack([2.0 * xy, np.ones(len(xy))])
+    sol = np.linalg.lstsq(a, (xy * xy).sum(axis=1), rcond=None)[0]
+    centre = sol[:2]
+    return centre, float(np.sqrt(max(sol[2] + centre @ centre, 0.0)))
+
+
+def fit_circle(xy: np.ndarray, iterations: int = 8) -> Optional[tuple[np.ndarray, float, np.ndarray]]:
+    """A circle through (N, 2) points (m) of which a minority lie inside it (an occluder's edge):
+    fitted (algebraically) to the outer half of the points about their mean, then refitted to
+    the points within :data:`CLIP_SIGMAS` robust sigmas of it. Returns (centre (2,), radius (m),
+    inliers (N,) bool), None with fewer than :data:`MIN_CONTOUR_POINTS` points or inliers."""
+    p = np.asarray(xy, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"fit_circle: expected (N, 2) points, got shape {p.shape}")
+    if p.shape[0] < MIN_CONTOUR_POINTS:
+        return None
+    distance = np.linalg.norm(p - p.mean(axis=0), axis=1)
+    keep = distance >= np.median(distance)
+    if keep.sum() < MIN_CONTOUR_POINTS:
+        return None
+    centre, radius = _kasa(p[keep])
+    for _ in range(max(0, int(iterations))):
+        residual = np.linalg.norm(p - centre, axis=1) - radius
+        sigma = max(_MAD_TO_SIGMA * float(np.median(np.abs(residual[keep]))), CIRCLE_FLOOR_M)
+        new_keep = np.abs(residual) <= CLIP_SIGMAS * sigma
+        if new_keep.sum() < MIN_CONTOUR_POINTS:
+            break
+        changed = not np.array_equal(new_keep, keep)
+        keep = new_keep
+        centre, radius = _kasa(p[keep])
+        if not changed:
+            break
+    return centre, radius, keep
+
+
+def circle_centre(plane: PlaneFit, rays: np.ndarray) -> Optional[np.ndarray]:
+    """The centre (3,) (m, optical frame) of the circle through the contour rays (N, 3), z = 1,
+    cast onto ``plane`` (:func:`fit_circle`); None where too few of them meet the plane."""
+    r = np.asarray(rays, dtype=np.float64)
+    if r.ndim != 2 or r.shape[1] != 3:
+        raise ValueError(f"circle_centre: expected (N, 3) rays, got shape {r.shape}")
+    denom = r @ plane.normal
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = plane.offset_m / denom
+        cos = np.abs(denom) / np.linalg.norm(r, axis=1)
+    usable = (cos >= MIN_GRAZING_COS) & np.isfinite(z) & (z > 0.0)
+    cast = r[usable] * z[usable, None]
+    if cast.shape[0] < MIN_CONTOUR_POINTS:
+        return None
+    origin = plane.normal * plane.offset_m         # the plane's point nearest the camera
+    basis = _plane_basis(plane.normal)
+    fit = fit_circle((cast - origin) @ basis.T)
+    if fit is None:
+        return None
+    return origin + fit[0] @ basis

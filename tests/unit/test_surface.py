@@ -1,0 +1,172 @@
+"""A flat target's centre from its plane (hybrid_vs.perception.surface) and in the trackers."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from synthetic import disk_depth_m
+
+from hybrid_vs.perception.camera import PinholeIntrinsics
+from hybrid_vs.perception.points import points_from_disparity
+from hybrid_vs.perception.segmentation import load_profiles
+from hybrid_vs.perception.surface import circle_centre, contour_rays, fit_circle, fit_plane, mask_rays, planar_centre
+from hybrid_vs.perception.trackers import StereoTracker, TrackerParams
+from hybrid_vs.transforms import rot_x, rot_y
+
+STEREO = PinholeIntrinsics.from_fov(720, 480, math.radians(45.0))
+F_PX, BASELINE_M = STEREO.fx, 0.06
+PLANE_STEP_M = 0.2 / 29                  # the wrist stereo's planes, 0.20-0.40 m
+RED_BGR = (10, 10, 173)
+GREY_BGR = (90, 90, 90)
+
+
+def tilted_disk(tilt_rad, centre=(0.01, -0.005, 0.30), radius=0.056, inner=0.0375):
+    """The bulls-eye's outer red ring turned ``tilt_rad`` about the camera's y axis: its depth."""
+    normal = rot_y(tilt_rad) @ np.array([0.0, 0.0, -1.0])
+    return np.asarray(centre), disk_depth_m(STEREO, centre, normal, radius, inner)
+
+
+def quantised_disparity(z, rng, noise_steps=0.3):
+    """Disparity of depth z snapped to the wrist stereo's planes after per-pixel noise."""
+    steps = np.rint((z - 0.20) / PLANE_STEP_M + rng.normal(0.0, noise_steps, z.shape))
+    zq = 0.20 + steps * PLANE_STEP_M
+    return np.where(np.isfinite(z), F_PX * BASELINE_M / np.where(np.isfinite(z), zq, 1.0), 0.0).astype(np.float32)
+
+
+def stereo_points(z, disparity):
+    mask = np.isfinite(z)
+    return mask, points_from_disparity(disparity, mask, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,
+                                       F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20)
+
+
+def test_fit_plane_recovers_the_plane_and_drops_outliers():
+    rng = np.random.default_rng(3)
+    normal = rot_x(0.4) @ np.array([0.0, 0.0, -1.0])
+    basis = np.linalg.svd(normal[None, :])[2][1:]
+    on_plane = np.array([0.0, 0.0, 0.5]) + rng.uniform(-0.05, 0.05, (400, 2)) @ basis
+    points = on_plane + rng.normal(0.0, 0.0005, (400, 1)) * normal
+    points[:20] += 0.05 * normal                       # an occluder in front of 5 % of it
+    fit = fit_plane(points)
+    assert fit is not None
+    assert np.degrees(math.acos(min(1.0, abs(fit.normal @ normal)))) < 0.5
+    assert fit.normal[2] < 0.0                          # faces the camera
+    assert not fit.inliers[:20].any() and fit.inliers[20:].mean() > 0.95
+    assert fit.rms_m < 0.001
+
+
+def test_fit_plane_needs_a_plane():
+    assert fit_plane(np.zeros((2, 3))) is None
+    line = np.outer(np.linspace(0.0, 1.0, 30), [1.0, 2.0, 3.0])
+    assert fit_plane(line) is None
+    with pytest.raises(ValueError, match="fit_plane"):
+        fit_plane(np.zeros((5, 2)))
+
+
+def test_mask_rays_are_the_pixels_rays():
+    mask = np.zeros((STEREO.height, STEREO.width), np.uint8)
+    mask[10, 20] = mask[30, 5] = 1
+    rays = mask_rays(mask, STEREO.fx, STEREO.fy, STEREO.cx, STEREO.cy)
+    expected = [[(20 - STEREO.cx) / STEREO.fx, (10 - STEREO.cy) / STEREO.fy, 1.0],
+                [(5 - STEREO.cx) / STEREO.fx, (30 - STEREO.cy) / STEREO.fy, 1.0]]
+    np.testing.assert_allclose(rays, expected)
+    assert mask_rays(np.zeros((4, 4), bool), 1.0, 1.0, 0.0, 0.0).shape == (0, 3)
+    with pytest.raises(ValueError, match="fx, fy"):
+        mask_rays(mask, 0.0, 1.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("tilt_rad", [0.25, -0.4])
+def test_a_tilted_ring_s_centre_of_mass_misses_and_its_planar_centre_does_not(tilt_rad):
+    """Exact depths: the plain mean moves toward the nearer side by about 3 sin(tilt) <r^2> / z;
+    the plane's area-weighted centre is the ring's centre."""
+    centre, z = tilted_disk(tilt_rad)
+    mask = np.isfinite(z)
+    rays = mask_rays(mask, STEREO.fx, STEREO.fy, STEREO.cx, STEREO.cy)
+    points = rays * z[mask][:, None]
+    miss_mm = 1000.0 * np.linalg.norm(points.mean(axis=0) - centre)
+    fit = fit_plane(points)
+    planar_mm = 1000.0 * np.linalg.norm(planar_centre(fit, rays) - centre)
+    predicted_mm = 1000.0 * 3.0 * abs(math.sin(tilt_rad)) * (0.056 ** 2 + 0.0375 ** 2) / 4.0 / 0.30
+    assert miss_mm > 0.6 * predicted_mm > 1.5
+    assert planar_mm < 0.1
+
+
+def test_the_planar_centre_is_below_the_plane_step_on_quantised_disparity():
+    """The wrist stereo's 7 mm planes with 0.3 steps of noise: the centre within 1 mm, where the
+    centre of mass misses by several."""
+    rng = np.random.default_rng(11)
+    centre, z = tilted_disk(0.3, centre=(0.0, 0.01, 0.317))
+    mask, points = stereo_points(z, quantised_disparity(z, rng))
+    fit = fit_plane(points)
+    planar = planar_centre(fit, mask_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy))
+    assert 1000.0 * np.linalg.norm(planar - centre) < 1.0
+    assert 1000.0 * np.linalg.norm(points.mean(axis=0) - centre) > 3.0
+
+
+def test_planar_centre_leaves_out_rays_that_miss_the_plane():
+    fit = fit_plane(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [1.0, 1.0, 1.0]]))
+    assert planar_centre(fit, np.array([[0.0, 0.0, 1.0], [50.0, 0.0, 1.0]])) == pytest.approx([0.0, 0.0, 1.0])
+    assert planar_centre(fit, np.zeros((0, 3))) is None
+
+
+def test_the_stereo_tracker_with_the_plane_model_finds_a_tilted_ring():
+    rng = np.random.default_rng(5)
+    centre, z = tilted_disk(-0.3)
+    disparity = quantised_disparity(z, rng)
+    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
+    bgr[np.isfinite(z)] = RED_BGR
+    profile = load_profiles()["bullseye"]
+
+    def error_mm(surface):
+        tracker = StereoTracker(profile, TrackerParams(depth_window_m=0.15, surface=surface))
+        found = tracker.process(bgr, disparity, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,
+                                F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20, np.eye(4))
+        return 1000.0 * np.linalg.norm(found.position_optical - centre)
+
+    assert error_mm("plane") < 1.0 < 3.0 < error_mm("points")
+
+
+def test_tracker_params_surface_is_checked():
+    assert TrackerParams.from_dict({"surface": "plane"}).surface == "plane"
+    with pytest.raises(Exception, match="surface"):
+        TrackerParams.from_dict({"surface": "sphere"})
+    with pytest.raises(Exception, match="surface"):
+        TrackerParams.from_dict({"surface": 3})
+
+
+def test_fit_circle_ignores_an_occluder_s_edge_inside_it():
+    angles = np.linspace(0.0, 2.0 * math.pi, 200, endpoint=False)
+    outer = np.column_stack([np.cos(angles), np.sin(angles)]) * 0.05 + [0.01, -0.02]
+    kept = outer[(angles < 1.3 * math.pi) | (angles > 1.7 * math.pi)]      # a bar hides the bottom
+    bar = np.column_stack([np.full(30, 0.01), np.linspace(-0.065, -0.03, 30)])
+    centre, radius, inliers = fit_circle(np.vstack([kept, bar]))
+    np.testing.assert_allclose(centre, [0.01, -0.02], atol=1e-6)
+    assert radius == pytest.approx(0.05)
+    assert not inliers[len(kept):].any()
+    assert fit_circle(kept[:5]) is None
+
+
+def test_the_circle_model_finds_a_ring_that_a_bar_partly_hides():
+    """A vertical bar (the pointer) in front of the ring's bottom: the area-weighted centre moves
+    up, the circle through the outer contour does not."""
+    rng = np.random.default_rng(7)
+    centre, z = tilted_disk(0.2)
+    v, u = np.mgrid[0:STEREO.height, 0:STEREO.width]
+    centre_px = STEREO.fx * centre[:2] / centre[2] + [STEREO.cx, STEREO.cy]
+    bar = (np.abs(u - centre_px[0]) < 20) & (v > centre_px[1])
+    z = np.where(bar, np.nan, z)
+    mask, points = stereo_points(z, quantised_disparity(z, rng))
+    fit = fit_plane(points)
+    planar = planar_centre(fit, mask_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy))
+    circle = circle_centre(fit, contour_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy))
+    assert 1000.0 * np.linalg.norm(circle - centre) < 1.0
+    assert 1000.0 * np.linalg.norm(planar - centre) > 2.0
+
+
+def test_contour_rays_leave_out_the_image_border():
+    mask = np.zeros((40, 60), np.uint8)
+    mask[10:30, 0:20] = 1                     # a blob cut by the image's left edge
+    rays = contour_rays(mask, 100.0, 100.0, 0.0, 0.0)
+    u = rays[:, 0] * 100.0
+    assert len(rays) > 0 and u.min() >= 1.0 - 1e-9
+    assert contour_rays(np.zeros((5, 5), np.uint8), 1.0, 1.0, 0.0, 0.0).shape == (0, 3)
