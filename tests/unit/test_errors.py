@@ -251,6 +251,20 @@ def test_measured_centre_offsets_round_trip_and_replace_the_configured_one():
         Calibration.from_dict(bad)
 
 
+def test_a_measured_depth_scale_round_trips_and_is_checked():
+    cal = nominal_calibration()
+    assert cal.depth_scale("stereo") == 1.0 and "depth_scales" not in cal.to_dict()
+    cal.depth_scales = {"stereo": 1.037}
+    assert Calibration.from_dict(cal.to_dict()).depth_scale("stereo") == pytest.approx(1.037)
+    bad = cal.to_dict()
+    bad["depth_scales"] = {"stereo": 1.6}
+    with pytest.raises(ConfigError, match="depth_scales.stereo"):
+        Calibration.from_dict(bad)
+    bad["depth_scales"] = [1.0]
+    with pytest.raises(ConfigError, match="depth_scales"):
+        Calibration.from_dict(bad)
+
+
 # ------------------------------------------------------------------------------ in the simulation
 
 def test_paper_world_simulation_applies_the_arm_timing_and_hand_sources():

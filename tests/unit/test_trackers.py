@@ -121,6 +121,21 @@ def test_stereo_sphere_centre_with_offset():
 
 
 
+def test_stereo_depth_scale_multiplies_the_points():
+    """A baseline that the driver believes 3 % too long reads every point 3 % too far; the
+    calibrated depth scale brings it back."""
+    bgr, disparity = stereo_frame()
+    plain = run_stereo(StereoTracker(BALL, TrackerParams()), bgr, disparity, pose=np.eye(4))
+    long_baseline = run_stereo(StereoTracker(BALL, TrackerParams()), bgr, disparity, pose=np.eye(4),
+                               baseline_m=BASELINE_M * 1.03)
+    corrected = run_stereo(StereoTracker(BALL, TrackerParams(), depth_scale=1.0 / 1.03), bgr, disparity,
+                           pose=np.eye(4), baseline_m=BASELINE_M * 1.03)
+    np.testing.assert_allclose(long_baseline.position_optical, 1.03 * plain.position_optical, rtol=1e-9)
+    np.testing.assert_allclose(corrected.position_optical, plain.position_optical, rtol=1e-9)
+    with pytest.raises(ConfigError, match="depth_scale"):
+        StereoTracker(BALL, TrackerParams(), depth_scale=3.0)
+
+
 def test_stereo_takes_stereo_image_procs_dialect():
     """min_disparity 0 and the invalid pixels at -1: the same estimate as with 0 for invalid."""
     centre = np.array([0.02, 0.01, 0.30])

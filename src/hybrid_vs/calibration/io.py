@@ -52,6 +52,13 @@ class Calibration:
     frames: list[CalibratedFrame] = field(default_factory=list)
     # measured visible-surface -> centre offsets (m) of the trackers: {sensor: {profile: m}}
     center_offsets_m: dict = field(default_factory=dict)
+    # measured depth scale factors of the sensors: {sensor: s}, the factor that brings the driver's
+    # points onto the true ones (a stereo whose factory baseline is off by 1 - 1/s); 1 where absent
+    depth_scales: dict = field(default_factory=dict)
+
+    def depth_scale(self, sensor: str) -> float:
+        """The depth scale factor measured for ``sensor`` ('stereo'), 1.0 if none was."""
+        return float(self.depth_scales.get(sensor, 1.0))
 
     def center_offset(self, sensor: str, profile: str) -> float | None:
         """The offset measured for ``profile`` seen by ``sensor`` ('kinect' or 'stereo'), or None."""
@@ -75,6 +82,8 @@ class Calibration:
             out["frames"][f.child] = entry
         if self.center_offsets_m:
             out["center_offsets_m"] = {k: {n: float(v) for n, v in d.items()} for k, d in self.center_offsets_m.items()}
+        if self.depth_scales:
+            out["depth_scales"] = {k: float(v) for k, v in self.depth_scales.items()}
         return out
 
     @classmethod
@@ -100,7 +109,15 @@ class Calibration:
             raise ConfigError(f"{where}.center_offsets_m: expected {{sensor: {{profile: metres}}}}")
         checked = {str(k): {str(n): as_float(v, f"{where}.center_offsets_m.{k}.{n}", -0.5, 0.5) for n, v in d.items()}
                    for k, d in offsets.items()}
-        return cls(str(data["source"]), frames, checked)
+        scales = data.get("depth_scales") or {}
+        if not isinstance(scales, dict):
+            raise ConfigError(f"{where}.depth_scales: expected {{sensor: factor}}")
+        depth_scales = {str(k): as_float(v, f"{where}.depth_scales.{k}", DEPTH_SCALE_RANGE[0], DEPTH_SCALE_RANGE[1])
+                        for k, v in scales.items()}
+        return cls(str(data["source"]), frames, checked, depth_scales)
+
+
+DEPTH_SCALE_RANGE = (0.8, 1.25)   # a measured depth scale factor outside this is an error, not a sensor's
 
 
 # The Kinect's calibrated camera is the one of kinect2_bridge's sd topics: colour registered to

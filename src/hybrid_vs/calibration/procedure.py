@@ -201,7 +201,8 @@ class StereoCalibrationParams:
     scale factor of the sensor (a wrong factory baseline); False writes the rigid mount, which
     absorbs a scale error into its translation and so stays consistent with the driver's
     disparity-to-depth conversion near the calibration distance; True writes the mount of the
-    fit with the scale (nearer the true mount, but the tracker then needs that scale).
+    fit with the scale (nearer the true mount) and the scale with it (calibration.yaml's
+    ``depth_scales``, which the stereo tracker applies).
     frames_per_pose: frames at each pose whose marker centres are averaged (the arm is still, so
     they differ by the sensor's noise only). fit: the marker fit ('sphere': the tool tip hides
     part of the marker, see MarkerFitParams; far more points than a Kinect gets).
@@ -345,7 +346,9 @@ class CalibrationResult:
                   for k, r in self.kinects.items()]
         frames.append(CalibratedFrame("tool0", "stereo_optical_frame", self.stereo.fit.tool0_T_optical,
                                       float(self.stereo.fit.rms_m)))
-        return Calibration("calibrated", frames, dict(self.center_offsets_m))
+        scaled = self.stereo.fit is self.stereo.scaled_fit
+        scales = {"stereo": float(self.stereo.scaled_fit.scale)} if scaled else {}
+        return Calibration("calibrated", frames, dict(self.center_offsets_m), scales)
 
     def report(self) -> dict:
         """A JSON-able summary: residuals (m), counts, the board detection, the hand-eye fit."""
@@ -543,7 +546,7 @@ def _glossy_offsets(cell: Cell, params: CalibrationParams, stereo: StereoResult,
         cell.place_target(name, np.asarray(sp.marker_world, dtype=float) - [0.0, 0.0, params.marker_radius_m - radius])
         tracker_params = dataclasses.replace(TrackerParams.from_dict(trackers_cfg.get(name, {})).for_sensor(STEREO),
                                              center_offset_m=0.0)
-        tracker = StereoTracker(profiles[name], tracker_params)
+        tracker = StereoTracker(profiles[name], tracker_params, stereo.fit.scale)   # 1.0 for the rigid fit
         found = []
         for q_goal in stereo.joint_positions:
             move_arm(cell, q_goal, params)

@@ -86,7 +86,7 @@ class PerceptionPipeline:
                                             TrackerParams.from_dict(trackers_cfg.get(etoh_name, {})))
         self.stereo_tracker = StereoTracker(profiles[einh_name], with_measured_offset(
             TrackerParams.from_dict(trackers_cfg.get(einh_name, {})), "stereo",
-            self.calibration.center_offset("stereo", einh_name)))
+            self.calibration.center_offset("stereo", einh_name)), self.calibration.depth_scale("stereo"))
         self.world_T_kinect = {k: self.calibration.frame(f"{k}_ir_optical_frame").parent_T_child for k in KINECT_NAMES}
         self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")

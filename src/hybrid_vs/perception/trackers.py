@@ -424,9 +424,17 @@ class KinectTracker(_Tracker):
 
 
 class StereoTracker(_Tracker):
-    """The wrist stereo (EinH) tracker for one target: left colour image + disparity (px)."""
+    """The wrist stereo (EinH) tracker for one target: left colour image + disparity (px).
+
+    ``depth_scale``: the sensor's depth scale factor that calibration measured (calibration.yaml
+    ``depth_scales``; 1.0: none), the factor that brings the driver's points onto the true ones.
+    Points are proportional to the baseline, so it multiplies the DisparityImage's T."""
 
     sensor = "stereo"
+
+    def __init__(self, profile: LabProfile, params: Optional[TrackerParams] = None, depth_scale: float = 1.0) -> None:
+        super().__init__(profile, params)
+        self.depth_scale = as_float(depth_scale, "StereoTracker.depth_scale", 0.5, 2.0)
 
     def process(self, bgr: np.ndarray, disparity: np.ndarray, f_px: float, baseline_m: float,
                 cx: float, cy: float, min_disparity: float, max_disparity: float,
@@ -456,8 +464,8 @@ class StereoTracker(_Tracker):
         if problem is not None:
             return NoDetection("bad_input", problem)
         return self._track(bgr, lambda mask: points_from_disparity(
-            disparity, mask, float(f_px), float(baseline_m), float(cx), float(cy), float(min_disparity),
-            float(max_disparity)), world_T_optical, "disparity",
+            disparity, mask, float(f_px), float(baseline_m) * self.depth_scale, float(cx), float(cy),
+            float(min_disparity), float(max_disparity)), world_T_optical, "disparity",
             lambda mask: self._rays(mask, float(f_px), float(f_px), float(cx), float(cy)))
 
 
