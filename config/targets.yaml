@@ -33,7 +33,10 @@ profiles:
 #   marker (matte, r 0.05): physics, 2r/3.
 #   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
 #     corners) and s/2 face-on (the wrist).
-#   bulls-eye, mouth, glove, palm: flat or thin, 0.
+#   bulls-eye: its drawing: four rings 2 mm thick stacked, the red centre in front; the outer red
+#     ring, whose contour the circle model fits, lies two rings (4 mm) behind the front face that
+#     the pointer touches: -0.004 along the plane's normal.
+#   mouth, glove, palm: flat or thin, 0.
 #   surface             geometry (hybrid_vs.perception.surface): circle for the bulls-eye, flat and
 #     round (its outer contour cast onto the plane of its points, and the circle through it, which
 #     holds where the pointer hides part of the ring); points, the centre of mass, for the rest.
@@ -44,7 +47,7 @@ profiles:
 #     all of it at the pointer's depth).
 trackers:
   ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
-  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: 0.0, surface: circle,
+  bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: -0.004, surface: circle,
              stereo: {min_depth_fraction: 0.25}}
   mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
   glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}

@@ -17,7 +17,7 @@
   <arg name="frames_per_location" default="1" doc="Kinect frames averaged at each marker location"/>
   <arg name="frames_per_pose" default="1" doc="stereo frames averaged at each arm pose"/>
   <arg name="pattern_seed" default="0" doc="seed of the marker locations' pattern"/>
-  <arg name="stereo_depth_scale" default="false" doc="write the stereo mount fitted with a depth scale (see scripts/calibrate --help)"/>
+  <arg name="stereo_depth_scale" default="true" doc="write the stereo mount fitted with a depth scale and that scale (false: the rigid mount; see scripts/calibrate --help)"/>
   <arg name="auto_confirm" default="$(arg sim)" doc="answer every operator question yes (the simulator)"/>
   <arg name="targets" default="[marker]" doc="sim:=false: the calibration targets the operator has (YAML list; add ball to measure its stereo centre offset)"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s (start lower for a first motion on the real cell)"/>

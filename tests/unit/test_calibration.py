@@ -286,7 +286,8 @@ def test_stereo_is_found_within_1cm_and_2deg(calibrated):
     dp, dr = pose_error(tool0 @ result.stereo.fit.tool0_T_optical, sim.world.stereo_pose())
     assert dp < 0.01 and dr < math.radians(2.0), (dp, dr)
     assert result.stereo.n_poses == SMALL.stereo.n_poses and result.stereo.fit.rms_m < 0.005
-    assert result.stereo.fit is result.stereo.rigid_fit  # the default writes the rigid mount
+    assert result.stereo.fit is result.stereo.scaled_fit  # the default writes the scaled mount
+    assert result.calibration().depth_scale("stereo") == pytest.approx(result.stereo.scaled_fit.scale)
     # With a depth scale (the simulator's hidden baseline error) the mount is found to ~1 mm.
     dp, dr = pose_error(tool0 @ result.stereo.scaled_fit.tool0_T_optical, sim.world.stereo_pose())
     assert dp < 0.003 and dr < math.radians(0.5), (dp, dr)

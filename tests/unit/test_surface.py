@@ -170,3 +170,24 @@ def test_contour_rays_leave_out_the_image_border():
     u = rays[:, 0] * 100.0
     assert len(rays) > 0 and u.min() >= 1.0 - 1e-9
     assert contour_rays(np.zeros((5, 5), np.uint8), 1.0, 1.0, 0.0, 0.0).shape == (0, 3)
+
+
+def test_a_flat_target_s_offset_is_along_its_normal():
+    """The ring 4 mm behind the face that the tool touches, seen 0.3 rad off its normal: an
+    offset along the plane's normal lands on the face's centre; along the ray it would miss by
+    4 sin(0.3) = 1.2 mm sideways."""
+    rng = np.random.default_rng(2)
+    face, _ = tilted_disk(0.3)
+    normal = rot_y(0.3) @ np.array([0.0, 0.0, -1.0])            # toward the camera
+    ring_centre = face - 0.004 * normal
+    _, z = tilted_disk(0.3, centre=tuple(ring_centre))
+    disparity = quantised_disparity(z, rng)
+    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
+    bgr[np.isfinite(z)] = RED_BGR
+    tracker = StereoTracker(load_profiles()["bullseye"],
+                            TrackerParams(depth_window_m=0.15, surface="circle", center_offset_m=-0.004))
+    found = tracker.process(bgr, disparity, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,
+                            F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20, np.eye(4))
+    assert 1000.0 * np.linalg.norm(found.position_optical - face) < 0.6
+    along_ray = ring_centre - 0.004 * ring_centre / np.linalg.norm(ring_centre)
+    assert 1000.0 * np.linalg.norm(along_ray - face) > 1.0

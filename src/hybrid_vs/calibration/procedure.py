@@ -198,11 +198,11 @@ class StereoCalibrationParams:
     marker_world: where the marker is held still (world, m), in front of the arm's home pose.
     n_poses: arm poses, the first of :data:`STEREO_VIEWS` (at most its length). min_poses: fewest
     usable poses. use_depth_scale: the hand-eye is always solved twice, rigid and with a depth
-    scale factor of the sensor (a wrong factory baseline); False writes the rigid mount, which
-    absorbs a scale error into its translation and so stays consistent with the driver's
-    disparity-to-depth conversion near the calibration distance; True writes the mount of the
-    fit with the scale (nearer the true mount) and the scale with it (calibration.yaml's
-    ``depth_scales``, which the stereo tracker applies).
+    scale factor of the sensor (a wrong factory baseline); True (the default) writes the mount
+    of the fit with the scale (nearer the true mount) and the scale with it (calibration.yaml's
+    ``depth_scales``, which the stereo tracker applies); False writes the rigid mount, which
+    absorbs a scale error into its translation and so is right only near the calibration
+    distance (the hand-eye views are 0.345-0.385 m from the marker).
     frames_per_pose: frames at each pose whose marker centres are averaged (the arm is still, so
     they differ by the sensor's noise only). fit: the marker fit ('sphere': the tool tip hides
     part of the marker, see MarkerFitParams; far more points than a Kinect gets).
@@ -214,7 +214,7 @@ class StereoCalibrationParams:
     marker_world: tuple[float, float, float] = (0.0, 0.0, 0.60)
     n_poses: int = 10
     min_poses: int = 4
-    use_depth_scale: bool = False
+    use_depth_scale: bool = True
     frames_per_pose: int = 1
     frame_timeout_s: float = 2.0
     settle_s: float = 0.1
@@ -262,7 +262,7 @@ def calibration_params(locations: int = KinectCalibrationParams.n_locations,
                        poses: int = StereoCalibrationParams.n_poses,
                        pattern_seed: int = KinectCalibrationParams.pattern_seed,
                        motion: str = CalibrationParams.motion,
-                       use_depth_scale: bool = False,
+                       use_depth_scale: bool = StereoCalibrationParams.use_depth_scale,
                        frames_per_location: int = KinectCalibrationParams.frames_per_location,
                        frames_per_pose: int = StereoCalibrationParams.frames_per_pose) -> CalibrationParams:
     """The procedure's parameters with the numbers a user sets (the command line's, the

@@ -76,7 +76,9 @@ class TrackerParams:
     """Per-target parameters of a tracker (config/targets.yaml ``trackers:``).
 
     ``center_offset_m``: distance (m) from the centroid of the visible surface to the target's
-    centre along the viewing ray, added away from the camera. For a sphere of radius r seen from
+    centre along the viewing ray, added away from the camera (for ``surface`` plane or circle:
+    along the fitted plane's normal, from the plane of the visible surface to the target's
+    reference; negative where that lies in front). For a sphere of radius r seen from
     one side the pixels' centroid lies about 2r/3 in front of its centre (0.0267 m for the
     0.04 m ball); 0 for flat targets.
 
@@ -362,11 +364,15 @@ class _Tracker:
         if centre is None:
             return NoDetection("too_few_points", f"{n_used} usable points of {points_optical.shape[0]} "
                                                  f"(blob {seg.area_px} px) < min_points {self.params.min_points}")
+        # the offset is along the viewing ray, or for a flat target along its plane's normal
+        away = centre / float(np.linalg.norm(centre))
         if rays is not None:
-            centre = self._planar(points_optical, rays, centre)
+            centre, normal = self._planar(points_optical, rays, centre)
+            if normal is not None:
+                away = -normal                  # the normal faces the camera
         offset = self.params.center_offset_m
         if offset != 0.0:
-            centre = centre + offset * centre / float(np.linalg.norm(centre))
+            centre = centre + offset * away
         pose = np.asarray(world_T_optical, dtype=np.float64)
         position_world = pose[:3, :3] @ centre + pose[:3, 3]
         return Detection(position_world, centre, n_used, seg.area_px, seg.centroid_px)
@@ -379,19 +385,20 @@ class _Tracker:
             return contour_rays(mask, fx, fy, cx, cy)
         return mask_rays(mask, fx, fy, cx, cy)
 
-    def _planar(self, points_optical: np.ndarray, rays: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    def _planar(self, points_optical: np.ndarray, rays: np.ndarray,
+                centre: np.ndarray) -> tuple[np.ndarray, Optional[np.ndarray]]:
         """A flat target's centre on the plane of the points that the robust centroid kept (those
         within its depth window): the blob's pixels (``rays``) weighted by their areas there, or
-        for ``circle`` the circle through its outer contour (``rays`` then the contour's);
-        ``centre`` (the centre of mass) where no plane or circle fits."""
+        for ``circle`` the circle through its outer contour (``rays`` then the contour's); and the
+        plane's unit normal (toward the camera). (``centre``, None) where no plane or circle fits."""
         p = points_optical[np.isfinite(points_optical).all(axis=1)]
         if self.params.robust:
             p = p[densest_depth_window(p[:, 2], self.params.depth_window_m)]
         plane = fit_plane(p, self.params.min_points)
         if plane is None:
-            return centre
+            return centre, None
         planar = circle_centre(plane, rays) if self.params.surface == "circle" else planar_centre(plane, rays)
-        return centre if planar is None else planar
+        return (centre, None) if planar is None else (planar, plane.normal)
 
 
 class KinectTracker(_Tracker):

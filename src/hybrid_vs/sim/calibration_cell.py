@@ -180,9 +180,10 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
                         help="the simulated world to calibrate in (default: config/sim.yaml's)")
     parser.add_argument("--motion", choices=("trajectory", "jump"), default=CalibrationParams.motion,
                         help="how the arm moves: joint trajectories, or set at each pose (default: %(default)s)")
-    parser.add_argument("--stereo-depth-scale", action="store_true",
-                        help="write the stereo mount fitted with a depth scale factor (nearer the true mount; "
-                             "the stereo tracker then needs that scale, see the report) instead of the rigid one")
+    parser.add_argument("--stereo-depth-scale", action=argparse.BooleanOptionalAction,
+                        default=StereoCalibrationParams.use_depth_scale,
+                        help="write the stereo mount fitted with a depth scale factor and that factor, which the "
+                             "stereo tracker applies (default); --no-stereo-depth-scale writes the rigid mount")
     args = parser.parse_args(argv)
     if not 1 <= args.poses <= len(STEREO_VIEWS):
         parser.error(f"--poses must be in [1, {len(STEREO_VIEWS)}]")
