@@ -340,8 +340,8 @@ class _Tracker:
     def _track(self, bgr: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray], world_T_optical: np.ndarray,
                what: str, rays_of: Callable[[np.ndarray], np.ndarray]) -> TrackResult:
         """Segment ``bgr``, take the blob's 3D points with ``points_of(mask)`` (optical frame, m)
-        and finish; ``rays_of(mask)``: the rays (z = 1) of the blob's pixels, for a flat target.
-        A ValueError from either is a bad input."""
+        and finish; ``rays_of(mask)``: the rays (z = 1) that a flat target's surface model casts
+        (:meth:`_rays`). A ValueError from either is a bad input."""
         seg = self._segment(bgr)
         if isinstance(seg, NoDetection):
             return seg
@@ -376,7 +376,6 @@ class _Tracker:
         pose = np.asarray(world_T_optical, dtype=np.float64)
         position_world = pose[:3, :3] @ centre + pose[:3, 3]
         return Detection(position_world, centre, n_used, seg.area_px, seg.centroid_px)
-
 
     def _rays(self, mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
         """The rays (z = 1) that the surface model casts: the outer contour's for ``circle``,
