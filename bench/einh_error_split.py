@@ -1,0 +1,92 @@
+"""Where the EinH error of ``tracking_einh`` comes from, per view: along and across the view axis,
+and split into the sensor's own measurement (the estimate's optical point placed with the
+sensor's true pose) and the pose the pipeline places it with (calibrated mount, nominal
+kinematics). Scoring, not tuning: it reads the simulator's truth. Prints one JSON object a view
+and a summary (mm).
+
+Usage: python bench/einh_error_split.py --build 3 [--world paper|ideal] [--seed 1]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from hybrid_vs.config import load_config
+from hybrid_vs.description import workcell_urdf
+from hybrid_vs.experiments import tracking
+from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
+from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
+from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.sim.errors import with_world
+from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.transforms import invert
+from hybrid_vs.urdf_chain import UrdfModel
+
+MM = 1000.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--build", type=int, required=True)
+    parser.add_argument("--world", choices=("paper", "ideal"), default="paper")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    sim_cfg = build_sim_config(args.build, with_world(load_config("sim"), args.world, ()))
+    calibration, _ = calibration_for_build(args.build, sim_cfg)
+    sim = Simulation("tracking_einh", 0.25, seed=args.seed, sim_cfg=sim_cfg, render_workers=0)
+    pipe = PerceptionPipeline(sim, calibration)
+    truth = TimeSeries()
+    urdf = workcell_urdf(sim.tool)
+    tool0 = IKSolver(UrdfModel.from_string(urdf), "world", "tool0")
+    tip = IKSolver(UrdfModel.from_string(urdf), "world", "tip")
+    held: dict = {"samples": [], "on": False}
+
+    def on_estimate(est) -> None:
+        true = truth.at(est.stamp)
+        if est.source == "einh" and held["on"] and true is not None:
+            held["samples"].append((est.position_world - true, est.position_optical))
+
+    tracking._run(sim, pipe, truth, tracking.SETTLE_S, on_estimate)
+    world_T_target = sim.fixed_target_pose
+    mount = calibration.frame("stereo_optical_frame").parent_T_child
+    medians = []
+    for k, (distance, azimuth, elevation) in enumerate(sim.scenario["viewpoints"]):
+        view = tracking.viewpoint_pose(world_T_target, distance, azimuth, elevation)
+        q = tool0.solve(view @ invert(mount), sim.controller.q)
+        if q is None:
+            print(json.dumps({"view": k, "note": "no IK"}))
+            continue
+        move_s = tracking._move(sim, q, 0.2, lambda qq: tip.fk(qq)[:3, 3])
+        tracking._run(sim, pipe, truth, move_s + 0.3, on_estimate)
+        held.update(samples=[], on=True)
+        tracking._run(sim, pipe, truth, float(sim.scenario["hold"]), on_estimate)
+        held["on"] = False
+        if not held["samples"]:
+            print(json.dumps({"view": k, "note": "no estimate"}))
+            continue
+        errors = np.array([e for e, _ in held["samples"]])
+        axis = view[:3, 2]
+        along = errors @ axis
+        across = np.linalg.norm(errors - np.outer(along, axis), axis=1)
+        optical = np.mean([p for _, p in held["samples"]], axis=0)
+        placed = tool0.fk(sim.controller.q) @ mount          # what the pipeline uses (arm still)
+        true_pose = sim.world.stereo_pose()
+        at_placed = placed[:3, :3] @ optical + placed[:3, 3]
+        at_true = true_pose[:3, :3] @ optical + true_pose[:3, 3]
+        measured = true_pose[:3, :3].T @ (at_true - world_T_target[:3, 3])
+        medians.append(float(np.median(np.linalg.norm(errors, axis=1))) * MM)
+        print(json.dumps({"view": k, "distance_m": distance, "estimates": len(errors),
+                          "median_mm": round(medians[-1], 2),
+                          "along_mean_mm": round(float(along.mean()) * MM, 2),
+                          "across_median_mm": round(float(np.median(across)) * MM, 2),
+                          "sensor_error_optical_mm": [round(float(v) * MM, 2) for v in measured],
+                          "pose_error_mm": [round(float(v) * MM, 2) for v in at_placed - at_true]}), flush=True)
+    sim.close()
+    print(json.dumps({"build": args.build, "world": args.world, "seed": args.seed,
+                      "median_of_views_mm": round(float(np.median(medians)), 2) if medians else None}))
+
+
+if __name__ == "__main__":
+    main()
