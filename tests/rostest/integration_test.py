@@ -170,10 +170,16 @@ class IntegrationTest(unittest.TestCase):
         pids = {rosgraph.Master("/integration_test").getPid()}
         for node in rosnode.get_node_names():
             uri = rosnode.get_api_uri(rosgraph.Master("/integration_test"), node, skip_cache=True)
-            if uri:
+            if not uri:
+                continue
+            try:
                 code, _msg, pid = xmlrpc.client.ServerProxy(uri).getPid("/integration_test")
-                if code == 1:
-                    pids.add(int(pid))
+            except ConnectionRefusedError:
+                # exited since the master listed it (a finished hztest): it listens on nothing
+                rospy.loginfo("%s at %s has exited; not checked", node, uri)
+                continue
+            if code == 1:
+                pids.add(int(pid))
         self.assertGreater(len(pids), len(NODES), f"pids of the graph: {pids}")
         sockets = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True, timeout=30, check=True).stdout
         open_to_all, checked = [], 0
