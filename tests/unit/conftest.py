@@ -35,3 +35,19 @@ def _ideal_world() -> Iterator[None]:
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(hv_config, "load_yaml", _load_ideal)
         yield
+
+
+@pytest.fixture(scope="module")
+def solver():
+    """The touch tool's tip IK on the workcell (world -> tip), for a test module."""
+    from hybrid_vs.description import workcell_urdf
+    from hybrid_vs.kinematics import IKSolver
+    from hybrid_vs.urdf_chain import UrdfModel
+    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
+
+
+@pytest.fixture(scope="module")
+def limits():
+    """The arm's limits at a TCP speed limit of 0.25 m/s."""
+    from hybrid_vs.arm.trajectory import ArmLimits
+    return ArmLimits.from_config(0.25)

@@ -131,11 +131,6 @@ def test_tcp_speed_over_the_limit_is_refused(tip_of):
     refused(ctrl, small_move(offset=(0.3, 0.0, 0.0, 0.0, 0.0, 0.0), duration=1.0), "TCP speed")
 
 
-@pytest.fixture(scope="module")
-def solver():
-    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
-
-
 @pytest.mark.parametrize("tip_xyz", [(-0.15, 0.0, 0.12), (-0.15, -0.95, 0.6)])
 def test_tip_leaving_the_bounds_is_refused(controller, solver, tip_xyz):
     goal_pose = solver.fk(HOME)

@@ -3,18 +3,11 @@ import numpy as np
 import pytest
 
 from hybrid_vs.config import load_config
-from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver, load_ur_model
+from hybrid_vs.kinematics import load_ur_model
 from hybrid_vs.planning.eq2 import Eq2Weights, solve_eq2
-from hybrid_vs.urdf_chain import UrdfModel
 
 UR = load_ur_model()
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
 
 
 def goal_near_home(solver, dxyz, yaw=0.0):

@@ -3,25 +3,12 @@ the parallel planning/execution of Fig. 4 against a kinematic arm."""
 import numpy as np
 import pytest
 
-from hybrid_vs.arm.trajectory import ArmLimits, check_trajectory
+from hybrid_vs.arm.trajectory import check_trajectory
 from hybrid_vs.config import ConfigError, load_config
-from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.replanner import ReplannerConfig, ScenarioGoal, SegmentPlanner, SegmentScheduler
-from hybrid_vs.urdf_chain import UrdfModel
 
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
 BALL = np.array([0.15, 0.25, 0.55])
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
-
-
-@pytest.fixture(scope="module")
-def limits():
-    return ArmLimits.from_config(0.25)
 
 
 def planner(solver, limits, goal="ball"):

@@ -7,17 +7,9 @@ import pytest
 
 from hybrid_vs.arm.trajectory import ArmLimits, check_trajectory
 from hybrid_vs.config import ConfigError, load_config
-from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.timing import TimingParams, path_limits, time_line
-from hybrid_vs.urdf_chain import UrdfModel
 
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
 
 
 def limits(tcp=0.25, velocity=None):

@@ -5,10 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hybrid_vs.arm.trajectory import ArmLimits
 from hybrid_vs.config import ConfigError, load_config
-from hybrid_vs.description import workcell_urdf
-from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.replanner import ReplannerConfig, SegmentPlanner
 from hybrid_vs.planning.velocity import (
     JerkLimiter,
@@ -17,20 +14,9 @@ from hybrid_vs.planning.velocity import (
     damped_least_squares,
     joint_limit_scale,
 )
-from hybrid_vs.urdf_chain import UrdfModel
 
 HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
 DT = 0.008
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return IKSolver(UrdfModel.from_string(workcell_urdf("touch")), "world", "tip")
-
-
-@pytest.fixture(scope="module")
-def limits():
-    return ArmLimits.from_config(0.25)
 
 
 def servo(solver, limits, goal="ball", **params):
