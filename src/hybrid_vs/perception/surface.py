@@ -23,7 +23,7 @@ Points and rays are in the optical frame (x right, y down, z forward; m).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional, TypeVar
 
 import cv2
 import numpy as np
@@ -38,6 +38,7 @@ SURFACE_MODELS = ("points", "plane", "circle")
 of the points (the paper's); ``plane``, a flat target's area-weighted centre on its fitted plane;
 ``circle``, a flat circular target's centre from its outer contour on that plane."""
 
+Model = TypeVar("Model")
 _MAD_TO_SIGMA = 1.4826      # a normal distribution's sigma over its median absolute deviation
 CLIP_SIGMAS = 3.0           # points beyond this many sigmas of the plane are outliers
 RESIDUAL_FLOOR_M = 0.001    # ... with sigma never taken below this (m): quantised depth can give MAD 0
@@ -66,6 +67,28 @@ def _tls_plane(p: np.ndarray) -> tuple[np.ndarray, float]:
     return normal, float(normal @ mean)
 
 
+def _robust_refit(fit: Callable[[np.ndarray], Model], residuals: Callable[[Model], np.ndarray], keep: np.ndarray,
+                  floor_m: float, need: int, iterations: int) -> tuple[Model, np.ndarray]:
+    """``fit(keep)`` to the kept points, then refitted up to ``iterations`` times to the points
+    whose |``residuals(model)``| (m, non-finite: out) lie within :data:`CLIP_SIGMAS` robust sigmas
+    (from the kept points' median, never below ``floor_m``); it stops when the inliers no longer
+    change or fewer than ``need`` would remain. Returns (the model, its inliers (N,) bool)."""
+    model = fit(keep)
+    for _ in range(max(0, int(iterations))):
+        distance = np.abs(residuals(model))
+        distance[~np.isfinite(distance)] = np.inf
+        sigma = max(_MAD_TO_SIGMA * float(np.median(distance[keep])), floor_m)
+        new_keep = distance <= CLIP_SIGMAS * sigma
+        if new_keep.sum() < need:
+            break
+        changed = not np.array_equal(new_keep, keep)
+        keep = new_keep
+        model = fit(keep)
+        if not changed:
+            break
+    return model, keep
+
+
 def fit_plane(points: np.ndarray, min_points: int = 3, iterations: int = 3) -> Optional[PlaneFit]:
     """The total least squares plane of (N, 3) points (m), refitted ``iterations`` times without
     the points beyond :data:`CLIP_SIGMAS` robust sigmas of it; None if fewer than
@@ -74,23 +97,11 @@ def fit_plane(points: np.ndarray, min_points: int = 3, iterations: int = 3) -> O
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"fit_plane: expected (N, 3) points, got shape {p.shape}")
     need = max(3, int(min_points))
-    keep = np.isfinite(p).all(axis=1)
+    keep = np.asarray(np.isfinite(p).all(axis=1), dtype=bool)
     if keep.sum() < need:
         return None
-    normal, offset = _tls_plane(p[keep])
-    for _ in range(max(0, int(iterations))):
-        distance = np.abs(p @ normal - offset)
-        distance[~np.isfinite(distance)] = np.inf
-        inside = distance[keep]
-        sigma = max(_MAD_TO_SIGMA * float(np.median(inside)), RESIDUAL_FLOOR_M)
-        new_keep = distance <= CLIP_SIGMAS * sigma
-        if new_keep.sum() < need:
-            break
-        changed = not np.array_equal(new_keep, keep)
-        keep = new_keep
-        normal, offset = _tls_plane(p[keep])
-        if not changed:
-            break
+    (normal, offset), keep = _robust_refit(lambda k: _tls_plane(p[k]), lambda m: p @ m[0] - m[1], keep,
+                                           RESIDUAL_FLOOR_M, need, iterations)
     sv = np.linalg.svd(p[keep] - p[keep].mean(axis=0), compute_uv=False)
     if sv[1] <= 1e-9 * max(sv[0], 1e-12):
         return None   # collinear: no plane
@@ -187,18 +198,9 @@ def fit_circle(xy: np.ndarray, iterations: int = 8) -> Optional[tuple[np.ndarray
     keep = distance >= np.median(distance)
     if keep.sum() < MIN_CONTOUR_POINTS:
         return None
-    centre, radius = _kasa(p[keep])
-    for _ in range(max(0, int(iterations))):
-        residual = np.linalg.norm(p - centre, axis=1) - radius
-        sigma = max(_MAD_TO_SIGMA * float(np.median(np.abs(residual[keep]))), CIRCLE_FLOOR_M)
-        new_keep = np.abs(residual) <= CLIP_SIGMAS * sigma
-        if new_keep.sum() < MIN_CONTOUR_POINTS:
-            break
-        changed = not np.array_equal(new_keep, keep)
-        keep = new_keep
-        centre, radius = _kasa(p[keep])
-        if not changed:
-            break
+    (centre, radius), keep = _robust_refit(lambda k: _kasa(p[k]),
+                                           lambda m: np.linalg.norm(p - m[0], axis=1) - m[1], keep,
+                                           CIRCLE_FLOOR_M, MIN_CONTOUR_POINTS, iterations)
     return centre, radius, keep
 
 
