@@ -95,3 +95,20 @@ def test_it_does_not_take_over_near_a_singularity():
     h = Handover("hybrid", P)
     assert h.decide(0.0, EINH, True, 0.1, "", 0.0, condition=P.max_condition * 2) == SEGMENTED
     assert h.decide(0.1, EINH, True, 0.1, "", 0.0, condition=P.max_condition / 2) == VELOCITY
+
+
+def test_the_condition_number_is_computed_only_where_entering_is_otherwise_allowed():
+    calls = []
+
+    def condition():
+        calls.append(1)
+        return 200.0                        # ill-conditioned: no entry
+
+    h = Handover("hybrid", HandoverParams())
+    assert h.decide(0.0, ETOH, True, 0.1, "", 0.0, condition) == SEGMENTED     # EtoH
+    assert h.decide(0.1, EINH, False, 0.1, "", 0.0, condition) == SEGMENTED    # no target
+    assert h.decide(0.2, EINH, True, 0.5, "", 0.0, condition) == SEGMENTED     # too far
+    assert calls == []
+    assert h.decide(0.3, EINH, True, 0.1, "", 0.0, condition) == SEGMENTED     # asked, too high
+    assert calls == [1]
+    assert h.decide(0.4, EINH, True, 0.1, "", 0.0, lambda: 10.0) == VELOCITY

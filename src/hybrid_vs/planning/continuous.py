@@ -122,9 +122,8 @@ class ContinuousServo:
         last = self.command
         held = bool(inputs.hold_reason(now_s))
         distance = last.distance_m if phase == VELOCITY and last is not None else self._goal_distance(now_s, q)
-        condition = 1.0
-        if phase == SEGMENTED and q is not None:
-            condition = float(np.linalg.cond(self.solver.pose_and_jacobian(q)[1]))
+        def condition() -> float:   # the tip Jacobian's, at 125 Hz only where the handover asks
+            return 1.0 if q is None else float(np.linalg.cond(self.solver.pose_and_jacobian(q)[1]))
         qd_measured = np.asarray(qd_measured, dtype=float)
         new = self.handover.decide(now_s, self.mode, self._selection is not None and not held, distance,
                                    last.halt if last is not None else "", float(np.max(np.abs(qd_measured))),

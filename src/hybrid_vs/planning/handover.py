@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional, Union
 
 from hybrid_vs.arm.controllers import TRAJECTORY_CONTROLLER, VELOCITY_CONTROLLER
 from hybrid_vs.config import ConfigError, as_choice, checked_fields, float_in, load_config
@@ -106,16 +106,19 @@ class Handover:
         self._halted_since = math.inf
 
     def decide(self, now_s: float, mode: str, has_target: bool, goal_distance_m: float,
-               velocity_halt: str, joint_speed_rad_s: float, condition: float = 1.0) -> str:
+               velocity_halt: str, joint_speed_rad_s: float,
+               condition: Union[float, Callable[[], float]] = 1.0) -> str:
         """The phase at ``now_s`` (s) from the Master's ``mode`` and whether it has a (not lost)
         target, the goal's distance from the tip (m; NaN: unknown), the velocity servo's halt
         reason ('' servoing or at its goal), the arm's largest joint speed (rad/s) and the tip
-        Jacobian's condition number at the arm's joints."""
+        Jacobian's condition number at the arm's joints, or a function that computes it: called
+        only where the other conditions for entering the velocity servo hold."""
         p = self.params
         if self.controller == "segmented":
             return self.phase
         if self.phase == SEGMENTED:
-            if mode == EINH and has_target and goal_distance_m < p.enter_m and condition < p.max_condition:
+            if mode == EINH and has_target and goal_distance_m < p.enter_m \
+                    and (condition() if callable(condition) else condition) < p.max_condition:
                 self._enter(VELOCITY, f"EinH, goal {goal_distance_m * 1e3:.0f} mm away: the velocity servo")
                 self._halted_since = math.inf
         elif self.phase == VELOCITY:
