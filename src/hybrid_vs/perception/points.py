@@ -26,6 +26,7 @@ __all__ = [
     "densest_depth_window",
     "centroid",
     "robust_centroid",
+    "target_points",
     "target_centroid",
 ]
 
@@ -237,14 +238,19 @@ def robust_centroid(points: np.ndarray, min_points: int,
     return position
 
 
+def target_points(points: np.ndarray, params: CentroidParams) -> np.ndarray:
+    """The finite ones of (N, 3) points (m) that the centroid averages: for ``params.robust``
+    those in the densest depth window (:func:`densest_depth_window`), else all."""
+    p = _finite_points(points, "target_points")
+    if params.robust and p.shape[0] >= params.min_points:
+        p = p[densest_depth_window(p[:, 2], params.depth_window_m)]
+    return p
+
+
 def target_centroid(points: np.ndarray, params: CentroidParams) -> tuple[Optional[np.ndarray], int]:
     """Position (3,) (m) of (N, 3) points as ``params`` say (robust or plain centre of mass) and
     the number of points it averages; (None, that number) when fewer than ``params.min_points``."""
-    p = _finite_points(points, "target_centroid")
+    p = target_points(points, params)
     if p.shape[0] < params.min_points:
         return None, int(p.shape[0])
-    if params.robust:
-        p = p[densest_depth_window(p[:, 2], params.depth_window_m)]
-        if p.shape[0] < params.min_points:
-            return None, int(p.shape[0])
     return p.mean(axis=0), int(p.shape[0])

@@ -27,10 +27,9 @@ from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import (
     CentroidParams,
-    densest_depth_window,
     points_from_depth,
     points_from_disparity,
-    target_centroid,
+    target_points,
 )
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
 from hybrid_vs.perception.surface import (
@@ -360,14 +359,16 @@ class _Tracker:
             return NoDetection("little_depth", f"{points_optical.shape[0]} of the blob's {seg.area_px} px have a "
                                                f"valid {what}, under min_depth_fraction "
                                                f"{self.params.min_depth_fraction:g}: mostly out of range")
-        centre, n_used = target_centroid(points_optical, self._centroid_params)
+        used = target_points(points_optical, self._centroid_params)   # as target_centroid averages them
+        n_used = int(used.shape[0])
+        centre = used.mean(axis=0) if n_used >= self._centroid_params.min_points else None
         if centre is None:
             return NoDetection("too_few_points", f"{n_used} usable points of {points_optical.shape[0]} "
                                                  f"(blob {seg.area_px} px) < min_points {self.params.min_points}")
         # the offset is along the viewing ray, or for a flat target along its plane's normal
         away = centre / float(np.linalg.norm(centre))
         if rays is not None:
-            centre, normal = self._planar(points_optical, rays, centre)
+            centre, normal = self._planar(used, rays, centre)
             if normal is not None:
                 away = -normal                  # the normal faces the camera
         offset = self.params.center_offset_m
@@ -384,16 +385,13 @@ class _Tracker:
             return contour_rays(mask, fx, fy, cx, cy)
         return mask_rays(mask, fx, fy, cx, cy)
 
-    def _planar(self, points_optical: np.ndarray, rays: np.ndarray,
+    def _planar(self, used: np.ndarray, rays: np.ndarray,
                 centre: np.ndarray) -> tuple[np.ndarray, Optional[np.ndarray]]:
-        """A flat target's centre on the plane of the points that the robust centroid kept (those
-        within its depth window): the blob's pixels (``rays``) weighted by their areas there, or
+        """A flat target's centre on the plane of the points that the centroid averaged (``used``,
+        :func:`target_points`): the blob's pixels (``rays``) weighted by their areas there, or
         for ``circle`` the circle through its outer contour (``rays`` then the contour's); and the
         plane's unit normal (toward the camera). (``centre``, None) where no plane or circle fits."""
-        p = points_optical[np.isfinite(points_optical).all(axis=1)]
-        if self.params.robust:
-            p = p[densest_depth_window(p[:, 2], self.params.depth_window_m)]
-        plane = fit_plane(p, self.params.min_points)
+        plane = fit_plane(used, self.params.min_points)
         if plane is None:
             return centre, None
         planar = circle_centre(plane, rays) if self.params.surface == "circle" else planar_centre(plane, rays)
