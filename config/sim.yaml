@@ -7,6 +7,10 @@ clock_rate: 250.0              # /clock (Hz of sim time), every physics step: ea
 truth_rate: 50.0               # /sim/target_truth
 velocity_timeout: 0.0          # s; 0: the last velocity command persists, as the UR driver's velocity controller (../shared/DRIVERS.md)
 real_time_factor: 1.0          # sim s per wall s; 0 runs as fast as it can
+lockstep:                      # the clock waits, after a camera's frame, until its tracker has processed it
+  enabled: true                # (perception/processed; hybrid_vs.sim.pacing), so that the results do not
+                               # depend on the CPU; false: the clock runs as real_time_factor says
+  timeout_s: 1.0               # wall s one frame is waited for; then that camera is left out until it answers
 render_workers: 2              # processes that render the cameras in parallel
 renderer: gl                   # gl: OpenGL on the CPU (Mesa llvmpipe); tinyrenderer: pybullet's, the reference
 seed: 7                        # every noise draw of a run (the cell as built has its own seed)

@@ -23,7 +23,25 @@ if [ "$build_rc" -ne 0 ] || [ "$rc" -ne 0 ] || [ "$n_tests" -eq 0 ]; then
   echo "--- tail of $log ---"; tail -n 60 "$log"
   [ "$n_tests" -eq 0 ] && echo "rostest: no test ran" && bad=$((bad + 1))
 fi
-# the failing tests by name, last, where a truncated log still shows them
+# what each failing test said (its assertion), then the failing tests by name, last, where a
+# truncated log still shows them
+python3 - "$results" <<'PY'
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+for path in sorted(Path(sys.argv[1]).rglob("*.xml")):
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        print(f"rostest: {path.name}: unreadable result ({err})")
+        continue
+    for case in root.iter("testcase"):
+        for bad in list(case.findall("failure")) + list(case.findall("error")):
+            text = (bad.get("message") or "") + "\n" + (bad.text or "")
+            lines = [line for line in text.strip().splitlines() if line.strip()][-15:]
+            print(f"rostest: {case.get('classname', '')}/{case.get('name', '')} said:")
+            print("\n".join("    " + line[:300] for line in lines))
+PY
 grep -hE '\]\[(FAILURE|ERROR)\]' "$log" | sort -u | sed 's/^/rostest: failed: /'
 echo "rostest: $((n_tests - bad < 0 ? 0 : n_tests - bad)) passed, $bad failed"
 [ "$bad" -eq 0 ] && [ "$rc" -eq 0 ]

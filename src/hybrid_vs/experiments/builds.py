@@ -59,8 +59,10 @@ def _procedure_params() -> dict:
 
 def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
     """12 hex digits of the simulator configuration and the procedure's parameters (the error
-    sources' ``source`` notes left out: they say where a value comes from, not what it is)."""
+    sources' ``source`` notes left out: they say where a value comes from, not what it is; and
+    ``lockstep``: how the bridge paces its clock, not the cell)."""
     cfg = dict(sim_cfg)
+    cfg.pop("lockstep", None)
     if isinstance(cfg.get("errors"), dict):
         cfg["errors"] = {name: {k: v for k, v in spec.items() if k != "source"} if isinstance(spec, dict) else spec
                          for name, spec in cfg["errors"].items()}

@@ -5,8 +5,12 @@ Topic names are relative (the node's namespace; remaps in the launch files). A t
 subscribes to a colour image and a second image of the same stamp (the Kinect's depth,
 the stereo's disparity). Each message is checked on arrival (frame, stamp, encoding, size): a bad
 one is refused with a log line naming its topic, and never reaches the pairing. Pairs are made by
-message_filters' exact-time synchronizer (both drivers stamp a frame's images alike); the
-node's timer processes the newest pair at ``~process_rate``.
+message_filters' exact-time synchronizer (both drivers stamp a frame's images alike). A worker
+thread processes the newest pair as it comes (a newer pair replaces one still waiting), at most
+``~process_rate`` pairs per second of the pairs' stamps (the others are skipped), and then
+publishes ``perception/processed`` (std_msgs/Header: the pair's stamp and optical frame), by
+which the simulator's clock waits for it (hybrid_vs.sim.pacing). An error inside processing is
+logged with its traceback and shuts the node down (the launch files respawn it).
 
 Diagnostics: besides the node's own task, a ``<name> input`` task merges diagnostic_updater's
 FrequencyStatus (ERROR at 0 Hz, WARN outside the band of config/diagnostics.yaml), its
@@ -16,6 +20,7 @@ TimeStampStatus (the pairs' age on arrival) and a STALE level once no pair came 
 from __future__ import annotations
 
 import threading
+import traceback
 from typing import Callable, Optional
 
 import message_filters
@@ -31,6 +36,7 @@ from diagnostic_updater import (
     Updater,
 )
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 
 from hybrid_vs.config import as_float, load_config
 from hybrid_vs.ros import conversions as conv
@@ -97,14 +103,18 @@ class InputJudge:
 
 class TrackerNodeBase:
     """Colour + ``second`` (depth or disparity) paired by stamp, the camera_info kept, the newest
-    pair handed to :meth:`process` at ``rate_hz``. Subclasses set the checks and process."""
+    pair handed to :meth:`process` as it comes, ``rate_hz`` at most. Subclasses set the checks and
+    process."""
 
     def __init__(self, name: str, hardware_id: str, sensor: str, frame_id: str, rate_hz: float,
                  color_topic: str, second_topic: str, second_class: type, info_topic: str) -> None:
         self.name, self.frame_id = name, frame_id
         self.lock = threading.Lock()
+        self._arrived = threading.Condition(self.lock)
         self.info: Optional[CameraInfo] = None
         self.pending = None            # the newest (colour, second) pair not yet processed
+        self.min_period_s = 1.0 / rate_hz
+        self._last_stamp_s: Optional[float] = None   # the stamp of the last pair processed (sim s)
         self.status = NodeStatus(rated=("frames", "detections"))
         self.refusals = InputRefusals(name, self.status)
         self.tf = TfLookup()
@@ -115,11 +125,12 @@ class TrackerNodeBase:
         self.sync = message_filters.TimeSynchronizer([color, second], queue_size=5)
         self.sync.registerCallback(self._on_pair)
         rospy.Subscriber(info_topic, CameraInfo, self._on_info, queue_size=5)
+        self.processed_pub = rospy.Publisher("perception/processed", Header, queue_size=10)
         self.updater = Updater()
         self.updater.setHardwareID(hardware_id)
         self.updater.add(name, self._diagnose)
         self.updater.add(self.judge.task)
-        rospy.Timer(rospy.Duration(1.0 / rate_hz), self._process)
+        threading.Thread(target=self._work, name=f"{name} worker", daemon=True).start()
         # the updater publishes once a second (its own period); polled twice as often so that no
         # second is skipped when the timer fires a little early
         rospy.Timer(rospy.Duration(0.5), lambda _e: self.updater.update())
@@ -147,19 +158,43 @@ class TrackerNodeBase:
 
     def _on_pair(self, color_msg, second_msg) -> None:
         self.judge.tick(color_msg.header.stamp)
-        with self.lock:
+        with self._arrived:
+            if self.pending is not None:
+                self.status.count("frames_replaced")
             self.pending = (color_msg, second_msg)
+            self._arrived.notify()
 
-    def _process(self, _event) -> None:
-        with self.lock:
-            pair, info, self.pending = self.pending, self.info, None
-        if pair is None:
-            return
-        self.status.count("frames")
-        if info is None:  # the images came first (start-up): wait for the camera_info
-            self.status.count("waiting_for_camera_info")
-            return
-        self.process(pair[0], pair[1], info)
+    def _work(self) -> None:
+        """The worker thread: each pair as it comes (wall waits, so that shutdown is noticed)."""
+        while not rospy.is_shutdown():
+            with self._arrived:
+                if self.pending is None:
+                    self._arrived.wait(0.5)
+                pair, info, self.pending = self.pending, self.info, None
+            if pair is None:
+                continue
+            try:
+                self._handle(pair, info)
+            except Exception:  # noqa: BLE001 - not hidden: logged whole, and the node stops
+                rospy.logfatal("%s: processing a frame failed; shutting down:\n%s", self.name, traceback.format_exc())
+                rospy.signal_shutdown(f"{self.name}: processing failed")
+                return
+
+    def _handle(self, pair, info: Optional[CameraInfo]) -> None:
+        color_msg = pair[0]
+        stamp_s = color_msg.header.stamp.to_sec()
+        try:
+            if self._last_stamp_s is not None and 0.0 <= stamp_s - self._last_stamp_s < self.min_period_s - 1e-6:
+                self.status.count("frames_skipped_rate")   # above ~process_rate
+                return
+            self._last_stamp_s = stamp_s
+            self.status.count("frames")
+            if info is None:  # the images came first (start-up): wait for the camera_info
+                self.status.count("waiting_for_camera_info")
+                return
+            self.process(pair[0], pair[1], info)
+        finally:
+            self.processed_pub.publish(Header(stamp=color_msg.header.stamp, frame_id=color_msg.header.frame_id))
 
     def process(self, color_msg, second_msg, info: CameraInfo) -> None:
         raise NotImplementedError

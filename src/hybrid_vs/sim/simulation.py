@@ -32,7 +32,7 @@ from hybrid_vs.urdf_chain import UrdfModel
 
 SIM_KEYS = {"physics_dt", "joint_state_rate", "truth_rate", "velocity_timeout", "real_time_factor",
             "render_workers", "renderer", "clock_rate", "seed", "kinect", "stereo", "mount_error", "person",
-            "world", "errors"}
+            "world", "errors", "lockstep"}
 CAMERA_KEYS = {"rate", "latency", "width", "height", "fx", "fy", "hfov", "near", "far", "color_noise_sigma", "noise",
                "baseline_error", "camera_info_d"}
 MAX_TARGET_SPEED_MPS = 3.0  # a target "faster" than this between two steps was set there (a new trial)
@@ -116,6 +116,13 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     as_float(sim_cfg["velocity_timeout"], "sim.velocity_timeout", 0.0, 10.0)
     as_float(sim_cfg["real_time_factor"], "sim.real_time_factor", 0.0, 100.0)
     as_float(sim_cfg["render_workers"], "sim.render_workers", 0, 16)
+    lockstep = sim_cfg.get("lockstep", {})
+    if not isinstance(lockstep, dict):
+        raise ConfigError(f"sim.lockstep: expected a mapping (enabled, timeout_s), got {lockstep!r}")
+    reject_unknown(lockstep, {"enabled", "timeout_s"}, "sim.lockstep")
+    if not isinstance(lockstep.get("enabled", False), bool):
+        raise ConfigError(f"sim.lockstep.enabled: expected true or false, got {lockstep['enabled']!r}")
+    as_float(lockstep.get("timeout_s", 1.0), "sim.lockstep.timeout_s", 0.01, 60.0)
     validate_errors(sim_cfg.get("world", "paper"), sim_cfg.get("errors"))
     if sim_cfg.get("renderer", "gl") not in RENDERERS:
         raise ConfigError(f"sim.renderer: {sim_cfg['renderer']!r} is not one of {', '.join(RENDERERS)}")
