@@ -8,6 +8,7 @@
   <arg name="sim" default="true" doc="true: start the pybullet bridge; false: expect the real UR driver and sensor drivers"/>
   <arg name="gui" default="false" doc="show the pybullet GUI"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
+  <arg name="lockstep" default="true" doc="true: the clock waits after each camera frame until its tracker has processed it, so that results do not depend on the CPU (config/sim.yaml lockstep)"/>
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
@@ -32,6 +33,7 @@
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="lockstep" value="$(arg lockstep)"/>
     <param name="renderer" value="$(arg renderer)"/>
     <param name="world" value="$(arg world)"/>
     <param name="seed" value="$(arg seed)"/>

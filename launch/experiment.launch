@@ -11,6 +11,7 @@
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
   <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as the machine allows; results are on sim time)"/>
+  <arg name="lockstep" default="true" doc="true: the clock waits after each camera frame until its tracker has processed it, so that results do not depend on the CPU (config/sim.yaml lockstep)"/>
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
@@ -31,6 +32,7 @@
     <arg name="results_dir" value="$(arg results_dir)"/>
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="renderer" value="$(arg renderer)"/>
     <arg name="world" value="$(arg world)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
