@@ -11,6 +11,11 @@ lockstep:                      # the clock waits, after a camera's frame, until 
   enabled: true                # (perception/processed; hybrid_vs.sim.pacing), so that the results do not
                                # depend on the CPU; false: the clock runs as real_time_factor says
   timeout_s: 1.0               # wall s one frame is waited for; then that camera is left out until it answers
+  processing_s: 0.0            # sim s a tracker has for a frame before the clock waits for it. 0: the clock
+                               # waits from the frame's publication, as the in-process pipeline processes a
+                               # frame in the step that publishes it (the runners agree); 0.03 (the trackers'
+                               # cores take about 10 ms a Kinect frame, 22 ms a stereo one) runs the graph
+                               # about twice as fast, with each estimate 0-30 ms later as the CPU allows
 render_workers: 2              # processes that render the cameras in parallel
 renderer: gl                   # gl: OpenGL on the CPU (Mesa llvmpipe); tinyrenderer: pybullet's, the reference
 seed: 7                        # every noise draw of a run (the cell as built has its own seed)

@@ -2,10 +2,19 @@
 import numpy as np
 import pytest
 
+from hybrid_vs.arm.trajectory import CommandRefused, check_trajectory, rest_to_rest
 from hybrid_vs.config import ConfigError
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.sim.staging import STATIC_SETTLE_S, HandStage, StaticStage, StrawStage, make_stage, stage_class
+from hybrid_vs.sim.staging import (
+    MOVE_FRACTION,
+    STATIC_SETTLE_S,
+    HandStage,
+    StaticStage,
+    StrawStage,
+    make_stage,
+    stage_class,
+)
 
 
 def run(sim, stage, max_s=60.0):
@@ -44,6 +53,32 @@ def test_a_static_trial_moves_the_arm_to_its_start_pose_then_places_the_target(b
     # Four start poses x 2 repeats per location: trial 8 is at the second location.
     assert np.allclose(stage.location(8), bullseye.scenario["locations"][1])
     assert np.allclose(stage.truth(), bullseye.scenario["locations"][0], atol=1e-6)
+    assert stage.outcome() == (True, "")
+
+
+def test_a_set_up_whose_straight_move_leaves_the_bounds_goes_through_home(bullseye):
+    stage, controller = make_stage(bullseye), bullseye.controller
+    # an arm pose (its tip near the +y wall) from which the straight move in joint space to start
+    # pose 2 takes the tip out of the bounds; the moves to and from home are within them
+    q_far = np.array([-1.78, -0.205, -1.271, -0.4, -1.608, -2.008])
+    straight = rest_to_rest(q_far, stage.start_qs[2], bullseye.limits, bullseye.tip_position, MOVE_FRACTION)
+    with pytest.raises(CommandRefused, match="outside the workcell bounds"):
+        check_trajectory(straight, controller.limits, controller.tip_of, controller.tolerances, controller.tips_of)
+    stage._move(q_far)
+    run(bullseye, stage)
+    assert np.allclose(controller.q, q_far, atol=1e-3)
+    stage.begin(2)
+    stage.step()
+    lowest = np.inf
+    while stage.busy:
+        bullseye.step()
+        stage.step()
+        tip = bullseye.tip_position(controller.q)
+        assert bullseye.limits.within_bounds(tip), tip
+        lowest = min(lowest, float(np.linalg.norm(controller.q - bullseye.home_q)))
+    assert lowest < 1e-2   # it went through home
+    tip = bullseye.tip_position(controller.q)
+    assert np.linalg.norm(tip - np.asarray(bullseye.scenario["start_tips"][2])) < 1e-3
     assert stage.outcome() == (True, "")
 
 

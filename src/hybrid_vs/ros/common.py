@@ -29,8 +29,15 @@ def scenario_profile(scenario: str, key: str, override: str = "") -> str:
     return scenarios[scenario][key]
 
 
+TF_POLL_S = 0.002  # wall s between two looks while waiting for a transform
+
+
 class TfLookup:
-    """world_T_frame at a stamp from tf2, with a bounded wait; None (and a reason) if missing."""
+    """world_T_frame at a stamp from tf2, with a bounded wait; None (and a reason) if missing.
+
+    The wait ends after ``timeout_s`` of ROS time or of wall time, whichever comes first: tf2's
+    own wait sleeps on ROS time, and would not end while the simulator holds its clock (the
+    bridge's lockstep waits for this very frame), though the transform is on its way."""
 
     def __init__(self, fixed_frame: str = "world") -> None:
         self.fixed_frame = fixed_frame
@@ -39,8 +46,13 @@ class TfLookup:
         self.last_error = ""
 
     def world_T(self, frame: str, stamp: rospy.Time, timeout_s: float) -> Optional[np.ndarray]:
+        ros_deadline, wall_deadline = rospy.get_time() + timeout_s, time.monotonic() + timeout_s
+        while not self.buffer.can_transform_core(self.fixed_frame, frame, stamp)[0]:
+            if rospy.get_time() >= ros_deadline or time.monotonic() >= wall_deadline or rospy.is_shutdown():
+                break
+            time.sleep(TF_POLL_S)
         try:
-            msg = self.buffer.lookup_transform(self.fixed_frame, frame, stamp, rospy.Duration(timeout_s))
+            msg = self.buffer.lookup_transform_core(self.fixed_frame, frame, stamp)
         except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
             self.last_error = f"{self.fixed_frame} -> {frame} at {stamp.to_sec():.3f}: {err}"
             return None

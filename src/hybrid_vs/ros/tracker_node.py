@@ -20,6 +20,7 @@ TimeStampStatus (the pairs' age on arrival) and a STALE level once no pair came 
 from __future__ import annotations
 
 import threading
+import time
 import traceback
 from typing import Callable, Optional
 
@@ -43,6 +44,7 @@ from hybrid_vs.ros import conversions as conv
 from hybrid_vs.ros.common import InputRefusals, NodeStatus, TfLookup
 
 Check = Callable[[object], None]   # raises conv.MessageError for a bad message
+SLOW_FRAME_S = 0.25   # wall s: a frame that takes longer to process is logged
 
 
 class CheckedInput(message_filters.SimpleFilter):
@@ -192,7 +194,12 @@ class TrackerNodeBase:
             if info is None:  # the images came first (start-up): wait for the camera_info
                 self.status.count("waiting_for_camera_info")
                 return
+            wall0 = time.monotonic()
             self.process(pair[0], pair[1], info)
+            took = time.monotonic() - wall0
+            if took > SLOW_FRAME_S:
+                rospy.logwarn_throttle(5.0, f"{self.name}: the frame of {stamp_s:.3f} s took {took:.2f} s (wall) "
+                                            "to process")
         finally:
             self.processed_pub.publish(Header(stamp=color_msg.header.stamp, frame_id=color_msg.header.frame_id))
 

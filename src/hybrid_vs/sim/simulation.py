@@ -118,11 +118,12 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     as_float(sim_cfg["render_workers"], "sim.render_workers", 0, 16)
     lockstep = sim_cfg.get("lockstep", {})
     if not isinstance(lockstep, dict):
-        raise ConfigError(f"sim.lockstep: expected a mapping (enabled, timeout_s), got {lockstep!r}")
-    reject_unknown(lockstep, {"enabled", "timeout_s"}, "sim.lockstep")
+        raise ConfigError(f"sim.lockstep: expected a mapping (enabled, timeout_s, processing_s), got {lockstep!r}")
+    reject_unknown(lockstep, {"enabled", "timeout_s", "processing_s"}, "sim.lockstep")
     if not isinstance(lockstep.get("enabled", False), bool):
         raise ConfigError(f"sim.lockstep.enabled: expected true or false, got {lockstep['enabled']!r}")
     as_float(lockstep.get("timeout_s", 1.0), "sim.lockstep.timeout_s", 0.01, 60.0)
+    as_float(lockstep.get("processing_s", 0.0), "sim.lockstep.processing_s", 0.0, 1.0)
     validate_errors(sim_cfg.get("world", "paper"), sim_cfg.get("errors"))
     if sim_cfg.get("renderer", "gl") not in RENDERERS:
         raise ConfigError(f"sim.renderer: {sim_cfg['renderer']!r} is not one of {', '.join(RENDERERS)}")
@@ -175,6 +176,7 @@ class Simulation:
         self.world = SimWorld(**world_kwargs)
         self.limits = ArmLimits.from_config(tcp_speed_limit, self.ur, cell["bounds"])
         home_q = np.asarray(self.scenario.get("home_q", scen_all["defaults"]["home_q"]), dtype=float)
+        self.home_q = home_q.copy()     # rad: where the arm starts (and the stage's way round)
         self.controller = ArmController(self.limits, self.tip_position, home_q,
                                         velocity_timeout_s=float(self.sim_cfg["velocity_timeout"]),
                                         tips_of=self.tip_positions)

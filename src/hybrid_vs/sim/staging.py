@@ -15,7 +15,8 @@ Set-ups:
   each later trial k releases the gated demonstrator toward waypoint k (cycling). The servo runs
   throughout.
 - bullseye, straw: the servo paused, the arm moves (rest to rest, not servoed) to one of the
-  scenario's ``start_tips``, the target is placed at one of its ``locations`` (the straw's box
+  scenario's ``start_tips`` (through the home pose when the straight move in joint space
+  would take the tip out of the workcell's bounds), the target is placed at one of its ``locations`` (the straw's box
   on its pedestal), and the trackers get ``STATIC_SETTLE_S``. Trials go through every start
   pose at a location, ``repeats`` times, then the next location.
 - hand: the servo paused, the gripper picks the cube from its stand (above, down, close, up),
@@ -29,7 +30,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from hybrid_vs.arm.trajectory import rest_to_rest
+from hybrid_vs.arm.trajectory import CommandRefused, check_trajectory, rest_to_rest
 from hybrid_vs.config import ConfigError
 from hybrid_vs.planning.replanner import goal_pose
 from hybrid_vs.sim import props as props_mod
@@ -120,14 +121,27 @@ class Stage:
         self._wait_until(lambda: self.sim.time + duration_s)
 
     def _move(self, q_goal: np.ndarray) -> None:
-        """Move the arm from rest to rest to ``q_goal`` (rad) and wait until it has arrived."""
+        """Move the arm from rest to rest to ``q_goal`` (rad) and wait until it has arrived. When
+        the straight move would break a limit (its tip out of the bounds, where the last trial
+        ended low and the start pose is across the cell), it goes through the home pose; a move
+        that the controller still refuses raises CommandRefused."""
+        self._queue.append(self._move_action(q_goal, via_home=True))
+
+    def _move_action(self, q_goal: np.ndarray, via_home: bool) -> Callable:
         def start():
-            sim = self.sim
-            move = rest_to_rest(sim.controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
+            sim, controller = self.sim, self.sim.controller
+            move = rest_to_rest(controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
+            if via_home:
+                try:
+                    check_trajectory(move, controller.limits, controller.tip_of, controller.tolerances,
+                                     controller.tips_of)
+                except CommandRefused:   # home first; the straight move from there comes next
+                    move = rest_to_rest(controller.q, sim.home_q, sim.limits, sim.tip_position, MOVE_FRACTION)
+                    self._queue.appendleft(self._move_action(q_goal, via_home=False))
             sim.command_trajectory(move)
             until = sim.time + move.duration + MOVE_MARGIN_S
             return lambda: sim.time >= until - 1e-9
-        self._queue.append(start)
+        return start
 
     def _ik(self, world_T_tip: np.ndarray, seed: Optional[np.ndarray] = None) -> np.ndarray:
         sim = self.sim
