@@ -96,12 +96,17 @@ def main() -> int:
     parser.add_argument("--renderer", default="gl", choices=["gl", "tinyrenderer"], help="the cameras' renderer")
     parser.add_argument("--real-time-factor", type=float, default=0.0,
                         help="the bridge's real_time_factor (default 0: as fast as the graph can)")
+    parser.add_argument("--lockstep", default="true", choices=["true", "false"],
+                        help="the bridge's clock waits for the trackers (the launch arg lockstep)")
+    parser.add_argument("--lockstep-processing", default="",
+                        help="sim s a tracker has for a frame before the clock waits (default config/sim.yaml's)")
     args = parser.parse_args()
     if args.sim_minutes <= 0 or args.sample_s <= 0:
         parser.error("--sim-minutes and --sample-s must be positive")
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{args.port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(args.port), "hybrid_vs", "workcell.launch", "scenario:=ball",
-                               f"real_time_factor:={args.real_time_factor}", f"renderer:={args.renderer}"],
+                               f"real_time_factor:={args.real_time_factor}", f"renderer:={args.renderer}",
+                               f"lockstep:={args.lockstep}", f"lockstep_processing:={args.lockstep_processing}"],
                               cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:

@@ -9,6 +9,7 @@
   <arg name="gui" default="false" doc="show the pybullet GUI"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s (0: as fast as possible)"/>
   <arg name="lockstep" default="true" doc="true: the clock waits after each camera frame until its tracker has processed it, so that results do not depend on the CPU (config/sim.yaml lockstep)"/>
+  <arg name="lockstep_processing" default="" doc="sim s a tracker has for each frame before the clock waits for it (lockstep); empty: config/sim.yaml lockstep.processing_s"/>
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
@@ -34,6 +35,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="lockstep" value="$(arg lockstep)"/>
+    <param if="$(eval lockstep_processing != '')" name="lockstep_processing" value="$(arg lockstep_processing)"/>
     <param name="renderer" value="$(arg renderer)"/>
     <param name="world" value="$(arg world)"/>
     <param name="seed" value="$(arg seed)"/>

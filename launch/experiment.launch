@@ -12,6 +12,7 @@
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s"/>
   <arg name="real_time_factor" default="0.0" doc="simulated s per wall s (0: as fast as the machine allows; results are on sim time)"/>
   <arg name="lockstep" default="true" doc="true: the clock waits after each camera frame until its tracker has processed it, so that results do not depend on the CPU (config/sim.yaml lockstep)"/>
+  <arg name="lockstep_processing" default="" doc="sim s a tracker has for each frame before the clock waits for it (lockstep); empty: config/sim.yaml lockstep.processing_s"/>
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
@@ -33,6 +34,7 @@
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="lockstep" value="$(arg lockstep)"/>
+    <arg name="lockstep_processing" value="$(arg lockstep_processing)"/>
     <arg name="renderer" value="$(arg renderer)"/>
     <arg name="world" value="$(arg world)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>

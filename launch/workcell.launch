@@ -14,6 +14,7 @@
   <arg name="gui" default="false" doc="show the pybullet GUI (needs a display)"/>
   <arg name="real_time_factor" default="1.0" doc="simulated s per wall s; 0 runs the simulator as fast as it can"/>
   <arg name="lockstep" default="true" doc="true: the clock waits after each camera frame until its tracker has processed it, so that results do not depend on the CPU (config/sim.yaml lockstep)"/>
+  <arg name="lockstep_processing" default="" doc="sim s a tracker has for each frame before the clock waits for it (lockstep); empty: config/sim.yaml lockstep.processing_s"/>
   <arg name="world" default="" doc="the simulated world: paper (the real cell's error sources, config/sim.yaml errors) or ideal (none of them); empty: config/sim.yaml's"/>
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
@@ -53,6 +54,7 @@
     <arg name="gui" value="$(arg gui)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="lockstep" value="$(arg lockstep)"/>
+    <arg name="lockstep_processing" value="$(arg lockstep_processing)"/>
     <arg name="renderer" value="$(arg renderer)"/>
     <arg name="world" value="$(arg world)"/>
     <arg name="seed" value="$(arg seed)"/>

@@ -183,3 +183,38 @@ def test_losing_the_target_mid_segment_stops_the_arm_within_the_limits(solver, l
     # With the target back, the servo goes on from where the arm stopped.
     seg1 = sched.tick(now, arm.q, (now, BALL))
     assert seg1 is not None and seg1.kind == "segment" and np.allclose(seg1.q_start, arm.q)
+
+
+def test_after_a_stop_the_next_segment_starts_at_the_reference_not_at_lagging_joints(solver, limits):
+    """The measured joints lag the controller's reference (the real arm tracks it late, and the
+    joint states come late): resting after a stop, a segment planned from them would start away
+    from the reference, and the controller would refuse it."""
+    from hybrid_vs.sim.arm_controller import ArmController
+    sched = SegmentScheduler(planner(solver, limits))
+    arm = ArmController(limits, lambda q: solver.fk(q)[:3, 3], HOME)
+    seg0 = sched.tick(0.0, arm.q, (0.0, BALL))
+    arm.command_trajectory(seg0.trajectory, 0.0)
+    now, dt = 0.0, 0.004
+    while now < 0.4 * seg0.duration_s:
+        now += dt
+        arm.step(now, dt)
+    stop = sched.tick(now, arm.q, None)
+    arm.command_trajectory(stop.trajectory, now)
+    end = now + stop.duration_s
+    while now < end:
+        now += dt
+        arm.step(now, dt)
+    assert np.allclose(arm.q, stop.q_goal, atol=1e-9)    # the controller ends the stop at its q_goal
+    lagging = arm.q - np.array([0.012, -0.008, 0.01, 0.0, 0.0, 0.0])
+    seg1 = sched.tick(now, lagging, (now, BALL))
+    assert seg1 is not None and np.allclose(seg1.q_start, stop.q_goal)
+    arm.command_trajectory(seg1.trajectory, now)          # accepted: it starts where the arm is
+    assert not arm.refusals
+    # Joints far from where the last motion ended: someone else moved the arm; start from them.
+    sched2 = SegmentScheduler(planner(solver, limits))
+    sched2.rest_reference = stop.q_goal.copy()
+    moved = stop.q_goal + 0.2
+    seg = sched2.tick(now, moved, (now, BALL))
+    assert seg is not None and np.allclose(seg.q_start, moved)
+    sched2.reset()
+    assert sched2.rest_reference is None

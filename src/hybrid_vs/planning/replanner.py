@@ -93,17 +93,22 @@ class SegmentParams:
     """Segment rules: no segment for a goal closer than ``hold_m`` (m) to where it would start;
     an eq. 2 solution farther than ``max_goal_error_m`` (m) from y* means the goal is out of
     reach; a segment counts as executed once the arm is within ``arrive_tol_rad`` of q*_k, and
-    as lost (the driver refused it) ``overrun_s`` after its planned end."""
+    as lost (the driver refused it) ``overrun_s`` after its planned end. Once the arm rests where
+    the last segment or stop ended (the controller's reference), the next starts there, not at
+    the measured joints, which lag the reference and may be late, if they are within
+    ``reference_tol_rad`` of it."""
 
     hold_m: float = 0.002
     max_goal_error_m: float = 0.01
     arrive_tol_rad: float = 0.005
     overrun_s: float = 1.0
+    reference_tol_rad: float = 0.05
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "segments") -> "SegmentParams":
         return cls(**checked_fields(spec, {"hold_m": float_in(0.0, 0.1), "max_goal_error_m": float_in(1e-4, 1.0),
-                                           "arrive_tol_rad": float_in(1e-5, 0.1), "overrun_s": float_in(0.0, 30.0)},
+                                           "arrive_tol_rad": float_in(1e-5, 0.1), "overrun_s": float_in(0.0, 30.0),
+                                           "reference_tol_rad": float_in(0.0, 0.5)},
                                     where))
 
 
@@ -291,6 +296,7 @@ class SegmentScheduler:
         self.executing: Optional[Segment] = None
         self.started_s = 0.0
         self.next: Optional[PlanOutcome] = None
+        self.rest_reference: Optional[np.ndarray] = None   # where the last segment or stop ended (rad)
         self.status = SchedulerStatus()
 
     def reset(self) -> None:
@@ -298,6 +304,15 @@ class SegmentScheduler:
         next tick plans from the measured state."""
         self.executing = None
         self.next = None
+        self.rest_reference = None
+
+    def _start_state(self, q_measured: np.ndarray) -> np.ndarray:
+        """Where a segment sent now starts, with nothing executing: the controller's reference
+        where the last segment or stop ended, if the measured joints are near it; else them."""
+        ref = self.rest_reference
+        if ref is not None and float(np.max(np.abs(ref - q_measured))) <= self.params.reference_tol_rad:
+            return ref
+        return q_measured
 
     def refused(self, index: int, why: str) -> None:
         """The controller refused (or aborted) segment ``index``, as its action's result says at
@@ -306,6 +321,7 @@ class SegmentScheduler:
         if self.executing is not None and self.executing.index == index:
             self.executing = None
             self.next = None
+            self.rest_reference = None
         self.status.segments_refused += 1
         self.status.detail = f"segment {index} refused: {why}; re-planning from the measured state"
 
@@ -322,9 +338,11 @@ class SegmentScheduler:
             return True
         if now_s < self.started_s + seg.duration_s:
             return False
-        # A stop starts from the controller's own state, so it ends near, not at, its q_goal.
+        # A stop starts from the controller's own state and ends at its q_goal, which the
+        # measured joints reach later (they lag the reference).
         if seg.kind == "stop" or float(np.max(np.abs(q_measured - seg.q_goal))) <= self.params.arrive_tol_rad:
             self.executing = None
+            self.rest_reference = seg.q_goal.copy()
             return True
         if now_s > self.started_s + seg.duration_s + self.params.overrun_s:
             self.status.segments_lost += 1
@@ -332,6 +350,7 @@ class SegmentScheduler:
                                   "of its end (refused by the driver?); re-planning from the measured state")
             self.executing = None
             self.next = None
+            self.rest_reference = None
             return True
         return False
 
@@ -363,7 +382,7 @@ class SegmentScheduler:
             self.status.state = "holding: no target"
             return None if done else self._stop(now_s, q_measured)
         stamp_s, target_world = target
-        q_from = q_measured if self.executing is None else self.executing.q_goal
+        q_from = self._start_state(q_measured) if self.executing is None else self.executing.q_goal
         nxt = self.next
         if nxt is None or nxt.target_stamp_s < stamp_s or \
                 float(np.max(np.abs(nxt.q_start - q_from))) > REPLAN_START_TOL_RAD:
@@ -376,8 +395,9 @@ class SegmentScheduler:
             self.status.state = nxt.status
             self.status.detail = nxt.detail
             return None
-        if float(np.max(np.abs(nxt.q_start - q_measured))) > self.params.arrive_tol_rad:
-            nxt = self._plan(q_measured, target_world, stamp_s)
+        q_start = self._start_state(q_measured)
+        if float(np.max(np.abs(nxt.q_start - q_start))) > self.params.arrive_tol_rad:
+            nxt = self._plan(q_start, target_world, stamp_s)
             if nxt.status != "planned":
                 self.next = nxt
                 return None
