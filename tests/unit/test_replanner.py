@@ -156,7 +156,9 @@ def test_goal_pose_points_its_z_along_the_axis(axis):
     assert np.allclose(R[:, 2], axis) and np.allclose(pose[:3, 3], BALL)
 
 
-def test_losing_the_target_mid_segment_stops_the_arm_within_the_limits(solver, limits):
+def _losing_the_target_mid_segment(solver, limits):
+    """A scheduler and a simulated controller 40 % into the first segment toward BALL; returns
+    (scheduler, controller, segment 0, now s, step s)."""
     from hybrid_vs.sim.arm_controller import ArmController
     sched = SegmentScheduler(planner(solver, limits))
     arm = ArmController(limits, lambda q: solver.fk(q)[:3, 3], HOME)
@@ -166,6 +168,11 @@ def test_losing_the_target_mid_segment_stops_the_arm_within_the_limits(solver, l
     while now < 0.4 * seg0.duration_s:
         now += dt
         arm.step(now, dt)
+    return sched, arm, seg0, now, dt
+
+
+def test_losing_the_target_mid_segment_stops_the_arm_within_the_limits(solver, limits):
+    sched, arm, seg0, now, dt = _losing_the_target_mid_segment(solver, limits)
     moving = float(np.max(np.abs(arm.qd)))
     assert moving > 0.05
     stop = sched.tick(now, arm.q, None)
@@ -189,15 +196,7 @@ def test_after_a_stop_the_next_segment_starts_at_the_reference_not_at_lagging_jo
     """The measured joints lag the controller's reference (the real arm tracks it late, and the
     joint states come late): resting after a stop, a segment planned from them would start away
     from the reference, and the controller would refuse it."""
-    from hybrid_vs.sim.arm_controller import ArmController
-    sched = SegmentScheduler(planner(solver, limits))
-    arm = ArmController(limits, lambda q: solver.fk(q)[:3, 3], HOME)
-    seg0 = sched.tick(0.0, arm.q, (0.0, BALL))
-    arm.command_trajectory(seg0.trajectory, 0.0)
-    now, dt = 0.0, 0.004
-    while now < 0.4 * seg0.duration_s:
-        now += dt
-        arm.step(now, dt)
+    sched, arm, _seg0, now, dt = _losing_the_target_mid_segment(solver, limits)
     stop = sched.tick(now, arm.q, None)
     arm.command_trajectory(stop.trajectory, now)
     end = now + stop.duration_s
