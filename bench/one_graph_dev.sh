@@ -3,7 +3,7 @@
 # dev build at full length"): build 7 with its shipped calibration, seed 7, hybrid, the ROS graph
 # (experiment.launch) and the in-process runner (inline rendering) one after the other, alone on
 # the machine. Writes results/one_graph/{S}_{ros,inprocess}_s7/ and results/one_graph/runs.txt.
-# About 40 minutes on 2 cores. Usage: bench/one_graph_dev.sh [SCENARIO:TRIALS ...]
+# About 40 minutes on 2 cores. Usage: bash bench/one_graph_dev.sh [SCENARIO:TRIALS ...]
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=$PWD/results/one_graph
