@@ -32,7 +32,9 @@ segments:
   arrive_tol_rad: 0.005
   overrun_s: 1.0
   reference_tol_rad: 0.05  # resting where the last segment or stop ended, the next starts there (the controller's
-                           # reference) if the measured joints, which lag it, are within this of it
+                           # reference) if the measured joints, which lag it, are within this of it. Not
+                           # tuned on any build: above the arm's 34 ms tracking lag (sim.yaml arm_response,
+                           # from the UR client library) at the ~1 rad/s of a stop, with margin
 # The tip's goal for each target (scenarios.yaml `target`), and the scored tolerance.
 goals:
   ball: {kind: sphere_surface, radius_m: 0.04, tolerance_m: 0.005}
