@@ -43,6 +43,9 @@
 
   <include file="$(find hybrid_vs)/launch/etoh.launch">
     <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="calibration_file" value="$(arg calibration_file)"/>
+    <arg name="build" value="$(arg build)"/>
+    <arg name="world" value="$(arg world)"/>
   </include>
 
   <!-- Everything after this runs on the control machine. -->

@@ -19,6 +19,7 @@ import yaml
 
 from hybrid_vs.config import ConfigError, as_float, as_vector, config_path, load_config, load_yaml, require_keys
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
+from hybrid_vs.perception.depth_correction import NO_CORRECTION, DepthCorrection
 from hybrid_vs.transforms import make_transform, matrix_from_quaternion, quaternion_from_matrix
 from hybrid_vs.urdf_chain import UrdfModel, chain_fixed_transform
 
@@ -55,6 +56,12 @@ class Calibration:
     # measured depth scale factors of the sensors: {sensor: s}, the factor that brings the driver's
     # points onto the true ones (a stereo whose factory baseline is off by 1 - 1/s); 1 where absent
     depth_scales: dict = field(default_factory=dict)
+    # measured depth corrections of the Kinects: {kinect: DepthCorrection}; none where absent
+    depth_corrections: dict = field(default_factory=dict)
+
+    def depth_correction(self, sensor: str) -> DepthCorrection:
+        """The depth correction measured for ``sensor`` ('kinect1'...), the identity if none was."""
+        return self.depth_corrections.get(sensor, NO_CORRECTION)
 
     def depth_scale(self, sensor: str) -> float:
         """The depth scale factor measured for ``sensor`` ('stereo'), 1.0 if none was."""
@@ -84,6 +91,8 @@ class Calibration:
             out["center_offsets_m"] = {k: {n: float(v) for n, v in d.items()} for k, d in self.center_offsets_m.items()}
         if self.depth_scales:
             out["depth_scales"] = {k: float(v) for k, v in self.depth_scales.items()}
+        if self.depth_corrections:
+            out["depth_corrections"] = {k: v.to_dict() for k, v in self.depth_corrections.items()}
         return out
 
     @classmethod
@@ -114,7 +123,12 @@ class Calibration:
             raise ConfigError(f"{where}.depth_scales: expected {{sensor: factor}}")
         depth_scales = {str(k): as_float(v, f"{where}.depth_scales.{k}", DEPTH_SCALE_RANGE[0], DEPTH_SCALE_RANGE[1])
                         for k, v in scales.items()}
-        return cls(str(data["source"]), frames, checked, depth_scales)
+        corrections = data.get("depth_corrections") or {}
+        if not isinstance(corrections, dict):
+            raise ConfigError(f"{where}.depth_corrections: expected {{kinect: {{scale: s, radial: k}}}}")
+        depth_corrections = {str(k): DepthCorrection.from_dict(v, f"{where}.depth_corrections.{k}")
+                             for k, v in corrections.items()}
+        return cls(str(data["source"]), frames, checked, depth_scales, depth_corrections)
 
 
 DEPTH_SCALE_RANGE = (0.8, 1.25)   # a measured depth scale factor outside this is an error, not a sensor's

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from hybrid_vs.arm.trajectory import CommandRefused, rest_to_rest
+from hybrid_vs.calibration.bundle import BundleParams, fit_kinects
 from hybrid_vs.calibration.cell import CalibrationError, Cell, CellFrame, DisparityGeometry
 from hybrid_vs.calibration.io import CalibratedFrame, Calibration, save_calibration
 from hybrid_vs.calibration.solve import (
@@ -52,6 +53,7 @@ from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.kinematics import IKSolver, pose_error
 from hybrid_vs.perception.camera import PinholeIntrinsics
+from hybrid_vs.perception.depth_correction import NO_CORRECTION, DepthCorrection
 from hybrid_vs.perception.points import points_from_depth, points_from_disparity
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, load_profiles, segment
 from hybrid_vs.perception.trackers import Detection, StereoTracker, TrackerParams
@@ -81,6 +83,9 @@ __all__ = [
 ]
 
 REFERENCE_KINECT = "kinect1"
+# how the Kinects are registered: the paper's rigid registration, or the bundle fit with depth
+# corrections (hybrid_vs.calibration.bundle)
+REGISTRATIONS = ("rigid", "bundle")
 STEREO = "stereo"
 # glossy targets whose stereo centre offset calibration measures, and their radii (m, as made)
 GLOSSY_PROFILES = ("ball",)
@@ -145,7 +150,10 @@ class KinectCalibrationParams:
     frame_timeout_s: simulated time to wait for the frames of one location (s). settle_s: only
     frames stamped at least this long after the marker was placed are used (s): a driver's stamp
     is off the exposure by some milliseconds, so a frame stamped just after the placement may
-    show the marker where it was. stow_q: joint
+    show the marker where it was. registration: 'rigid', the paper's method (each Kinect
+    registered rigidly onto the reference's centres), or 'bundle' (every Kinect's pose and depth
+    correction in one fit, :mod:`hybrid_vs.calibration.bundle`, with ``bundle``'s weights; the
+    rigid registration is its start). stow_q: joint
     positions (rad) the arm is moved to for this part, folded up under the gantry out of the
     Kinects' views (at home it hides 12 of 48 locations from kinect2, 6 from kinect3); None
     leaves it where it is.
@@ -165,6 +173,13 @@ class KinectCalibrationParams:
     settle_s: float = 0.1
     stow_q: Optional[tuple[float, ...]] = STOW_Q
     fit: MarkerFitParams = field(default_factory=MarkerFitParams)
+    registration: str = "bundle"
+    bundle: BundleParams = field(default_factory=BundleParams)
+
+    def __post_init__(self) -> None:
+        if self.registration not in REGISTRATIONS:
+            raise ValueError(f"KinectCalibrationParams.registration: {self.registration!r} is not one of "
+                             f"{list(REGISTRATIONS)}")
 
 
 # The stereo views: (yaw about world z, pitch about world y, roll about the optical axis) of the
@@ -264,11 +279,12 @@ def calibration_params(locations: int = KinectCalibrationParams.n_locations,
                        motion: str = CalibrationParams.motion,
                        use_depth_scale: bool = StereoCalibrationParams.use_depth_scale,
                        frames_per_location: int = KinectCalibrationParams.frames_per_location,
-                       frames_per_pose: int = StereoCalibrationParams.frames_per_pose) -> CalibrationParams:
+                       frames_per_pose: int = StereoCalibrationParams.frames_per_pose,
+                       registration: str = KinectCalibrationParams.registration) -> CalibrationParams:
     """The procedure's parameters with the numbers a user sets (the command line's, the
     calibrate.launch node's): marker locations, stereo poses, the location pattern's seed, how
-    the arm moves, which stereo mount is written, and the frames averaged at each marker
-    location and each stereo pose. ValueError on a bad one."""
+    the arm moves, which stereo mount is written, the frames averaged at each marker
+    location and each stereo pose, and how the Kinects are registered. ValueError on a bad one."""
     for name, count in (("locations", locations), ("frames_per_location", frames_per_location),
                         ("frames_per_pose", frames_per_pose)):
         if count < 1:
@@ -276,7 +292,7 @@ def calibration_params(locations: int = KinectCalibrationParams.n_locations,
     return CalibrationParams(
         motion=motion,
         kinect=KinectCalibrationParams(n_locations=locations, pattern_seed=pattern_seed,
-                                       frames_per_location=frames_per_location),
+                                       frames_per_location=frames_per_location, registration=registration),
         stereo=StereoCalibrationParams(n_poses=poses, use_depth_scale=use_depth_scale,
                                        frames_per_pose=frames_per_pose))
 
@@ -295,7 +311,8 @@ class KinectResult:
     ``relative_scale``: the scale of the best similarity from the reference's centres onto its
     own (its depth scale over the reference's, 1 when they agree): a rigid registration absorbs a depth scale
     difference d into a shift of about d times the range along the optical axis, the main error
-    of this method (the paper's ~3 cm)."""
+    of this method (the paper's ~3 cm). ``depth_correction``: the bundle fit's (the identity
+    for the rigid registration)."""
 
     name: str
     world_T_optical: np.ndarray
@@ -304,6 +321,7 @@ class KinectResult:
     pair_residuals_m: list[float]
     board_check: Optional[tuple[float, float]] = None
     relative_scale: Optional[float] = None
+    depth_correction: DepthCorrection = NO_CORRECTION
 
 
 @dataclass
@@ -348,7 +366,8 @@ class CalibrationResult:
                                       float(self.stereo.fit.rms_m)))
         scaled = self.stereo.fit is self.stereo.scaled_fit
         scales = {"stereo": float(self.stereo.scaled_fit.scale)} if scaled else {}
-        return Calibration("calibrated", frames, dict(self.center_offsets_m), scales)
+        corrections = {k: r.depth_correction for k, r in self.kinects.items() if not r.depth_correction.is_identity}
+        return Calibration("calibrated", frames, dict(self.center_offsets_m), scales, corrections)
 
     def report(self) -> dict:
         """A JSON-able summary: residuals (m), counts, the board detection, the hand-eye fit."""
@@ -358,7 +377,8 @@ class CalibrationResult:
                             "max_pair_residual_m": max(r.pair_residuals_m) if r.pair_residuals_m else None,
                             "board_check_m": None if r.board_check is None else r.board_check[0],
                             "board_check_rad": None if r.board_check is None else r.board_check[1],
-                            "relative_depth_scale": r.relative_scale}
+                            "relative_depth_scale": r.relative_scale,
+                            "depth_correction": r.depth_correction.to_dict()}
                         for k, r in self.kinects.items()},
             "stereo": {"residual_m": self.stereo.fit.rms_m, "n_poses": self.stereo.n_poses,
                        "depth_scale": 1.0 / self.stereo.scaled_fit.scale,
@@ -601,21 +621,29 @@ def _register(src: np.ndarray, dst: np.ndarray, min_pairs: int,
         keep = np.delete(keep, worst)
 
 
-def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfile
-                       ) -> tuple[dict[str, KinectResult], AprilGridDetection, np.ndarray, np.ndarray,
-                                  dict[str, list[bool]], dict[str, dict[str, int]]]:
+@dataclass
+class KinectObservations:
+    """What the Kinects' part measured: each Kinect's AprilGrid detection (or None), the marker
+    locations asked for (world, m), each Kinect's marker centre at each (optical frame, m; NaN
+    where not measured) and its rejections by reason."""
+
+    boards: dict[str, Optional[AprilGridDetection]]
+    locations: np.ndarray
+    centres: dict[str, np.ndarray]
+    rejected: dict[str, dict[str, int]]
+
+    @property
+    def seen(self) -> dict[str, list[bool]]:
+        return {n: [bool(v) for v in np.all(np.isfinite(c), axis=1)] for n, c in self.centres.items()}
+
+
+def measure_kinects(cell: Cell, params: CalibrationParams, profile: LabProfile) -> KinectObservations:
+    """Detect the AprilGrid in every Kinect, then place the marker at each location and fit its
+    centre in every Kinect's frames (averaged over ``frames_per_location``)."""
     kp = params.kinect
     names = list(KINECT_NAMES)
-    if kp.reference not in names:
-        raise ValueError(f"reference: {kp.reference!r} is not one of {names}")
     cell.remove_target("marker")
     boards = _board_views(cell, params, names)
-    board = boards[kp.reference]
-    if board is None:
-        raise CalibrationError(f"the AprilGrid is not seen by {kp.reference}")
-    world_T_board = board_pose(params)
-    world_T_ref = world_T_board @ invert(board.camera_T_board)
-
     locations = marker_locations(kp)
     centres = {n: np.full((len(locations), 3), np.nan) for n in names}
     rejected: dict[str, dict[str, int]] = {n: {} for n in names}
@@ -634,7 +662,33 @@ def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfil
             if fits:
                 centres[name][k] = np.mean(fits, axis=0)
     cell.remove_target("marker")
-    seen = {n: [bool(v) for v in np.all(np.isfinite(centres[n]), axis=1)] for n in names}
+    return KinectObservations(boards, locations, centres, rejected)
+
+
+def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfile
+                       ) -> tuple[dict[str, KinectResult], AprilGridDetection, np.ndarray, np.ndarray,
+                                  dict[str, list[bool]], dict[str, dict[str, int]]]:
+    if params.kinect.reference not in KINECT_NAMES:
+        raise ValueError(f"reference: {params.kinect.reference!r} is not one of {list(KINECT_NAMES)}")
+    obs = measure_kinects(cell, params, profile)
+    results, board, world_T_ref = solve_kinects(obs, params)
+    return results, board, world_T_ref, obs.locations, obs.seen, obs.rejected
+
+
+def solve_kinects(obs: KinectObservations, params: CalibrationParams
+                  ) -> tuple[dict[str, KinectResult], AprilGridDetection, np.ndarray]:
+    """Each Kinect's pose from the observations: the reference's from its AprilGrid detection,
+    the others' registered onto the reference's marker centres; with ``registration`` 'bundle'
+    that is the start of the bundle fit, whose poses and corrections replace it. Returns (results
+    by Kinect, the reference's board detection, world_T_reference as the board gives it)."""
+    kp = params.kinect
+    names = list(KINECT_NAMES)
+    board = obs.boards[kp.reference]
+    if board is None:
+        raise CalibrationError(f"the AprilGrid is not seen by {kp.reference}")
+    world_T_board = board_pose(params)
+    world_T_ref = world_T_board @ invert(board.camera_T_board)
+    centres, seen = obs.centres, obs.seen
 
     results: dict[str, KinectResult] = {}
     pooled: list[float] = []
@@ -655,12 +709,33 @@ def _calibrate_kinects(cell: Cell, params: CalibrationParams, profile: LabProfil
     pooled_arr = np.asarray(pooled)
     results[kp.reference] = KinectResult(kp.reference, world_T_ref, float(np.sqrt(np.mean(pooled_arr ** 2))),
                                          int(ref_seen.sum()), [])
-    for name, det in boards.items():  # a check that needs no truth: the board seen by the others
+    if kp.registration == "bundle":
+        _bundle(results, obs, params, world_T_board)
+    for name, det in obs.boards.items():  # a check that needs no truth: the board seen by the others
         if det is not None and name != kp.reference:
             results[name].board_check = pose_error(results[name].world_T_optical,
                                                    world_T_board @ invert(det.camera_T_board))
-    ordered = {n: results[n] for n in names}
-    return ordered, board, world_T_ref, locations, seen, rejected
+    return {n: results[n] for n in names}, board, world_T_ref
+
+
+def _bundle(results: dict[str, KinectResult], obs: KinectObservations, params: CalibrationParams,
+            world_T_board: np.ndarray) -> None:
+    """Replace the rigid registration's poses in ``results`` by the bundle fit's, with its
+    depth corrections and residuals."""
+    boards = {n: (None if det is None else det.camera_T_board) for n, det in obs.boards.items()}
+    try:
+        fit = fit_kinects(obs.centres, {n: r.world_T_optical for n, r in results.items()}, boards, world_T_board,
+                          params.marker_radius_m, params.kinect.bundle)
+    except ValueError as err:
+        raise CalibrationError(f"the Kinects' bundle fit: {err}") from None
+    for name, r in results.items():
+        res = fit.residuals_m[name]
+        used = res[np.isfinite(res)]
+        r.world_T_optical = fit.world_T_optical[name]
+        r.residual_m = fit.rms_m(name)
+        r.n_locations = int(used.size)
+        r.pair_residuals_m = [float(v) for v in used]
+        r.depth_correction = fit.corrections[name]
 
 
 def move_arm(cell: Cell, q_goal: Vector, params: CalibrationParams) -> None:

@@ -52,9 +52,9 @@ def cache_dir() -> Path:
     return Path(root) / "hybrid_vs" / "calibration"
 
 
-def _procedure_params() -> dict:
-    from hybrid_vs.calibration.procedure import CalibrationParams
-    return asdict(CalibrationParams())
+def _procedure_params(registration: Optional[str] = None) -> dict:
+    from hybrid_vs.calibration.procedure import calibration_params
+    return asdict(calibration_params() if registration is None else calibration_params(registration=registration))
 
 
 def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
@@ -71,27 +71,36 @@ def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
 
 
-def _calibrate_in_sim(sim_cfg: dict) -> Calibration:
-    from hybrid_vs.calibration.procedure import CalibrationParams
+def _calibrate_in_sim(sim_cfg: dict, registration: Optional[str] = None) -> Calibration:
+    from hybrid_vs.calibration.procedure import calibration_params
     from hybrid_vs.sim.calibration_cell import calibrate_sim
     from hybrid_vs.sim.simulation import Simulation
+    params = calibration_params() if registration is None else calibration_params(registration=registration)
     sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0)
     try:
-        return calibrate_sim(sim, CalibrationParams()).calibration()
+        return calibrate_sim(sim, params).calibration()
     finally:
         sim.close()
 
 
-def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate: Calibrate = _calibrate_in_sim,
-                          directory: Optional[Path] = None) -> tuple[Calibration, Path]:
+def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate: Optional[Calibrate] = None,
+                          directory: Optional[Path] = None,
+                          registration: Optional[str] = None) -> tuple[Calibration, Path]:
     """(the calibration of ``build``, the file it is in): config/calibration.yaml for the shipped
-    build on the shipped configuration, else the cached one, calibrating (and caching) it first."""
+    build on the shipped configuration, else the cached one, calibrating (and caching) it first.
+    ``registration``: how the Kinects are registered ('rigid', the paper's; 'bundle'; None: the
+    procedure's default); any but the default calibrates the shipped build too."""
     cfg = build_sim_config(build, sim_cfg)
     world = str(cfg.get("world", "paper"))
-    if build == shipped_build() and cfg == build_sim_config(build, with_world(load_config("sim"), world)):
+    if (registration is None and build == shipped_build()
+            and cfg == build_sim_config(build, with_world(load_config("sim"), world))):
         shipped = shipped_calibration_file(world)
         return load_calibration(shipped), shipped
-    path = (directory or cache_dir()) / f"build{build}-{cache_key(cfg)}.yaml"
+    if calibrate is None:
+        def calibrate(c: dict) -> Calibration:
+            return _calibrate_in_sim(c, registration)
+    key = cache_key(cfg) if registration is None else cache_key(cfg, _procedure_params(registration))
+    path = (directory or cache_dir()) / f"build{build}-{key}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     # one process calibrates a build; others that want it meanwhile wait for its file
     with open(path.with_suffix(".lock"), "w", encoding="utf-8") as lock:
@@ -108,9 +117,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.builds",
                                      description="Calibrate a build (cached) and print where its calibration is.")
     parser.add_argument("--build", type=int, required=True, help="mount_error.seed of the cell as built")
+    parser.add_argument("--kinect-registration", choices=("rigid", "bundle"), default=None,
+                        help="how the Kinects are registered: rigid (the paper's method) or bundle (poses and depth "
+                             "corrections in one fit; the default)")
     args = parser.parse_args(argv)
     try:
-        _, path = calibration_for_build(args.build)
+        _, path = calibration_for_build(args.build, registration=args.kinect_registration)
     except ConfigError as err:
         parser.error(str(err))
     print(path)

@@ -107,7 +107,8 @@ class PerceptionPipeline:
             spec = self.specs[frame.camera]
             if spec.kind == "kinect":
                 result = self.kinect_tracker.process(frame.bgr, frame.depth_mm, spec.intrinsics,
-                                                     self.world_T_kinect[frame.camera])
+                                                     self.world_T_kinect[frame.camera],
+                                                     self.calibration.depth_correction(frame.camera))
                 if isinstance(result, Detection):
                     self.fusion.update(frame.camera, frame.capture_time, result.position_world)
                     estimates.append(Estimate(frame.camera, frame.capture_time, result.position_world))

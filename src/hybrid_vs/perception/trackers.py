@@ -25,6 +25,7 @@ import numpy as np
 
 from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
 from hybrid_vs.perception.camera import PinholeIntrinsics
+from hybrid_vs.perception.depth_correction import NO_CORRECTION, DepthCorrection
 from hybrid_vs.perception.points import (
     CentroidParams,
     points_from_depth,
@@ -404,7 +405,7 @@ class KinectTracker(_Tracker):
     sensor = "kinect"
 
     def process(self, bgr: np.ndarray, depth_mm: np.ndarray, intr: "PinholeIntrinsics",
-                world_T_optical: np.ndarray) -> TrackResult:
+                world_T_optical: np.ndarray, depth_correction: DepthCorrection = NO_CORRECTION) -> TrackResult:
         """The target in one frame.
 
         Args:
@@ -413,6 +414,8 @@ class KinectTracker(_Tracker):
                 (0 / NaN = none).
             intr: intrinsics of the depth image (px), of size (W, H).
             world_T_optical: 4x4 pose of the depth camera's optical frame in the world (m).
+            depth_correction: the camera's depth bias that calibration measured (calibration.yaml
+                ``depth_corrections``), removed from the points before anything else.
 
         Returns:
             A :class:`Detection`, or a :class:`NoDetection` (never raises on the inputs' content).
@@ -423,7 +426,8 @@ class KinectTracker(_Tracker):
                    or _pose_problem(world_T_optical))
         if problem is not None:
             return NoDetection("bad_input", problem)
-        return self._track(bgr, lambda mask: points_from_depth(depth_mm, mask, intr), world_T_optical, "depth",
+        return self._track(bgr, lambda mask: depth_correction.apply(points_from_depth(depth_mm, mask, intr)),
+                           world_T_optical, "depth",
                            lambda mask: self._rays(mask, intr.fx, intr.fy, intr.cx, intr.cy))
 
 

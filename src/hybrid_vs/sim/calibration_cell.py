@@ -21,6 +21,7 @@ from hybrid_vs.arm.trajectory import Trajectory, default_tcp_speed_limit
 from hybrid_vs.calibration.cell import CalibrationError, CellFrame
 from hybrid_vs.calibration.io import CALIBRATION_FILE
 from hybrid_vs.calibration.procedure import (
+    REGISTRATIONS,
     STEREO_VIEWS,
     CalibrationParams,
     CalibrationResult,
@@ -184,12 +185,17 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
                         default=StereoCalibrationParams.use_depth_scale,
                         help="write the stereo mount fitted with a depth scale factor and that factor, which the "
                              "stereo tracker applies (default); --no-stereo-depth-scale writes the rigid mount")
+    parser.add_argument("--kinect-registration", choices=REGISTRATIONS, default=KinectCalibrationParams.registration,
+                        help="how the Kinects are registered: bundle (their poses and depth corrections in one fit "
+                             "over every marker sighting, with the AprilGrid as the scale) or rigid (the paper's: "
+                             "each onto the reference Kinect's centres) (default: %(default)s)")
     args = parser.parse_args(argv)
     if not 1 <= args.poses <= len(STEREO_VIEWS):
         parser.error(f"--poses must be in [1, {len(STEREO_VIEWS)}]")
     try:
         params = calibration_params(args.locations, args.poses, args.pattern_seed, args.motion,
-                                    args.stereo_depth_scale, args.frames_per_location, args.frames_per_pose)
+                                    args.stereo_depth_scale, args.frames_per_location, args.frames_per_pose,
+                                    args.kinect_registration)
     except ValueError as err:
         parser.error(str(err))
     try:
