@@ -156,6 +156,28 @@ scenarios:
     duration_s: 60.0                  # at each speed, on each path
     warmup_s: 5.0                     # not scored: the servo catches up
     lead_in_s: 3.0                    # the ball is carried onto the path's start first, and held there until caught
+  tracking_etoh_corners:
+    doc: EtoH tracking in the table's corners (the paper's registration error reaches 5 cm there); the demonstrator holds the ball still near each corner of the table, low and high, for a few seconds; the error is the fused EtoH estimate against the truth while it is held. A trial is one hold.
+    tool: touch
+    props: [ball]
+    target: ball
+    etoh_profile: ball
+    einh_profile: ball
+    settle: 0.5                       # s of each hold not scored: fusion sees the ball at rest first
+    demonstrator:
+      speed: 0.3
+      pause: 3.0
+      loop: true
+      # 0.25 m in from each corner of the 1.8 m table, at 0.15 m and 0.55 m above it
+      waypoints:
+        - [0.65, 0.65, 0.15]
+        - [0.65, -0.65, 0.15]
+        - [-0.65, -0.65, 0.15]
+        - [-0.65, 0.65, 0.15]
+        - [-0.65, 0.65, 0.55]
+        - [-0.65, -0.65, 0.55]
+        - [0.65, -0.65, 0.55]
+        - [0.65, 0.65, 0.55]
   tracking_einh:
     doc: EinH tracking accuracy; the bulls-eye is static and the arm places the stereo sensor in front of it, within its 45 deg view and 0.20-0.40 m range, from several poses; the error is the EinH estimate against the truth.
     tool: pointer

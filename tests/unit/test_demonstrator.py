@@ -59,3 +59,18 @@ def test_the_gated_demonstrator_waits_for_its_release():
     assert not demo.release(103.0)  # the last waypoint
     looping = GatedDemonstrator(demo.waypoints, speed_mps=0.15, loop=True)
     assert looping.release(0.0) and looping.release(5.0) and looping.waypoint_index(5.0) == 0
+
+
+def test_pause_windows_are_where_the_target_rests():
+    pts = np.array([[0.0, 0.0, 0.5], [0.3, 0.0, 0.5], [0.3, 0.4, 0.5]])
+    demo = Demonstrator(pts, speed_mps=0.1, pause_s=2.0, loop=True)
+    for visit in range(7):
+        start, end = demo.pause_window(visit)
+        assert end - start == pytest.approx(2.0)
+        for t in np.linspace(start, end, 5):
+            np.testing.assert_allclose(demo.position(t), pts[visit % 3], atol=1e-12)
+        assert not np.allclose(demo.position(end + 0.5), pts[visit % 3])   # it moves on after
+    assert demo.pause_window(3)[0] == pytest.approx(demo.cycle_s)
+    once = Demonstrator(pts, speed_mps=0.1, pause_s=2.0)
+    with pytest.raises(IndexError):
+        once.pause_window(3)

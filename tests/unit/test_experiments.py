@@ -40,7 +40,8 @@ def test_servoing_medians_count_a_failed_trial_at_the_timeout():
     assert summary["trial_timeout_s"] == 20.0
 
 
-@pytest.mark.parametrize("scenario, trials, limit_mm", [("tracking_einh", 2, 18.0), ("tracking_etoh", 1, 38.0)])
+@pytest.mark.parametrize("scenario, trials, limit_mm", [("tracking_einh", 2, 18.0), ("tracking_etoh", 1, 38.0),
+                                                       ("tracking_etoh_corners", 2, 50.0)])
 def test_tracking_experiment_beats_the_paper(tmp_path, scenario, trials, limit_mm):
     assert cli.main(["--scenario", scenario, "--trials", str(trials), "--seed", "1", "--out", str(tmp_path),
                      "--workers", "0"]) == 0

@@ -6,6 +6,10 @@
 - tracking_einh: the bulls-eye is static; the arm places the stereo sensor in front of it from
   the scenario's viewpoints (within 45 deg and 0.20-0.40 m); every EinH estimate during the hold
   is scored against the bulls-eye's true centre. A trial is one viewpoint.
+- tracking_etoh_corners: the demonstrator holds the ball still near each corner of the table,
+  low and high; every fused EtoH estimate during a hold (after ``settle`` s) is scored against
+  the ball's true position. A trial is one hold. The paper gives no figure for it; its
+  registration error reaches 5 cm there, which is the threshold.
 
 A trial succeeds when its median error is within the paper's figure for that sensor (38 mm
 EtoH, 18 mm EinH); summary.json's median_error_mm is over every estimate of every trial.
@@ -28,7 +32,7 @@ from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y
 from hybrid_vs.urdf_chain import UrdfModel
 
 PAPER_MEDIAN_MM = {name: float(load_config("paper")[name]["hybrid"]["median_error_mm"])
-                   for name in ("tracking_etoh", "tracking_einh")}
+                   for name in ("tracking_etoh", "tracking_einh", "tracking_etoh_corners")}
 SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
 MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the limits
 
@@ -84,7 +88,7 @@ def run_tracking(sim: Simulation, trials: int, progress=None,
     truth = TimeSeries()
     tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")
     tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
-    source = "etoh" if name == "tracking_etoh" else "einh"
+    source = "einh" if name == "tracking_einh" else "etoh"
     threshold = PAPER_MEDIAN_MM[name]
     results: list[TrialResult] = []
     current: dict = {"samples": [], "active": False}
@@ -97,7 +101,18 @@ def run_tracking(sim: Simulation, trials: int, progress=None,
             current["samples"].append(1000.0 * float(np.linalg.norm(est.position_world - true)))
 
     _run(sim, pipe, truth, SETTLE_S, on_estimate)
-    if name == "tracking_etoh":
+    if name == "tracking_etoh_corners":
+        settle = float(sim.scenario["settle"])
+        for k in range(trials):
+            start, end = sim.demonstrator.pause_window(k)
+            _run(sim, pipe, truth, max(0.0, start + settle - sim.time), on_estimate)
+            current.update(samples=[], active=True)
+            _run(sim, pipe, truth, max(0.0, end - sim.time), on_estimate)
+            current["active"] = False
+            results.append(_trial(k, current["samples"], threshold))
+            if progress:
+                progress(results)
+    elif name == "tracking_etoh":
         waypoints = np.asarray(sim.scenario["path"]["waypoints"], dtype=float)
         speed = float(sim.scenario["path"]["speed"])
         orientation = tip.fk(sim.controller.q)[:3, :3]

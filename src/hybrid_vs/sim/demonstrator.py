@@ -62,6 +62,16 @@ class Demonstrator:
         in_pause = t - self._starts[k] < self.pause_s
         return (k if in_pause else k + 1) % len(self.waypoints)
 
+    def pause_window(self, visit: int) -> tuple[float, float]:
+        """(start, end) in s of the ``visit``-th pause (0: at the first waypoint; with ``loop``
+        counting on through the next cycles). IndexError past the last pause without ``loop``."""
+        n = len(self.waypoints)
+        if visit < 0 or (not self.loop and visit >= n):
+            raise IndexError(f"pause_window: no pause {visit} ({n} waypoints, loop {self.loop})")
+        cycle, j = divmod(visit, n) if self.loop and n > 1 else (0, visit)
+        start = cycle * float(self._starts[-1]) + float(self._starts[j])
+        return start, start + self.pause_s
+
     def _wrap(self, t: float) -> float:
         if self.loop and self._starts[-1] > 0.0:
             return float(t % self._starts[-1])
