@@ -15,6 +15,8 @@
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
+  <arg name="refinement" default="false" doc="refine the Kinects' frames online from the stereo while in EinH (calibration_publisher ~refine, config/refinement.yaml); ~save writes them"/>
+  <arg name="refined_output" default="" doc="where calibration_publisher's ~save writes the refined calibration; empty: the calibration file it read (a build's: its sibling *-refined.yaml)"/>
   <arg name="perception" default="true" doc="start the stereo tracker (false: the bridge and the robot model only)"/>
   <arg name="servo" default="$(arg perception)" doc="start the Master and the replanner (false: the arm stays where it is)"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
@@ -58,6 +60,8 @@
     <param name="calibration_file" value="$(arg calibration_file)"/>
     <param name="build" value="$(arg build)"/>
     <param name="world" value="$(arg world)"/>
+    <param name="refine" value="$(arg refinement)"/>
+    <param name="refined_output" value="$(arg refined_output)"/>
   </node>
 
   <node if="$(arg perception)" name="stereo_tracker" pkg="hybrid_vs" type="stereo_tracker" respawn="true" respawn_delay="1">

@@ -22,6 +22,8 @@
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's kinematics file); empty: nominal"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="command_interface" default="topic" doc="the replanner's segments: topic or action (follow_joint_trajectory)"/>
+  <arg name="refinement" default="false" doc="refine the Kinects' frames online from the stereo while in EinH (control.launch)"/>
+  <arg name="refined_output" default="" doc="where calibration_publisher's ~save writes the refined calibration (control.launch)"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
@@ -70,6 +72,8 @@
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="staged" value="$(arg staged)"/>
+    <arg name="refinement" value="$(arg refinement)"/>
+    <arg name="refined_output" value="$(arg refined_output)"/>
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find hybrid_vs)/rviz/workcell.rviz" machine="control"/>

@@ -4,6 +4,7 @@ switching EtoH -> EinH; with ~controller hybrid, the final approach on the veloc
 import threading
 import time
 import unittest
+from pathlib import Path
 
 import numpy as np
 import rospy
@@ -24,6 +25,7 @@ class ServoTest(unittest.TestCase):
         hold_s = rospy.get_param("~hold")
         wall_timeout = rospy.get_param("~wall_timeout")
         controller = rospy.get_param("~controller", "segmented")
+        refined_output = rospy.get_param("~refined_output", "")
         lock = threading.Lock()
         modes, truth, goals, replanner = [], [], [], {}
 
@@ -35,11 +37,16 @@ class ServoTest(unittest.TestCase):
             with lock:
                 truth.append(np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z]))
 
+        refinement = {}
+
         def on_diag(msg):
             for status in msg.status:
                 if status.name.startswith("replanner"):
                     with lock:
                         replanner.update({kv.key: kv.value for kv in status.values})
+                elif "kinect refinement" in status.name:
+                    with lock:
+                        refinement.update({kv.key: kv.value for kv in status.values})
 
         rospy.Subscriber("/master/mode", String, on_mode, queue_size=20)
         rospy.Subscriber("/sim/target_truth", PoseStamped, on_truth, queue_size=20)
@@ -105,6 +112,32 @@ class ServoTest(unittest.TestCase):
         else:
             self.assertEqual(running, {"scaled_pos_joint_traj_controller"}, f"running: {running}")
             self.assertEqual(velocities, [], "the segmented servo sent velocity commands")
+        if refined_output:
+            self._check_refinement(refinement, lock, refined_output)
+
+    def _check_refinement(self, refinement, lock, refined_output):
+        """In EinH on the still ball, the Kinects' sightings were paired with the stereo's, and
+        ~save writes a calibration that loads, its Kinect frames within the rate limit of the
+        calibration's."""
+        from std_srvs.srv import Trigger
+
+        from hybrid_vs.calibration.io import CALIBRATION_FILE, load_calibration
+
+        def pairs():
+            return sum(int(refinement.get(f"kinect{i}_pairs", "0")) for i in range(1, 5))
+        waits.wait_for(lambda: pairs() > 0, lambda: f"the refinement's diagnostics to count pairs ({refinement})",
+                       30.0, lock=lock)
+        rospy.wait_for_service("/calibration_publisher/save", timeout=10.0)
+        Path(refined_output).unlink(missing_ok=True)
+        answer = rospy.ServiceProxy("/calibration_publisher/save", Trigger)()
+        self.assertTrue(answer.success, answer.message)
+        self.assertEqual(answer.message, refined_output)
+        written = load_calibration(refined_output)
+        shipped = load_calibration(CALIBRATION_FILE)   # what servo.test publishes
+        for i in range(1, 5):
+            moved = np.linalg.norm(written.frame(f"kinect{i}_ir_optical_frame").parent_T_child[:3, 3]
+                                   - shipped.frame(f"kinect{i}_ir_optical_frame").parent_T_child[:3, 3])
+            self.assertLess(moved, 0.05, f"kinect{i} moved {moved:.3f} m")
 
 
 if __name__ == "__main__":

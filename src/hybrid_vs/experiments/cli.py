@@ -7,17 +7,18 @@ import json
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 from tqdm import tqdm
 
 from hybrid_vs.arm.trajectory import default_tcp_speed_limit
-from hybrid_vs.calibration.io import load_calibration
+from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.follow import run_follow, summarise_follow
+from hybrid_vs.experiments.refine import LEARN_S, learn_refinement
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
@@ -78,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="follow: this speed only (default: the scenario's speeds_mps)")
     parser.add_argument("--path", default=None, metavar="NAME",
                         help="follow: this path only (circle or figure_eight; default: both)")
+    parser.add_argument("--refine", action="store_true",
+                        help="tracking_etoh(_corners): measure the tracking, then servo on the moving ball for 3 "
+                             "simulated minutes while the Kinects' poses are refined online from the stereo "
+                             "(config/refinement.yaml), then measure it again with the refined calibration "
+                             "(summary: median_error_mm after, median_error_mm_before; calibration_refined.yaml)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
                         help="inject a fault (config/faults.yaml; default: %(default)s)")
     return parser
@@ -106,6 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     fault = make_fault(args.fault, args.seed) if args.fault != "none" else None
     if fault is not None and fault.scenarios and args.scenario not in fault.scenarios:
         parser.error(f"--fault {args.fault} applies to {', '.join(fault.scenarios)}, not {args.scenario}")
+    if args.refine and args.scenario not in ("tracking_etoh", "tracking_etoh_corners"):
+        parser.error("--refine belongs to --scenario tracking_etoh or tracking_etoh_corners")
     if args.build is not None and args.build < 0:
         parser.error("--build must be a non-negative integer")
     out = Path(args.out)
@@ -165,9 +173,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             elif args.scenario in STAGES:
                 results = run_trials(sim, args.mode, args.trials, progress=progress, fault=fault, done=done,
                                      calibration=calibration, controller=controller)
+            elif args.refine:
+                sim, results, refined = _refined_tracking(sim, args, sim_cfg, calibration, out, progress)
             else:
                 results = run_tracking(sim, args.trials, progress=progress, calibration=calibration)
         extra = {} if fault is None else {"fault": fault.name, "fault_events": fault.events}
+        if args.refine:
+            extra.update(refined)
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
         extra["controller"] = controller
         extra["world"] = str(sim_cfg.get("world", "paper"))
@@ -191,6 +203,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(json.dumps(summary, indent=2))
     print(figures_table(summary))
     return 0
+
+
+def _refined_tracking(sim: Simulation, args: argparse.Namespace, sim_cfg: dict, calibration: Optional[Calibration],
+                      out: Path, progress) -> tuple[Simulation, list, dict]:
+    """--refine: the tracking on ``sim`` with ``calibration``, the refinement's learning run,
+    and the tracking again on a fresh simulation (same seed) with the refined calibration.
+    Returns (that simulation, its results, the summary's refinement entries)."""
+    base = calibration or load_calibration(shipped_calibration_file(sim_cfg.get("world")))
+    before = run_tracking(sim, args.trials, calibration=base)
+    sim.close()
+    refined, refiner, einh_s = learn_refinement(sim_cfg, args.seed, base, workers=args.workers)
+    save_calibration(refined, out / "calibration_refined.yaml",
+                     header="# The calibration refined online (python -m hybrid_vs.experiments --refine)\n")
+    sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg,
+                     render_workers=args.workers)
+    results = run_tracking(sim, args.trials, progress=progress, calibration=refined)
+    samples = [e for t in before for e in t.error_samples_mm]
+    return sim, results, {
+        "median_error_mm_before": float(np.median(samples)) if samples else None,
+        "refinement": {"learn_s": LEARN_S, "einh_s": einh_s,
+                       "kinects": {n: asdict(st) for n, st in refiner.state.items()}}}
 
 
 def write_plots(out: Path, summary: dict, results: list, sim: Simulation) -> None:

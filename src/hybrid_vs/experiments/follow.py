@@ -122,6 +122,14 @@ def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: f
                      err.round(2).tolist(), float(np.max(speeds)))
 
 
+def run_one_path(loop: ServoLoop, path: str, speed_mps: float, duration_s: float) -> FollowRun:
+    """One of the scenario's paths at ``speed_mps`` for ``duration_s`` (s, after the catch), on
+    ``loop`` as it is; the scenario's warm-up and lead-in."""
+    scen = loop.sim.scenario
+    return _run_one(loop, path, scen["paths"][path], speed_mps, duration_s, min(float(scen["warmup_s"]), duration_s),
+                    float(scen["lead_in_s"]))
+
+
 def run_follow(sim: Simulation, mode: str = "hybrid", controller: Optional[str] = None,
                calibration: Optional[Calibration] = None, speeds: Optional[Sequence[float]] = None,
                paths: Optional[Sequence[str]] = None,

@@ -96,6 +96,11 @@ class PerceptionPipeline:
         self.allowed_kinects: Optional[set] = None
         self.no_detection: dict[str, int] = {}
 
+    def set_kinect_pose(self, name: str, world_T_optical: np.ndarray) -> None:
+        """Use a new pose for Kinect ``name`` from now on (the online refinement's)."""
+        self.world_T_kinect[name] = np.array(world_T_optical, dtype=np.float64)
+        self.fusion.camera_positions_world[name] = self.world_T_kinect[name][:3, 3].copy()
+
     def feed(self, out: StepOutput) -> list[Estimate]:
         """Run the trackers on the frames that became due; returns the new estimates (per Kinect,
         fused EtoH, EinH)."""
@@ -111,7 +116,8 @@ class PerceptionPipeline:
                                                      self.calibration.depth_correction(frame.camera))
                 if isinstance(result, Detection):
                     self.fusion.update(frame.camera, frame.capture_time, result.position_world)
-                    estimates.append(Estimate(frame.camera, frame.capture_time, result.position_world))
+                    estimates.append(Estimate(frame.camera, frame.capture_time, result.position_world,
+                                              result.position_optical))
                     kinect_seen = True
                 else:
                     self.no_detection[frame.camera] = self.no_detection.get(frame.camera, 0) + 1

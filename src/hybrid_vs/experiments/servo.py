@@ -18,10 +18,11 @@ import numpy as np
 
 from hybrid_vs.arm.controllers import STRICT, SwitchRefused
 from hybrid_vs.arm.trajectory import CommandRefused
+from hybrid_vs.calibration.online import KinectRefiner
 from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.experiments.pipeline import Estimate, PerceptionPipeline
-from hybrid_vs.master import Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
+from hybrid_vs.master import EINH, Decision, MasterParams, MasterStateMachine, Sighting, select_etoh_cameras
 from hybrid_vs.perception.trackers import Frustum
 from hybrid_vs.planning.continuous import ContinuousServo, ControllerSwitch
 from hybrid_vs.planning.handover import SEGMENTED, Handover, load_continuous_config
@@ -62,12 +63,16 @@ class ServoLoop:
     """Perception -> Master -> replanner -> arm, in-process. Call :meth:`step` repeatedly."""
 
     def __init__(self, sim: Simulation, mode: str = "hybrid", pipeline: Optional[PerceptionPipeline] = None,
-                 fault: Optional["Fault"] = None, controller: Optional[str] = None) -> None:
+                 fault: Optional["Fault"] = None, controller: Optional[str] = None,
+                 refiner: Optional[KinectRefiner] = None) -> None:
         """``fault`` (hybrid_vs.experiments.faults) acts on the world and the frames, if given;
-        ``controller``: 'segmented' or 'hybrid' (None: config/velocity_servo.yaml's)."""
+        ``controller``: 'segmented' or 'hybrid' (None: config/velocity_servo.yaml's);
+        ``refiner``: refines the Kinects' poses from the stereo while in EinH, and the pipeline
+        uses them (None: the calibration's throughout)."""
         self.sim = sim
         self.fault = fault
         self.pipeline = pipeline or PerceptionPipeline(sim)
+        self.refiner = refiner
         params, master_rate = master_params(mode)
         self.master = MasterStateMachine(params)
         self.config = replanner_config(sim.scenario.get("goal", sim.target))
@@ -118,8 +123,12 @@ class ServoLoop:
         elif est.source == "einh":
             self.master.einh(Sighting(est.stamp, est.position_world,
                                       self.frustum.signed_distance(est.position_optical)))
+            if self.refiner is not None and self.master.mode == EINH:
+                self.refiner.stereo(est.stamp, est.position_world)
         else:
             self.kinect_latest[est.source] = Sighting(est.stamp, est.position_world)
+            if self.refiner is not None and est.position_optical is not None:
+                self.refiner.kinect(est.source, est.stamp, est.position_optical)
 
     def _switch(self, switch: Optional[ControllerSwitch]) -> None:
         """Switch the arm's controllers as the continuous servo asked (if it did)."""
@@ -170,6 +179,9 @@ class ServoLoop:
                                                                     KINECT_NAMES))
             self.continuous.selection(decided.mode, target.stamp_s if target is not None else now,
                                       target.position_world if target is not None else None, decided.target_lost)
+            if self.refiner is not None:
+                for name in self.refiner.update(now):
+                    self.pipeline.set_kinect_pose(name, self.refiner.world_T_optical[name])
         if self.controller != "segmented" and out.joint_state is not None and not self.paused:
             self._velocity_cycle(now)
         sent = None
