@@ -1,7 +1,8 @@
 """The online refinement's learning phase, in-process: hybrid servoing on the moving ball.
 
 ``learn_refinement`` runs the ``follow`` scenario's paths (the demonstrator carries the ball;
-the servo follows it, in EinH most of the time) for a given span of simulated time, with a
+the servo follows it with the hybrid controller, in EinH nearly all the time) for a given span
+of simulated time, with a
 :class:`~hybrid_vs.calibration.online.KinectRefiner` on the servo loop, and returns the refined
 calibration. ``python -m hybrid_vs.experiments --scenario tracking_etoh --refine`` measures the
 tracking before and after it.
@@ -20,7 +21,11 @@ from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.sim.simulation import Simulation
 
 LEARN_S = 180.0          # 3 simulated minutes of servoing
-LEARN_SPEED_MPS = 0.10   # the ball carried at the tracking experiment's own speed
+LEARN_SPEED_MPS = 0.05   # the follow scenario's slowest speed, under the refiner's max_speed_mps
+# the velocity servo for the final approach: the segmented one stops before each plan and loses
+# the moving ball from the stereo's view (EinH under 15 % of the time at 10 cm/s, the README's
+# "Continuous servoing"); the hybrid controller keeps it in view
+LEARN_CONTROLLER = "hybrid"
 
 
 def kinect_frames() -> dict[str, str]:
@@ -32,14 +37,14 @@ def learn_refinement(sim_cfg: dict, seed: int, calibration: Calibration, seconds
                      params: Optional[RefinerParams] = None, workers: Optional[int] = 0,
                      speed_mps: float = LEARN_SPEED_MPS) -> tuple[Calibration, KinectRefiner, float]:
     """Servo on the moving ball for ``seconds`` of simulated time (the follow paths at
-    ``speed_mps``, one after the other) while the refiner learns. Returns (the refined
+    ``speed_mps``, one after the other, with the hybrid controller) while the refiner learns. Returns (the refined
     calibration, the refiner, the scored seconds spent in EinH)."""
     params = params or RefinerParams.from_config()
     sim = Simulation("follow", default_tcp_speed_limit(), seed=seed, sim_cfg=sim_cfg, render_workers=workers)
     try:
         pipeline = PerceptionPipeline(sim, calibration)
         refiner = KinectRefiner(pipeline.world_T_kinect, params)
-        loop = ServoLoop(sim, "hybrid", pipeline=pipeline, refiner=refiner)
+        loop = ServoLoop(sim, "hybrid", pipeline=pipeline, refiner=refiner, controller=LEARN_CONTROLLER)
         scen = sim.scenario
         end = sim.time + seconds
         einh_s = 0.0
