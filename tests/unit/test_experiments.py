@@ -71,3 +71,19 @@ def test_bad_waypoints_file_is_an_argparse_error(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["--scenario", "tracking_etoh", "--out", str(tmp_path), "--waypoints", str(bad)])
     assert "--waypoints" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_refine_measures_before_and_after_and_writes_the_refined_calibration(tmp_path, monkeypatch):
+    from hybrid_vs.calibration.io import load_calibration
+    from hybrid_vs.experiments import refine
+    monkeypatch.setattr(refine, "LEARN_S", 20.0)     # of the 180 s: enough to make pairs
+    assert cli.main(["--scenario", "tracking_etoh", "--refine", "--trials", "1", "--seed", "1", "--out",
+                     str(tmp_path), "--workers", "0"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["median_error_mm"] is not None and summary["median_error_mm_before"] is not None
+    kinects = summary["refinement"]["kinects"]
+    assert summary["refinement"]["learn_s"] == 20.0 and summary["refinement"]["einh_s"] > 5.0
+    assert sum(k["pairs"] for k in kinects.values()) > 50
+    refined = load_calibration(tmp_path / "calibration_refined.yaml")
+    assert "refined online" in refined.source

@@ -15,10 +15,10 @@ from tqdm import tqdm
 from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config, load_yaml
+from hybrid_vs.experiments import refine
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.follow import run_follow, summarise_follow
-from hybrid_vs.experiments.refine import LEARN_S, learn_refinement
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
@@ -213,7 +213,7 @@ def _refined_tracking(sim: Simulation, args: argparse.Namespace, sim_cfg: dict, 
     base = calibration or load_calibration(shipped_calibration_file(sim_cfg.get("world")))
     before = run_tracking(sim, args.trials, calibration=base)
     sim.close()
-    refined, refiner, einh_s = learn_refinement(sim_cfg, args.seed, base, workers=args.workers)
+    refined, refiner, einh_s = refine.learn_refinement(sim_cfg, args.seed, base, workers=args.workers)
     save_calibration(refined, out / "calibration_refined.yaml",
                      header="# The calibration refined online (python -m hybrid_vs.experiments --refine)\n")
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg,
@@ -222,7 +222,7 @@ def _refined_tracking(sim: Simulation, args: argparse.Namespace, sim_cfg: dict, 
     samples = [e for t in before for e in t.error_samples_mm]
     return sim, results, {
         "median_error_mm_before": float(np.median(samples)) if samples else None,
-        "refinement": {"learn_s": LEARN_S, "einh_s": einh_s,
+        "refinement": {"learn_s": refine.LEARN_S, "einh_s": einh_s,
                        "kinects": {n: asdict(st) for n, st in refiner.state.items()}}}
 
 

@@ -33,13 +33,14 @@ def kinect_frames() -> dict[str, str]:
     return {k: f"{k}_ir_optical_frame" for k in KINECT_NAMES}
 
 
-def learn_refinement(sim_cfg: dict, seed: int, calibration: Calibration, seconds: float = LEARN_S,
+def learn_refinement(sim_cfg: dict, seed: int, calibration: Calibration, seconds: Optional[float] = None,
                      params: Optional[RefinerParams] = None, workers: Optional[int] = 0,
                      speed_mps: float = LEARN_SPEED_MPS) -> tuple[Calibration, KinectRefiner, float]:
-    """Servo on the moving ball for ``seconds`` of simulated time (the follow paths at
+    """Servo on the moving ball for ``seconds`` of simulated time (None: LEARN_S) (the follow paths at
     ``speed_mps``, one after the other, with the hybrid controller) while the refiner learns. Returns (the refined
     calibration, the refiner, the scored seconds spent in EinH)."""
     params = params or RefinerParams.from_config()
+    seconds = LEARN_S if seconds is None else seconds
     sim = Simulation("follow", default_tcp_speed_limit(), seed=seed, sim_cfg=sim_cfg, render_workers=workers)
     try:
         pipeline = PerceptionPipeline(sim, calibration)
