@@ -18,7 +18,7 @@
   <arg name="frames_per_pose" default="1" doc="stereo frames averaged at each arm pose"/>
   <arg name="pattern_seed" default="0" doc="seed of the marker locations' pattern"/>
   <arg name="stereo_depth_scale" default="true" doc="write the stereo mount fitted with a depth scale and that scale (false: the rigid mount; see scripts/calibrate --help)"/>
-  <arg name="kinect_registration" default="bundle" doc="how the Kinects are registered: bundle (poses and depth corrections in one fit) or rigid (the paper's method)"/>
+  <arg name="kinect_fit" default="bundle" doc="how the Kinects are registered: bundle (poses and depth corrections in one fit) or rigid (the paper's method)"/>
   <arg name="auto_confirm" default="$(arg sim)" doc="answer every operator question yes (the simulator)"/>
   <arg name="targets" default="[marker]" doc="sim:=false: the calibration targets the operator has (YAML list; add ball to measure its stereo centre offset)"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s (start lower for a first motion on the real cell)"/>
@@ -59,7 +59,7 @@
     <param name="frames_per_pose" value="$(arg frames_per_pose)"/>
     <param name="pattern_seed" value="$(arg pattern_seed)"/>
     <param name="stereo_depth_scale" value="$(arg stereo_depth_scale)"/>
-    <param name="kinect_registration" value="$(arg kinect_registration)"/>
+    <param name="kinect_fit" value="$(arg kinect_fit)"/>
     <param name="sim" value="$(arg sim)"/>
     <param name="auto_confirm" value="$(arg auto_confirm)"/>
     <rosparam param="targets" subst_value="true">$(arg targets)</rosparam>

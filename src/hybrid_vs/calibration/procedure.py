@@ -6,7 +6,10 @@
    intrinsics and a sphere of the known radius is fitted (centre on the colour blob's ray, see
    MarkerFitParams); Procrustes between corresponding centres gives each Kinect in the reference
    Kinect's frame, and the AprilGrid on the table, detected in the reference Kinect's colour
-   image, gives the reference Kinect in ``world``.
+   image, gives the reference Kinect in ``world`` (the paper's method, ``registration='rigid'``).
+   By default (``'bundle'``) that is the start of one fit of every Kinect's pose and depth
+   correction over every marker sighting, the AprilGrid in each Kinect as the scale
+   (:mod:`hybrid_vs.calibration.bundle`).
 2. Stereo (eye-in-hand): with the marker still in front of the arm, the arm visits poses that
    keep it in the stereo sensor's range; the marker's centre from the disparity image and the
    arm's forward kinematics (joint states through the URDF) give ``tool0_T_optical``
@@ -14,10 +17,11 @@
 
 Only what a real cell gives is used: camera images, the cameras' intrinsics (camera_info), the
 stereo driver's f, T and disparity range, joint states and the URDF; the simulator's true sensor
-poses are never read. What limits the result is each sensor's depth scale error (the Kinects'
-systematic distortion, the stereo's factory baseline): a rigid registration absorbs it into a
-shift along the optical axis; the report gives each scale (truth-free) and, for the Kinects, a
-check against the AprilGrid where they see it.
+poses are never read. What limits the rigid result is each sensor's depth scale error (the
+Kinects' systematic distortion, the stereo's factory baseline): a rigid registration absorbs it
+into a shift along the optical axis; the bundle fit measures the Kinects' (their depth
+corrections) and the scaled hand-eye the stereo's. The report gives each and, for the Kinects,
+a check against the AprilGrid where they see it.
 
     python -m hybrid_vs.sim.calibration_cell --output config/calibration.yaml --seed 7 --report
 """

@@ -117,12 +117,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.builds",
                                      description="Calibrate a build (cached) and print where its calibration is.")
     parser.add_argument("--build", type=int, required=True, help="mount_error.seed of the cell as built")
-    parser.add_argument("--kinect-registration", choices=("rigid", "bundle"), default=None,
+    parser.add_argument("--kinect-fit", choices=("rigid", "bundle"), default=None,
                         help="how the Kinects are registered: rigid (the paper's method) or bundle (poses and depth "
                              "corrections in one fit; the default)")
     args = parser.parse_args(argv)
     try:
-        _, path = calibration_for_build(args.build, registration=args.kinect_registration)
+        _, path = calibration_for_build(args.build, registration=args.kinect_fit)
     except ConfigError as err:
         parser.error(str(err))
     print(path)

@@ -185,7 +185,7 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
                         default=StereoCalibrationParams.use_depth_scale,
                         help="write the stereo mount fitted with a depth scale factor and that factor, which the "
                              "stereo tracker applies (default); --no-stereo-depth-scale writes the rigid mount")
-    parser.add_argument("--kinect-registration", choices=REGISTRATIONS, default=KinectCalibrationParams.registration,
+    parser.add_argument("--kinect-fit", choices=REGISTRATIONS, default=KinectCalibrationParams.registration,
                         help="how the Kinects are registered: bundle (their poses and depth corrections in one fit "
                              "over every marker sighting, with the AprilGrid as the scale) or rigid (the paper's: "
                              "each onto the reference Kinect's centres) (default: %(default)s)")
@@ -195,7 +195,7 @@ def main(argv: Optional[Sequence[str]] = None, prog: str = "python -m hybrid_vs.
     try:
         params = calibration_params(args.locations, args.poses, args.pattern_seed, args.motion,
                                     args.stereo_depth_scale, args.frames_per_location, args.frames_per_pose,
-                                    args.kinect_registration)
+                                    args.kinect_fit)
     except ValueError as err:
         parser.error(str(err))
     try:
