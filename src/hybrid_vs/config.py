@@ -99,6 +99,13 @@ def as_float(value: Any, name: str, lo: float = -math.inf, hi: float = math.inf)
     return out
 
 
+def as_bool(value: Any, name: str) -> bool:
+    """``value`` if it is a bool (YAML true / false), else ConfigError naming ``name``."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"{name}: expected true or false, got {value!r}")
+    return value
+
+
 def as_vector(value: Any, name: str, length: int) -> list[float]:
     """``value`` as a list of ``length`` finite floats, else ConfigError."""
     if not isinstance(value, Sequence) or isinstance(value, (str, bytes)) or len(value) != length:

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hybrid_vs.calibration.io import CalibratedFrame, Calibration
-from hybrid_vs.config import ConfigError, checked_fields, float_in, load_config
+from hybrid_vs.config import ConfigError, as_bool, checked_fields, float_in, load_config
 
 __all__ = ["RefinerParams", "KinectRefiner", "KinectRefinement", "REJECTIONS"]
 
@@ -43,12 +43,6 @@ def _count(value: Any, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ConfigError(f"{name}: expected a positive integer, got {value!r}")
     return int(value)
-
-
-def _flag(value: Any, name: str) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(f"{name}: expected true or false, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -72,7 +66,7 @@ class RefinerParams:
     def from_dict(cls, spec: Optional[Mapping[str, Any]], where: str = "refinement") -> "RefinerParams":
         positive = float_in(1e-9, math.inf)
         params = cls(**checked_fields(spec or {}, {
-            "enabled": _flag, "max_stereo_gap_s": positive, "max_speed_mps": positive,
+            "enabled": as_bool, "max_stereo_gap_s": positive, "max_speed_mps": positive,
             "max_disagreement_m": positive, "min_pairs": _count, "window_pairs": _count,
             "update_period_s": positive, "sigma_pair_m": positive, "prior_translation_m": positive,
             "prior_rotation_rad": positive, "max_translation_m_per_min": float_in(0.0, math.inf),
@@ -116,7 +110,8 @@ class KinectRefiner:
         self._initial = {n: T.copy() for n, T in self.world_T_optical.items()}
         self._stereo: deque[tuple[float, np.ndarray]] = deque(maxlen=64)
         self._waiting: deque[tuple[str, float, np.ndarray]] = deque(maxlen=256)
-        self._pairs = {n: deque(maxlen=params.window_pairs) for n in self.world_T_optical}
+        self._pairs: dict[str, deque[tuple[np.ndarray, np.ndarray]]] = {
+            n: deque(maxlen=params.window_pairs) for n in self.world_T_optical}
         self.state = {n: KinectRefinement() for n in self.world_T_optical}
         self._last_update: Optional[float] = None
 
@@ -126,7 +121,7 @@ class KinectRefiner:
         if self._stereo and stamp_s <= self._stereo[-1][0]:
             return
         self._stereo.append((float(stamp_s), np.asarray(position_world, dtype=np.float64).reshape(3)))
-        still = deque(maxlen=self._waiting.maxlen)
+        still: deque[tuple[str, float, np.ndarray]] = deque(maxlen=self._waiting.maxlen)
         for item in self._waiting:
             if item[1] <= stamp_s:
                 self._pair(*item)

@@ -20,12 +20,21 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Optional
+from typing import Mapping, Optional
 
 import numpy as np
 
 from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
-from hybrid_vs.config import ConfigError, as_float, checked_fields, choice_of, float_in, reject_unknown, vector_of
+from hybrid_vs.config import (
+    ConfigError,
+    as_bool,
+    as_float,
+    checked_fields,
+    choice_of,
+    float_in,
+    reject_unknown,
+    vector_of,
+)
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.eq1 import GoalParams, goal_position, goal_yaw, tool_axis
 from hybrid_vs.planning.eq2 import Eq2Result, Eq2Weights, solve_eq2
@@ -36,12 +45,6 @@ GOAL_KINDS = ("point", "sphere_surface")
 AXIS_MODES = ("horizontal", "down")
 DOWN = np.array([0.0, 0.0, -1.0])
 REPLAN_START_TOL_RAD = 1e-4  # a planned segment whose start moved more than this is planned again
-
-
-def _boolean(value: Any, name: str) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(f"{name}: expected true or false, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ class ScenarioGoal:
     def from_dict(cls, spec: Mapping, where: str = "goal") -> "ScenarioGoal":
         goal = cls(**checked_fields(spec, {"kind": choice_of(GOAL_KINDS), "axis": choice_of(AXIS_MODES),
                                            "radius_m": float_in(0.0, 1.0), "offset_m": vector_of(3),
-                                           "tolerance_m": float_in(1e-4, 0.5), "touches": _boolean}, where))
+                                           "tolerance_m": float_in(1e-4, 0.5), "touches": as_bool}, where))
         if goal.kind == "sphere_surface" and goal.radius_m <= 0.0:
             raise ConfigError(f"{where}.radius_m: a sphere_surface goal needs a radius > 0")
         return goal

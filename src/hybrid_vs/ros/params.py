@@ -6,7 +6,7 @@ from typing import Any, Callable, Iterable, Optional
 
 import rospy
 
-from hybrid_vs.config import ConfigError
+from hybrid_vs.config import ConfigError, as_bool  # noqa: F401  (as_bool: the nodes import it from here)
 
 
 class ParamReader:
@@ -47,11 +47,6 @@ class ParamReader:
                 rospy.logfatal("%s: bad configuration: %s", rospy.get_name(), err)
             sys.exit(2)
 
-
-def as_bool(value: Any, name: str) -> bool:
-    if isinstance(value, bool):
-        return value
-    raise ConfigError(f"{name}: expected true or false, got {value!r}")
 
 
 def as_int(value: Any, name: str, lo: int, hi: int) -> int:
