@@ -121,7 +121,7 @@ class ServoTest(unittest.TestCase):
         calibration's."""
         from std_srvs.srv import Trigger
 
-        from hybrid_vs.calibration.io import CALIBRATION_FILE, load_calibration
+        from hybrid_vs.calibration.io import load_calibration, shipped_calibration_file
 
         def pairs():
             return sum(int(refinement.get(f"kinect{i}_pairs", "0")) for i in range(1, 5))
@@ -133,7 +133,7 @@ class ServoTest(unittest.TestCase):
         self.assertTrue(answer.success, answer.message)
         self.assertEqual(answer.message, refined_output)
         written = load_calibration(refined_output)
-        shipped = load_calibration(CALIBRATION_FILE)   # what servo.test publishes
+        shipped = load_calibration(shipped_calibration_file("ideal"))   # servo.test's world:=ideal publishes it
         for i in range(1, 5):
             moved = np.linalg.norm(written.frame(f"kinect{i}_ir_optical_frame").parent_T_child[:3, 3]
                                    - shipped.frame(f"kinect{i}_ir_optical_frame").parent_T_child[:3, 3])
