@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from hybrid_vs.perception.depth_correction import DepthCorrection
+from hybrid_vs.perception.depth_correction import DepthCorrection, corrected_centres
 from hybrid_vs.transforms import invert
 
 __all__ = ["BundleParams", "BundleFit", "fit_kinects"]
@@ -84,15 +84,6 @@ def _pose(world_T0: np.ndarray, x: np.ndarray) -> np.ndarray:
     return world_T0 @ delta
 
 
-def _corrected(c: np.ndarray, scale: float, radial: float, radius_m: float) -> np.ndarray:
-    """Rows of sphere centres (m) as read, corrected (see DepthCorrection.apply_to_centre)."""
-    norm = np.linalg.norm(c, axis=1, keepdims=True)
-    ray = c / norm
-    r2 = (c[:, 0] ** 2 + c[:, 1] ** 2) / (c[:, 2] ** 2)
-    f = (1.0 + scale + radial * r2)[:, None]
-    return (c - radius_m * ray) / f + radius_m * ray
-
-
 @dataclass
 class _Problem:
     """One pass's sightings: camera index, location index (among the pass's) and centre as read."""
@@ -116,7 +107,7 @@ class _Problem:
         for i, pose in enumerate(self.poses(x)):
             sel = self.cam == i
             if sel.any():
-                corr = _corrected(self.centres[sel], x[8 * i + 6], x[8 * i + 7], self.radius_m)
+                corr = corrected_centres(self.centres[sel], x[8 * i + 6], x[8 * i + 7], self.radius_m)
                 out[sel] = corr @ pose[:3, :3].T + pose[:3, 3]
         return out
 

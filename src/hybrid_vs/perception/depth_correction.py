@@ -19,10 +19,20 @@ import numpy as np
 
 from hybrid_vs.config import ConfigError
 
-__all__ = ["DepthCorrection", "NO_CORRECTION"]
+__all__ = ["DepthCorrection", "NO_CORRECTION", "corrected_centres"]
 
 # the largest |scale| and |radial| a file may give: 10 % of depth, far beyond any ToF camera's
 _MAX_TERM = 0.1
+
+
+def corrected_centres(centres_optical: np.ndarray, scale: float, radial: float, radius_m: float) -> np.ndarray:
+    """(N, 3) sphere centres (m) fitted to their read surfaces, corrected by ``scale`` and
+    ``radial`` (unchecked: a fit's trial values): the visible cap lies one radius in front of
+    each centre, along its ray, and only it was read."""
+    c = np.asarray(centres_optical, dtype=np.float64).reshape(-1, 3)
+    ray = c / np.linalg.norm(c, axis=1, keepdims=True)
+    factor = 1.0 + scale + radial * (c[:, 0] ** 2 + c[:, 1] ** 2) / (c[:, 2] ** 2)
+    return (c - radius_m * ray) / factor[:, None] + radius_m * ray
 
 
 @dataclass(frozen=True)
@@ -65,8 +75,7 @@ class DepthCorrection:
         c = np.asarray(centre_optical, dtype=np.float64).reshape(3)
         if self.is_identity:
             return c
-        ray = c / float(np.linalg.norm(c))
-        return (c - radius_m * ray) / float(self.factor(c[None, :])[0]) + radius_m * ray
+        return corrected_centres(c, self.scale, self.radial, radius_m)[0]
 
     def to_dict(self) -> dict:
         return {"scale": float(self.scale), "radial": float(self.radial)}
