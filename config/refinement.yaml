@@ -2,6 +2,8 @@
 # Master is in EinH, each Kinect's sighting of the target is paired with the stereo's estimate at
 # the same stamp, and each Kinect's pose is nudged, at a limited rate, toward the one that brings
 # its sightings onto the stereo's. Lengths in m, angles in rad, times in s (sim or ROS time).
+# Every value was chosen from the figure its comment names (a driver's stamp error, the
+# calibration's and the stereo's measured errors), before any run; none was tuned on a build.
 enabled: false                    # the experiments' --refine and refinement:=true turn it on
 max_stereo_gap_s: 0.1             # a sighting is paired with the stereo interpolated between two estimates at most this far apart
 max_speed_mps: 0.10               # pairs while the target moves faster are dropped: two drivers' stamps, each off by ~8 ms, are 1.1 mm apart at 0.1 m/s, under sigma_pair_m

@@ -52,9 +52,14 @@ def cache_dir() -> Path:
     return Path(root) / "hybrid_vs" / "calibration"
 
 
-def _procedure_params(registration: Optional[str] = None) -> dict:
+def _procedure(registration: Optional[str] = None):
+    """The procedure's parameters, with ``registration`` for the Kinects (None: its default)."""
     from hybrid_vs.calibration.procedure import calibration_params
-    return asdict(calibration_params() if registration is None else calibration_params(registration=registration))
+    return calibration_params() if registration is None else calibration_params(registration=registration)
+
+
+def _procedure_params(registration: Optional[str] = None) -> dict:
+    return asdict(_procedure(registration))
 
 
 def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
@@ -72,13 +77,11 @@ def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
 
 
 def _calibrate_in_sim(sim_cfg: dict, registration: Optional[str] = None) -> Calibration:
-    from hybrid_vs.calibration.procedure import calibration_params
     from hybrid_vs.sim.calibration_cell import calibrate_sim
     from hybrid_vs.sim.simulation import Simulation
-    params = calibration_params() if registration is None else calibration_params(registration=registration)
     sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0)
     try:
-        return calibrate_sim(sim, params).calibration()
+        return calibrate_sim(sim, _procedure(registration)).calibration()
     finally:
         sim.close()
 
@@ -117,7 +120,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.builds",
                                      description="Calibrate a build (cached) and print where its calibration is.")
     parser.add_argument("--build", type=int, required=True, help="mount_error.seed of the cell as built")
-    parser.add_argument("--kinect-fit", choices=("rigid", "bundle"), default=None,
+    from hybrid_vs.calibration.procedure import REGISTRATIONS
+    parser.add_argument("--kinect-fit", choices=REGISTRATIONS, default=None,
                         help="how the Kinects are registered: rigid (the paper's method) or bundle (poses and depth "
                              "corrections in one fit; the default)")
     args = parser.parse_args(argv)
