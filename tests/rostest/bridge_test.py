@@ -96,6 +96,15 @@ class BridgeTest(unittest.TestCase):
         order = [msg.name.index(n) for n in NAMES]
         return np.array(msg.position)[order]
 
+    def q_after(self, stamp_s):
+        """The joint positions of the first joint state stamped at or after ``stamp_s`` (sim s):
+        the one in hand may have left the bridge before the event that the test looks at."""
+        def fresh():
+            with self.lock:
+                return self.joint_state.header.stamp.to_sec() >= stamp_s
+        wait_for(fresh, what=f"a joint state stamped after {stamp_s:.3f} s")
+        return self.q_now()
+
     def sim_sleep(self, seconds):
         end = rospy.get_time() + seconds
         wait_for(lambda: rospy.get_time() >= end, what=f"{seconds} s of sim time")
@@ -160,8 +169,9 @@ class BridgeTest(unittest.TestCase):
         start = self.q_now()
         client.send_goal(goal(start + 0.05, 1.5))            # a safe goal: succeeds at its end
         wait_for(finished, what="the goal's result")
+        done_s = rospy.get_time()
         self.assertEqual(client.get_state(), GoalStatus.SUCCEEDED, client.get_goal_status_text())
-        self.assertLess(np.max(np.abs(self.q_now() - (start + 0.05))), 1e-3)
+        self.assertLess(np.max(np.abs(self.q_after(done_s) - (start + 0.05))), 1e-3)
         client.send_goal(goal(start + np.array([0.0, 0.0, 9.0, 0.0, 0.0, 0.0]), 2.0))   # beyond the elbow's limit
         wait_for(finished, what="the unsafe goal's result")
         self.assertEqual(client.get_state(), GoalStatus.REJECTED)
