@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Table I's hybrid rows on the held-out builds through both runners at today's code (each build
+# calibrated by the current procedure, cached), seed 1, at full length: the in-process sweep and
+# the whole ROS graph, side by side (README "Table I on held-out builds, both runners"). The two
+# streams run at once, one core each; the ROS graph runs in lockstep, so its figures do not
+# depend on the CPU. Writes results/held_out_runners/{inprocess/<scenario>, ros/<scenario>_b<N>};
+# what a run finished before is kept. Then: python bench/held_out_tables.py results/held_out_runners
+# Usage: bash bench/held_out_runners.sh   (about 100 minutes on 2 cores)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=$PWD/results/held_out_runners
+mkdir -p "$OUT/inprocess" "$OUT/ros"
+HELD=(21 22 23 24 25)
+
+inprocess() {
+  for st in ball:"${HELD[*]}" straw:"${HELD[*]}" hand:"21 22 23" bullseye:"${HELD[*]}"; do
+    s=${st%%:*}; builds=${st#*:}
+    t0=$(date +%s)
+    # shellcheck disable=SC2086
+    python -m hybrid_vs.experiments.sweep --workers 1 --seeds 1 --resume --modes hybrid --scenarios "$s" \
+      --builds $builds --out "$OUT/inprocess/$s" > "$OUT/inprocess/$s.log" 2>&1
+    echo "inprocess $s rc=$? wall=$(( $(date +%s) - t0 )) s" >> "$OUT/runs.txt"
+  done
+}
+
+ros() {
+  for st in ball:22:"${HELD[*]}" straw:24:"${HELD[*]}" hand:12:"21 22 23" bullseye:24:"21 22"; do
+    s=${st%%:*}; rest=${st#*:}; n=${rest%%:*}; builds=${rest#*:}
+    for b in $builds; do
+      dir="$OUT/ros/${s}_b${b}"
+      [ -f "$dir/summary.json" ] && continue   # finished before
+      t0=$(date +%s)
+      roslaunch hybrid_vs experiment.launch scenario:="$s" trials:="$n" mode:=hybrid seed:=1 build:="$b" \
+        results_dir:="$dir" > "$OUT/ros/${s}_b${b}.log" 2>&1
+      echo "ros $s build $b rc=$? wall=$(( $(date +%s) - t0 )) s" >> "$OUT/runs.txt"
+    done
+  done
+}
+
+echo "commit $(git rev-parse --short HEAD) started $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
+inprocess &
+ros &
+wait
+echo "finished $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
