@@ -35,6 +35,9 @@ segments:
                            # reference) if the measured joints, which lag it, are within this of it. Not
                            # tuned on any build: above the arm's 34 ms tracking lag (sim.yaml arm_response,
                            # from the UR client library) at the ~1 rad/s of a stop, with margin
+  refusal_backoff_s: 0.1   # after the controller refuses a segment (its action's result), none for this long,
+                           # doubled at each refusal in a row up to overrun_s, so the next starts from joints
+                           # that caught up: a few times the arm's 34 ms lag; not tuned on any build
 # The tip's goal for each target (scenarios.yaml `target`), and the scored tolerance.
 goals:
   ball: {kind: sphere_surface, radius_m: 0.04, tolerance_m: 0.005}

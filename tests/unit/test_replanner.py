@@ -147,6 +147,41 @@ def test_a_segment_that_never_executes_is_replanned_from_the_measured_state(solv
     assert seg1 is not None and np.allclose(seg1.q_start, HOME)
 
 
+def test_a_refused_segment_is_replanned_after_a_growing_backoff(solver, limits):
+    sched = SegmentScheduler(planner(solver, limits))
+    p = sched.params
+    now, refused_at, waits = 0.0, None, []
+    while len(waits) < 6:   # the controller refuses every segment
+        seg = sched.tick(now, HOME, (0.0, BALL))
+        if seg is not None:
+            assert np.allclose(seg.q_start, HOME)
+            if refused_at is not None:
+                waits.append(now - refused_at)
+            sched.refused(seg.index, "its start is off the reference", now)
+            refused_at = now
+        elif refused_at is not None:
+            assert sched.status.state == "waiting after a refused segment"
+        now += 0.01
+        assert now < 10.0
+    expected = [min(p.refusal_backoff_s * 2 ** k, p.overrun_s) for k in range(6)]
+    assert expected[0] > 0.0 and expected[-1] == p.overrun_s
+    assert waits == pytest.approx(expected, abs=0.011)
+    assert sched.status.segments_refused == sched.status.refused_in_a_row == 7
+    # a segment that is taken and arrives ends the streak
+    arm = KinematicArm(HOME)
+    now += p.overrun_s
+    seg = sched.tick(now, arm.at(now), (0.0, BALL))
+    assert seg is not None
+    arm.command(seg, now)
+    end = now + seg.duration_s + 0.01
+    sched.tick(end, arm.at(end), (0.0, BALL))
+    assert sched.status.refused_in_a_row == 0
+    # and after a reset (someone else moved the arm) the next segment goes at once
+    sched.refused(seg.index, "aborted", end)
+    sched.reset()
+    assert sched.status.refused_in_a_row == 0 and sched.tick(end, arm.at(end), (0.0, BALL)) is not None
+
+
 @pytest.mark.parametrize("axis", [[1.0, 0.0, 0.0], [np.cos(0.7), np.sin(0.7), 0.0], [0.0, 0.0, -1.0]])
 def test_goal_pose_points_its_z_along_the_axis(axis):
     from hybrid_vs.planning.replanner import goal_pose

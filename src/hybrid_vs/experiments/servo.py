@@ -196,7 +196,7 @@ class ServoLoop:
                     # as the bridge's follow_joint_trajectory does: the goal is rejected, counted in
                     # sim.refusals, the arm carries on, and the scheduler hears of it at once
                     self.refused.append((now, str(err)))
-                    self.scheduler.refused(sent.index, str(err))
+                    self.scheduler.refused(sent.index, str(err), now)
         return ServoStep(out, decided, sent, estimates)
 
     @property

@@ -99,19 +99,23 @@ class SegmentParams:
     as lost (the driver refused it) ``overrun_s`` after its planned end. Once the arm rests where
     the last segment or stop ended (the controller's reference), the next starts there, not at
     the measured joints, which lag the reference and may be late, if they are within
-    ``reference_tol_rad`` of it."""
+    ``reference_tol_rad`` of it. After the controller refuses a segment, none is sent for
+    ``refusal_backoff_s`` (s), doubled at each refusal in a row up to ``overrun_s``, so that the
+    next is planned from joints that have caught up rather than re-sent into the same refusal."""
 
     hold_m: float = 0.002
     max_goal_error_m: float = 0.01
     arrive_tol_rad: float = 0.005
     overrun_s: float = 1.0
     reference_tol_rad: float = 0.05
+    refusal_backoff_s: float = 0.1
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "segments") -> "SegmentParams":
         return cls(**checked_fields(spec, {"hold_m": float_in(0.0, 0.1), "max_goal_error_m": float_in(1e-4, 1.0),
                                            "arrive_tol_rad": float_in(1e-5, 0.1), "overrun_s": float_in(0.0, 30.0),
-                                           "reference_tol_rad": float_in(0.0, 0.5)},
+                                           "reference_tol_rad": float_in(0.0, 0.5),
+                                           "refusal_backoff_s": float_in(0.0, 30.0)},
                                     where))
 
 
@@ -280,6 +284,7 @@ class SchedulerStatus:
     segments_sent: int = 0
     segments_lost: int = 0
     segments_refused: int = 0
+    refused_in_a_row: int = 0
     unreachable: int = 0
     stops: int = 0
     plan_ms: list = field(default_factory=list)
@@ -300,14 +305,17 @@ class SegmentScheduler:
         self.started_s = 0.0
         self.next: Optional[PlanOutcome] = None
         self.rest_reference: Optional[np.ndarray] = None   # where the last segment or stop ended (rad)
+        self.send_after_s = -math.inf                      # no segment before this (s): after a refusal
         self.status = SchedulerStatus()
 
     def reset(self) -> None:
         """Forget the segment executing and the one planned: someone else moved the arm, so the
-        next tick plans from the measured state."""
+        next tick plans from the measured state, at once."""
         self.executing = None
         self.next = None
         self.rest_reference = None
+        self.send_after_s = -math.inf
+        self.status.refused_in_a_row = 0
 
     def _start_state(self, q_measured: np.ndarray) -> np.ndarray:
         """Where a segment sent now starts, with nothing executing: the controller's reference
@@ -317,16 +325,21 @@ class SegmentScheduler:
             return ref
         return q_measured
 
-    def refused(self, index: int, why: str) -> None:
-        """The controller refused (or aborted) segment ``index``, as its action's result says at
-        once: forget it and what was planned from its end; the next tick plans from the
-        measured state."""
+    def refused(self, index: int, why: str, now_s: float) -> None:
+        """The controller refused (or aborted) segment ``index`` at ``now_s`` (s), as its
+        action's result says at once: forget it and what was planned from its end; after the
+        back-off (:class:`SegmentParams`) the next tick plans from the measured state."""
         if self.executing is not None and self.executing.index == index:
             self.executing = None
             self.next = None
             self.rest_reference = None
-        self.status.segments_refused += 1
-        self.status.detail = f"segment {index} refused: {why}; re-planning from the measured state"
+        status = self.status
+        status.segments_refused += 1
+        status.refused_in_a_row += 1
+        backoff = min(self.params.refusal_backoff_s * 2.0 ** (status.refused_in_a_row - 1), self.params.overrun_s)
+        self.send_after_s = max(self.send_after_s, now_s + backoff)
+        status.detail = (f"segment {index} refused: {why}; re-planning from the measured state in "
+                         f"{backoff:.2f} s ({status.refused_in_a_row} refused in a row)")
 
     def _plan(self, q_start: np.ndarray, target_world: np.ndarray, stamp_s: float) -> PlanOutcome:
         outcome = self.planner.plan(q_start, target_world, stamp_s)
@@ -346,6 +359,7 @@ class SegmentScheduler:
         if seg.kind == "stop" or float(np.max(np.abs(q_measured - seg.q_goal))) <= self.params.arrive_tol_rad:
             self.executing = None
             self.rest_reference = seg.q_goal.copy()
+            self.status.refused_in_a_row = 0
             return True
         if now_s > self.started_s + seg.duration_s + self.params.overrun_s:
             self.status.segments_lost += 1
@@ -393,6 +407,9 @@ class SegmentScheduler:
         if not done:
             assert self.executing is not None   # done is True when nothing executes
             self.status.state = f"executing segment {self.executing.index}"
+            return None
+        if now_s < self.send_after_s:
+            self.status.state = "waiting after a refused segment"
             return None
         if nxt.status != "planned":
             self.status.state = nxt.status
