@@ -17,6 +17,7 @@
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
+  <arg name="command_interface" default="action" doc="how the replanner sends its segments: action (follow_joint_trajectory) or topic (the trajectory controller's command)"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
@@ -40,6 +41,7 @@
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="controller" value="$(arg controller)"/>
+    <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
   </include>
