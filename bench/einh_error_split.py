@@ -4,7 +4,8 @@ sensor's true pose) and the pose the pipeline places it with (calibrated mount, 
 kinematics). Scoring, not tuning: it reads the simulator's truth. Prints one JSON object a view
 and a summary (mm).
 
-Usage: python bench/einh_error_split.py --build 3 [--world paper|ideal] [--seed 1]
+Usage: python bench/einh_error_split.py --build 3 [--world paper|ideal] [--seed 1] [--calibration FILE]
+       [--off SOURCE...] [--factory-kinematics]
 """
 from __future__ import annotations
 
@@ -13,16 +14,14 @@ import json
 
 import numpy as np
 
+from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import load_config
-from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments import tracking
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
-from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.sim.errors import with_world
-from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.sim.simulation import Simulation, factory_kinematics
 from hybrid_vs.transforms import invert
-from hybrid_vs.urdf_chain import UrdfModel
 
 MM = 1000.0
 
@@ -32,15 +31,23 @@ def main() -> None:
     parser.add_argument("--build", type=int, required=True)
     parser.add_argument("--world", choices=("paper", "ideal"), default="paper")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--calibration", default=None, help="this calibration of the build (default: its cached one)")
+    parser.add_argument("--off", nargs="+", default=[], metavar="SOURCE",
+                        help="error sources switched off, in the calibration (cached apart) and the run")
+    parser.add_argument("--factory-kinematics", action="store_true",
+                        help="the planner's model takes the simulated arm's factory calibration (calibrated on it)")
     args = parser.parse_args()
-    sim_cfg = build_sim_config(args.build, with_world(load_config("sim"), args.world, ()))
-    calibration, _ = calibration_for_build(args.build, sim_cfg)
-    sim = Simulation("tracking_einh", 0.25, seed=args.seed, sim_cfg=sim_cfg, render_workers=0)
+    sim_cfg = build_sim_config(args.build, with_world(load_config("sim"), args.world, tuple(args.off)))
+    kinematics = factory_kinematics(sim_cfg) if args.factory_kinematics else None
+    if args.calibration:
+        calibration = load_calibration(args.calibration)
+    else:
+        calibration, _ = calibration_for_build(args.build, sim_cfg, kinematics=kinematics)
+    sim = Simulation("tracking_einh", 0.25, seed=args.seed, sim_cfg=sim_cfg, render_workers=0, kinematics=kinematics)
     pipe = PerceptionPipeline(sim, calibration)
     truth = TimeSeries()
-    urdf = workcell_urdf(sim.tool)
-    tool0 = IKSolver(UrdfModel.from_string(urdf), "world", "tool0")
-    tip = IKSolver(UrdfModel.from_string(urdf), "world", "tip")
+    tool0 = sim.model_solver("tool0")
+    tip = sim.model_solver("tip")
     held: dict = {"samples": [], "on": False}
 
     def on_estimate(est) -> None:

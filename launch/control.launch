@@ -42,6 +42,7 @@
     <param name="world" value="$(arg world)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>
@@ -60,6 +61,7 @@
     <param name="calibration_file" value="$(arg calibration_file)"/>
     <param name="build" value="$(arg build)"/>
     <param name="world" value="$(arg world)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="refine" value="$(arg refinement)"/>
     <param name="refined_output" value="$(arg refined_output)"/>
   </node>
@@ -69,6 +71,7 @@
     <param name="calibration_file" value="$(arg calibration_file)"/>
     <param name="build" value="$(arg build)"/>
     <param name="world" value="$(arg world)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
   </node>
 
   <node if="$(arg servo)" name="master" pkg="hybrid_vs" type="master" respawn="true" respawn_delay="1">

@@ -17,6 +17,7 @@
   <arg name="renderer" default="gl" doc="the simulated cameras' renderer: gl (OpenGL on the CPU) or tinyrenderer (pybullet's, the reference)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
+  <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's format; for a simulated build: python -m hybrid_vs.experiments.builds --build N --factory-kinematics FILE): tf, the planner and the build's calibration follow it; empty: the nominal kinematics"/>
   <arg name="command_interface" default="action" doc="how the replanner sends its segments: action (follow_joint_trajectory) or topic (the trajectory controller's command)"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
@@ -42,6 +43,7 @@
     <arg name="record" value="$(arg record)"/>
     <arg name="controller" value="$(arg controller)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
+    <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
   </include>

@@ -48,6 +48,7 @@
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="build" value="$(arg build)"/>
     <arg name="world" value="$(arg world)"/>
+    <arg name="kinematics_file" value="$(arg kinematics_file)"/>
   </include>
 
   <!-- Everything after this runs on the control machine. -->

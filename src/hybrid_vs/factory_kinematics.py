@@ -9,9 +9,13 @@ calibrated chain (``IKSolver(..., calibrated=True)``).
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Mapping
+
+import yaml
 
 from hybrid_vs.config import ConfigError, as_float, load_yaml, reject_unknown, require_keys
 
@@ -60,3 +64,17 @@ def apply_factory_kinematics(urdf_xml: str, origins: Mapping[str, tuple[float, .
         origin.set("xyz", f"{x!r} {y!r} {z!r}")
         origin.set("rpy", f"{roll!r} {pitch!r} {yaw!r}")
     return "<?xml version=\"1.0\"?>\n" + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def save_factory_kinematics(path: Path | str, origins: Mapping[str, tuple[float, ...]]) -> None:
+    """Write ``origins`` ({joint name: (x, y, z, roll, pitch, yaw)}, m and rad, the six arm
+    joints) in ur_calibration's format, with a ``hash`` of the values; ValueError for a joint
+    missing."""
+    kinematics: dict = {}
+    for link, joint in LINK_JOINTS.items():
+        if joint not in origins:
+            raise ValueError(f"no origin for {joint}")
+        kinematics[link] = {k: float(v) for k, v in zip(ORIGIN_KEYS, origins[joint])}
+    digest = hashlib.sha256(json.dumps(kinematics, sort_keys=True).encode("utf-8")).hexdigest()[:16]
+    kinematics["hash"] = f"calib_{digest}"
+    Path(path).write_text(yaml.safe_dump({"kinematics": kinematics}, sort_keys=False), encoding="utf-8")

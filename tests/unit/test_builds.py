@@ -66,3 +66,24 @@ def test_the_cache_key_follows_the_values_not_the_notes_on_where_they_come_from(
     assert builds.cache_key(builds.build_sim_config(21, changed)) != key
     assert builds.cache_key(builds.build_sim_config(21, off)) != key
     assert builds.cache_key(builds.build_sim_config(21, with_world(cfg, "ideal"))) != key
+
+
+def test_a_build_on_the_arms_factory_kinematics_is_calibrated_and_cached_apart(tmp_path):
+    from hybrid_vs.sim.simulation import factory_kinematics
+    cfg = builds.build_sim_config(31, paper_sim_config())
+    kinematics = factory_kinematics(cfg)
+    calls = []
+
+    def fake(c):
+        calls.append(c["mount_error"]["seed"])
+        return load_calibration()
+    _, nominal = builds.calibration_for_build(31, cfg, calibrate=fake, directory=tmp_path)
+    _, factory = builds.calibration_for_build(31, cfg, calibrate=fake, directory=tmp_path, kinematics=kinematics)
+    _, again = builds.calibration_for_build(31, cfg, calibrate=fake, directory=tmp_path, kinematics=kinematics)
+    assert calls == [31, 31] and factory != nominal and again == factory
+
+
+def test_factory_kinematics_needs_a_build_or_a_calibration(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--scenario", "tracking_einh", "--trials", "1", "--out", str(tmp_path), "--factory-kinematics"])
+    assert "--factory-kinematics needs --build" in capsys.readouterr().err

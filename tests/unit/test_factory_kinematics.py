@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hybrid_vs.config import ConfigError
+from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.factory_kinematics import LINK_JOINTS, apply_factory_kinematics, load_factory_kinematics
 from hybrid_vs.kinematics import IKSolver, pose_error
@@ -102,3 +102,45 @@ def test_a_bad_file_is_a_config_error_naming_it(tmp_path, change, match):
     change(kin)
     with pytest.raises(ConfigError, match=match):
         load_factory_kinematics(write(tmp_path, kin))
+
+
+def test_the_simulated_arms_factory_file_makes_the_model_the_arm_as_built(tmp_path):
+    from hybrid_vs.experiments.builds import build_sim_config
+    from hybrid_vs.factory_kinematics import save_factory_kinematics
+    from hybrid_vs.sim.errors import with_world
+    from hybrid_vs.sim.simulation import Simulation, factory_kinematics
+    cfg = build_sim_config(3, with_world(load_config("sim"), "paper"))
+    origins = factory_kinematics(cfg)
+    path = tmp_path / "ur10_calibration.yaml"
+    save_factory_kinematics(path, origins)
+    loaded = load_factory_kinematics(path)
+    assert set(loaded) == set(origins) and all(np.allclose(loaded[j], origins[j]) for j in origins)
+    assert str(yaml.safe_load(path.read_text())["kinematics"]["hash"]).startswith("calib_")
+    given = Simulation("idle", 0.25, sim_cfg=cfg, enable_cameras=False, kinematics=loaded)
+    nominal = Simulation("idle", 0.25, sim_cfg=cfg, enable_cameras=False)
+    try:
+        rng = np.random.default_rng(0)
+        worst_given, worst_nominal = 0.0, 0.0
+        for q in HOME + rng.uniform(-0.3, 0.3, (5, 6)):
+            given.teleport_arm(q)
+            truth = given.true_tip_position()
+            worst_given = max(worst_given, float(np.linalg.norm(given.tip_position(q) - truth)))
+            worst_nominal = max(worst_nominal, float(np.linalg.norm(nominal.tip_position(q) - truth)))
+        assert worst_given < 1e-6 < 5e-4 < worst_nominal   # the nominal model is off by the hidden deviations
+        # the model's IK reaches the true arm's poses
+        goal = given.model_solver("tip").fk(HOME)
+        q = given.model_solver("tip").solve(goal, HOME + 0.05)
+        assert q is not None and pose_error(given.model_solver("tip").fk(q), goal)[0] < 1e-5
+    finally:
+        given.close()
+        nominal.close()
+
+
+def test_without_arm_deviations_the_factory_file_is_the_nominal_arm():
+    from hybrid_vs.experiments.builds import build_sim_config
+    from hybrid_vs.sim.errors import with_world
+    from hybrid_vs.sim.simulation import factory_kinematics
+    origins = factory_kinematics(build_sim_config(3, with_world(load_config("sim"), "paper", ("arm_kinematics",))))
+    nominal = nominal_origins()
+    for link, joint in LINK_JOINTS.items():
+        assert np.allclose(origins[joint], [nominal[link][k] for k in ("x", "y", "z", "roll", "pitch", "yaw")])

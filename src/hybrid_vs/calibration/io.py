@@ -174,16 +174,20 @@ def save_calibration(cal: Calibration, path: Path | str = CALIBRATION_FILE, head
 
 
 def resolve_calibration(path: Path | str = CALIBRATION_FILE, build: int = -1,
-                        world: str | None = None) -> tuple[Calibration, Path]:
+                        world: str | None = None, kinematics_file: Path | str = "") -> tuple[Calibration, Path]:
     """(the calibration, its file): ``path``, or with ``build`` >= 0 the simulated cell of that
-    build (in ``world``, default config/sim.yaml's), calibrated first unless cached."""
+    build (in ``world``, default config/sim.yaml's), calibrated first unless cached; there, with
+    ``kinematics_file`` (the arm's factory calibration, ur_calibration's format) the build's
+    calibration measured on that model of the arm. ConfigError for a bad kinematics file."""
     if build < 0:
         if Path(path).resolve() == CALIBRATION_FILE.resolve():   # the shipped file: the one of the world run
             path = shipped_calibration_file(world)
         return load_calibration(path), Path(path)
     from hybrid_vs.experiments.builds import calibration_for_build  # the simulator's builds
+    from hybrid_vs.factory_kinematics import load_factory_kinematics
     from hybrid_vs.sim.errors import with_world
-    return calibration_for_build(build, with_world(load_config("sim"), world))
+    kinematics = load_factory_kinematics(kinematics_file) if str(kinematics_file) else None
+    return calibration_for_build(build, with_world(load_config("sim"), world), kinematics=kinematics)
 
 
 def nominal_calibration() -> Calibration:

@@ -555,7 +555,7 @@ def _glossy_offsets(cell: Cell, params: CalibrationParams, stereo: StereoResult,
     Returns ({'stereo': {profile: median m}}, {profile: [m per view]}); a profile whose
     prop the cell lacks, or that fewer than ``min_poses`` views saw, is left out."""
     sp = params.stereo
-    tool0_solver = IKSolver(cell.urdf, "world", "tool0")
+    tool0_solver = IKSolver(cell.urdf, "world", "tool0", calibrated=True)   # the arm as the cell models it
     model = cell.stereo_geometry()
     intr = cell.intrinsics[STEREO]
     profiles = load_profiles()
@@ -768,7 +768,7 @@ def _calibrate_stereo(cell: Cell, params: CalibrationParams, profile: LabProfile
                       q_home: np.ndarray) -> tuple[StereoResult, dict[str, int]]:
     sp = params.stereo
     tool0_T_design = chain_fixed_transform(cell.urdf, "tool0", "stereo_nominal_optical_frame")
-    tool0_solver = IKSolver(cell.urdf, "world", "tool0")
+    tool0_solver = IKSolver(cell.urdf, "world", "tool0", calibrated=True)   # the arm as the cell models it
     model = cell.stereo_geometry()
     intr = cell.intrinsics[STEREO]
     home_view = tool0_solver.fk(q_home) @ tool0_T_design

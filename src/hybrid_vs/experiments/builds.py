@@ -22,7 +22,7 @@ import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
@@ -76,10 +76,12 @@ def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
 
 
-def _calibrate_in_sim(sim_cfg: dict, registration: Optional[str] = None) -> Calibration:
+def _calibrate_in_sim(sim_cfg: dict, registration: Optional[str] = None,
+                      kinematics: Optional[Mapping] = None) -> Calibration:
     from hybrid_vs.sim.calibration_cell import calibrate_sim
     from hybrid_vs.sim.simulation import Simulation
-    sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0)
+    sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0,
+                     kinematics=kinematics)
     try:
         return calibrate_sim(sim, _procedure(registration)).calibration()
     finally:
@@ -87,22 +89,28 @@ def _calibrate_in_sim(sim_cfg: dict, registration: Optional[str] = None) -> Cali
 
 
 def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate: Optional[Calibrate] = None,
-                          directory: Optional[Path] = None,
-                          registration: Optional[str] = None) -> tuple[Calibration, Path]:
+                          directory: Optional[Path] = None, registration: Optional[str] = None,
+                          kinematics: Optional[Mapping] = None) -> tuple[Calibration, Path]:
     """(the calibration of ``build``, the file it is in): config/calibration.yaml for the shipped
     build on the shipped configuration, else the cached one, calibrating (and caching) it first.
     ``registration``: how the Kinects are registered ('rigid', the paper's; 'bundle'; None: the
-    procedure's default); any but the default calibrates the shipped build too."""
+    procedure's default); any but the default calibrates the shipped build too. ``kinematics``:
+    the arm's factory calibration that the planner's model uses (hybrid_vs.sim.simulation
+    ``factory_kinematics``), which the hand-eye is measured on too (cached apart; None: the
+    nominal model)."""
     cfg = build_sim_config(build, sim_cfg)
     world = str(cfg.get("world", "paper"))
-    if (registration is None and build == shipped_build()
+    if (registration is None and kinematics is None and build == shipped_build()
             and cfg == build_sim_config(build, with_world(load_config("sim"), world))):
         shipped = shipped_calibration_file(world)
         return load_calibration(shipped), shipped
     if calibrate is None:
         def calibrate(c: dict) -> Calibration:
-            return _calibrate_in_sim(c, registration)
-    key = cache_key(cfg) if registration is None else cache_key(cfg, _procedure_params(registration))
+            return _calibrate_in_sim(c, registration, kinematics)
+    params = _procedure_params(registration)
+    if kinematics is not None:
+        params = {**params, "factory_kinematics": {k: list(v) for k, v in sorted(kinematics.items())}}
+    key = cache_key(cfg) if registration is None and kinematics is None else cache_key(cfg, params)
     path = (directory or cache_dir()) / f"build{build}-{key}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     # one process calibrates a build; others that want it meanwhile wait for its file
@@ -124,9 +132,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--kinect-fit", choices=REGISTRATIONS, default=None,
                         help="how the Kinects are registered: rigid (the paper's method) or bundle (poses and depth "
                              "corrections in one fit; the default)")
+    parser.add_argument("--factory-kinematics", default=None, metavar="FILE",
+                        help="write the simulated arm's factory calibration to FILE (ur_calibration's format, for "
+                             "kinematics_file:=) and calibrate the build on that model of the arm")
     args = parser.parse_args(argv)
+    kinematics = None
+    if args.factory_kinematics:
+        from hybrid_vs.factory_kinematics import save_factory_kinematics
+        from hybrid_vs.sim.simulation import factory_kinematics
+        kinematics = factory_kinematics(build_sim_config(args.build))
+        save_factory_kinematics(args.factory_kinematics, kinematics)
     try:
-        _, path = calibration_for_build(args.build, registration=args.kinect_fit)
+        _, path = calibration_for_build(args.build, registration=args.kinect_fit, kinematics=kinematics)
     except ConfigError as err:
         parser.error(str(err))
     print(path)

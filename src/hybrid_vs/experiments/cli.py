@@ -27,7 +27,7 @@ from hybrid_vs.experiments.tracking import is_tracking, run_tracking
 from hybrid_vs.planning.handover import CONTROLLERS, load_continuous_config
 from hybrid_vs.sim.errors import SOURCES, WORLDS, active_errors, with_world
 from hybrid_vs.sim.rendering import RENDERERS
-from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.sim.simulation import Simulation, factory_kinematics
 from hybrid_vs.sim.staging import STAGES
 
 MODES = ("hybrid", "kinect_only")
@@ -86,6 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "(summary: median_error_mm after, median_error_mm_before; calibration_refined.yaml)")
     parser.add_argument("--fault", default="none", choices=["none", *FAULTS],
                         help="inject a fault (config/faults.yaml; default: %(default)s)")
+    parser.add_argument("--factory-kinematics", action="store_true",
+                        help="the planner's model of the arm takes the simulated arm's factory calibration (what "
+                             "ur_calibration extracts from a UR, as kinematics_file:= takes it through ROS) in place "
+                             "of the nominal kinematics; the build is calibrated on it too (cached apart)")
     return parser
 
 
@@ -116,6 +120,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--refine belongs to --scenario tracking_etoh or tracking_etoh_corners")
     if args.build is not None and args.build < 0:
         parser.error("--build must be a non-negative integer")
+    if args.factory_kinematics and args.refine:
+        parser.error("--factory-kinematics does not go with --refine yet")
+    if args.factory_kinematics and args.build is None and args.calibration is None:
+        parser.error("--factory-kinematics needs --build (calibrated on it) or a --calibration made on it")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     controller = load_continuous_config(args.controller).controller
@@ -125,6 +133,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         run["build"] = args.build
     if args.scenario == "follow":
         run.update(speed_mps=args.speed, path=args.path)
+    if args.factory_kinematics:
+        run["kinematics"] = "factory"
     if args.world is not None or args.off:
         run["world"] = args.world or str(load_config("sim").get("world", "paper"))
         run["errors_off"] = sorted(args.off)
@@ -144,15 +154,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     calibration, calibration_file = None, None
     if args.build is not None:
         sim_cfg = build_sim_config(args.build, sim_cfg)
-        if args.calibration is None:
-            calibration, calibration_file = calibration_for_build(args.build, sim_cfg)
+    kinematics = factory_kinematics(sim_cfg) if args.factory_kinematics else None
+    if args.build is not None and args.calibration is None:
+        calibration, calibration_file = calibration_for_build(args.build, sim_cfg, kinematics=kinematics)
     if args.calibration is not None:
         try:
             calibration, calibration_file = load_calibration(args.calibration), Path(args.calibration)
         except ConfigError as err:
             parser.error(f"--calibration: {err}")
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg, waypoints=waypoints,
-                     render_workers=args.workers, extra_props=fault.props if fault is not None else ())
+                     render_workers=args.workers, extra_props=fault.props if fault is not None else (),
+                     kinematics=kinematics)
     try:
         with tqdm(total=args.trials, initial=len(done), desc=f"{args.scenario} trials", unit="trial") as bar:
             def progress(so_far):
@@ -182,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             extra.update(refined)
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
         extra["controller"] = controller
+        extra["kinematics"] = "factory" if kinematics is not None else "nominal"
         extra["world"] = str(sim_cfg.get("world", "paper"))
         extra["errors_on"] = sorted(active_errors(sim_cfg))
         extra["refused_commands"] = sim.refusals   # commands the arm refused (dropped, as the driver does)

@@ -16,13 +16,11 @@ import numpy as np
 
 from hybrid_vs.calibration.io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
-from hybrid_vs.description import KINECT_NAMES, workcell_urdf
-from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.perception.fusion import EtohFusion
 from hybrid_vs.perception.segmentation import load_profiles
 from hybrid_vs.perception.trackers import Detection, KinectTracker, StereoTracker, TrackerParams, with_measured_offset
 from hybrid_vs.sim.simulation import Simulation, StepOutput
-from hybrid_vs.urdf_chain import UrdfModel
 
 
 @dataclass
@@ -89,7 +87,7 @@ class PerceptionPipeline:
             self.calibration.center_offset("stereo", einh_name)), self.calibration.depth_scale("stereo"))
         self.world_T_kinect = {k: self.calibration.frame(f"{k}_ir_optical_frame").parent_T_child for k in KINECT_NAMES}
         self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
-        self.tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
+        self.tool0 = sim.model_solver("tool0")   # the planner's model of the arm, as tf has it
         self.fusion = EtohFusion({k: T[:3, 3] for k, T in self.world_T_kinect.items()}, fusion_max_age_s)
         self.joints = TimeSeries(keep_s=JOINT_HISTORY_S)
         self.specs = {c.name: c for c in sim.cameras}

@@ -89,10 +89,10 @@ def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int, control
 
 def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int, build: Optional[int],
                   world: Optional[str] = None, off: Sequence[str] = (), controller: Optional[str] = None,
-                  speed_mps: Optional[float] = None) -> Optional[dict]:
+                  speed_mps: Optional[float] = None, factory_kinematics: bool = False) -> Optional[dict]:
     """The summary.json of a task an earlier sweep finished in ``folder``, if its run.json asked
-    for this experiment (scenario, mode, seed, trials, build, world and sources off, controller
-    and follow's speed, as hybrid_vs.experiments.cli records them); else None."""
+    for this experiment (scenario, mode, seed, trials, build, world and sources off, controller,
+    follow's speed and the arm's model, as hybrid_vs.experiments.cli records them); else None."""
     try:
         run = json.loads((folder / "run.json").read_text(encoding="utf-8"))
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
@@ -107,6 +107,8 @@ def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int
         wanted.update(world=world or summary.get("world"), errors_off=sorted(off))
     if any(run.get(k) != v for k, v in wanted.items()) or ("world" not in wanted and "world" in run):
         return None
+    if run.get("kinematics") != ("factory" if factory_kinematics else None):
+        return None
     return summary
 
 
@@ -119,11 +121,14 @@ def _experiment(argv: list[str]) -> dict:
     return json.loads((out / "summary.json").read_text(encoding="utf-8"))
 
 
-def _calibrate(build: int, world: Optional[str] = None, off: Sequence[str] = ()) -> str:
+def _calibrate(build: int, world: Optional[str] = None, off: Sequence[str] = (), factory: bool = False) -> str:
     from hybrid_vs.config import load_config
-    from hybrid_vs.experiments.builds import calibration_for_build
+    from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
     from hybrid_vs.sim.errors import with_world
-    return str(calibration_for_build(build, with_world(load_config("sim"), world, tuple(off)))[1])
+    from hybrid_vs.sim.simulation import factory_kinematics
+    cfg = with_world(load_config("sim"), world, tuple(off))
+    kinematics = factory_kinematics(build_sim_config(build, cfg)) if factory else None
+    return str(calibration_for_build(build, cfg, kinematics=kinematics)[1])
 
 
 def plot(rows: Sequence[dict], path: Path) -> None:
@@ -166,6 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="each task with each of these (default: config/velocity_servo.yaml's, unnamed)")
     parser.add_argument("--speeds", nargs="+", type=float, default=None, metavar="M_PER_S",
                         help="follow: one task per speed (default: one task with the scenario's speeds_mps)")
+    parser.add_argument("--factory-kinematics", action="store_true",
+                        help="every task on the simulated arm's factory calibration (the experiments' "
+                             "--factory-kinematics; each build calibrated on it, cached apart)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the tasks that an interrupted sweep finished in --out (their run.json "
                              "asks for the same experiment) and run the rest")
@@ -198,7 +206,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         calibrate = ray.remote(num_cpus=1)(_calibrate)
         builds = args.builds
         if builds is not None and args.calibration is None:   # each build calibrated once, before its experiments
-            ray.get([calibrate.remote(b, args.world, args.off) for b in builds])
+            ray.get([calibrate.remote(b, args.world, args.off, args.factory_kinematics) for b in builds])
         combos = []
         for scenario, mode, controller, build, seed in itertools.product(
                 args.scenarios, args.modes, args.controllers or [None], builds or [None], args.seeds):
@@ -222,8 +230,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 task_argv += ["--calibration", str(Path(args.calibration).resolve())]
             if build is not None:
                 task_argv += ["--build", str(build)]
-            done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off, controller, speed)
-                    if args.resume else None)
+            if args.factory_kinematics:
+                task_argv += ["--factory-kinematics"]
+            done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off, controller, speed,
+                                  args.factory_kinematics) if args.resume else None)
             ref = ray.put(done) if done is not None else experiment.remote(task_argv)
             refs.append(ref)
             meta[ref] = {"scenario": scenario, "mode": mode, "seed": seed, "out": str(folder)}

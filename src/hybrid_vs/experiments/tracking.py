@@ -23,13 +23,11 @@ import numpy as np
 from hybrid_vs.arm.trajectory import Trajectory, rest_to_rest
 from hybrid_vs.calibration.io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
-from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
-from hybrid_vs.urdf_chain import UrdfModel
 
 PAPER_MEDIAN_MM = {name: float(load_config("paper")[name]["hybrid"]["median_error_mm"])
                    for name in ("tracking_etoh", "tracking_einh", "tracking_etoh_corners")}
@@ -86,8 +84,8 @@ def run_tracking(sim: Simulation, trials: int, progress=None,
         calibration = load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
     pipe = PerceptionPipeline(sim, calibration)
     truth = TimeSeries()
-    tip = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tip")
-    tool0 = IKSolver(UrdfModel.from_string(workcell_urdf(sim.tool)), "world", "tool0")
+    tip = sim.model_solver("tip")
+    tool0 = sim.model_solver("tool0")
     source = "einh" if name == "tracking_einh" else "etoh"
     threshold = PAPER_MEDIAN_MM[name]
     results: list[TrialResult] = []

@@ -173,7 +173,7 @@ class RosCell:
         self._joints: collections.deque = collections.deque(maxlen=JOINT_STATES_KEPT)
         self._geometry: Optional[DisparityGeometryMsg] = None
         self._refused: dict[str, str] = {}
-        self._tip = IKSolver(urdf, "world", "tip")
+        self._tip = IKSolver(urdf, "world", "tip", calibrated=True)   # robot_description: maybe the factory kinematics
         self._moved = False
         self._subs = []
         for name in kinects:

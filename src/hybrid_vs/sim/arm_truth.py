@@ -3,7 +3,9 @@
 * :func:`draw_joint_deviations` draws, for a build, the per-joint origin deviations of the form a
   UR's factory calibration file corrects (ur_calibration writes per-link x, y, z, roll, pitch,
   yaw); :func:`deviate_joints` applies them to a URDF. The simulator's arm is built from the
-  deviated URDF; the planner keeps the nominal one.
+  deviated URDF; the planner keeps the nominal one unless it is given the arm's factory
+  calibration, which :func:`factory_origins` gives as ur_calibration would read it from the
+  robot.
 * :class:`ArmResponse` turns the controller's reference into the arm's motion: a command takes
   effect ``latency_s`` later and the joints follow it with a first-order lag of ``lag_s``.
 * :func:`quantise_joints` rounds joint positions to the encoders' resolution.
@@ -57,6 +59,23 @@ def deviate_joints(urdf_xml: str, deviations: Deviation) -> str:
         origin.set("xyz", " ".join(repr(v) for v in xyz))
         origin.set("rpy", " ".join(repr(v) for v in rpy))
     return "<?xml version=\"1.0\"?>\n" + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def factory_origins(urdf_xml: str, deviations: Deviation, joint_names: Sequence[str]) -> dict[str, tuple[float, ...]]:
+    """The arm's joint origins ``{joint: (x, y, z, roll, pitch, yaw)}`` (m, rad) as its factory
+    calibration measured them: what ur_calibration extracts from the robot's controller, exact
+    ("Each UR robot is calibrated inside the factory giving exact forward and inverse
+    kinematics", ur_calibration/README.md). ``urdf_xml`` is the nominal workcell; ``deviations``
+    the build's (empty: the nominal arm)."""
+    root = ET.fromstring(deviate_joints(urdf_xml, deviations) if deviations else urdf_xml)
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    out = {}
+    for name in joint_names:
+        origin = joints[name].find("origin")
+        xyz = _floats(None if origin is None else origin.get("xyz"))
+        rpy = _floats(None if origin is None else origin.get("rpy"))
+        out[name] = tuple(float(v) for v in (*xyz, *rpy))
+    return out
 
 
 class ArmResponse:

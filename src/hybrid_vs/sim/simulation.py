@@ -11,18 +11,19 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
 from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
 from hybrid_vs.config import ConfigError, as_float, as_vector, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
+from hybrid_vs.factory_kinematics import apply_factory_kinematics
 from hybrid_vs.kinematics import IKSolver, URModel, load_ur_model
 from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.arm_controller import ArmController
-from hybrid_vs.sim.arm_truth import ArmResponse, deviate_joints, draw_joint_deviations, quantise_joints
+from hybrid_vs.sim.arm_truth import ArmResponse, deviate_joints, draw_joint_deviations, factory_origins, quantise_joints
 from hybrid_vs.sim.demonstrator import Demonstrator, HandTremor, demonstrator_from_config
 from hybrid_vs.sim.errors import active_errors, stream_rng, validate_errors
 from hybrid_vs.sim.rendering import RENDERERS, CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
@@ -136,14 +137,31 @@ def validate_sim_config(sim_cfg: dict) -> dict:
     return sim_cfg
 
 
+def factory_kinematics(sim_cfg: Optional[dict] = None, ur_model: Optional[URModel] = None) -> dict:
+    """The simulated arm's factory calibration, as ur_calibration extracts it from a real UR:
+    ``{joint: (x, y, z, roll, pitch, yaw)}`` (m, rad), the joint origins of the arm as built
+    (``mount_error.seed``'s hidden deviations; the nominal ones where arm_kinematics is off)."""
+    cfg = validate_sim_config(dict(sim_cfg if sim_cfg is not None else load_config("sim")))
+    ur = ur_model or load_ur_model()
+    errors = active_errors(cfg)
+    deviation = {}
+    if "arm_kinematics" in errors:
+        deviation = draw_joint_deviations(int(cfg["mount_error"]["seed"]), ur.joint_names, errors["arm_kinematics"])
+    return factory_origins(workcell_urdf("touch"), deviation, ur.joint_names)
+
+
 class Simulation:
     """The workcell in simulated time. Create it, then call :meth:`step` repeatedly."""
 
     def __init__(self, scenario: str, tcp_speed_limit: float, seed: Optional[int] = None,
                  sim_cfg: Optional[dict] = None, waypoints: Optional[Sequence[Sequence[float]]] = None,
                  render_workers: Optional[int] = None, enable_cameras: bool = True, gui: bool = False,
-                 ur_model: Optional[URModel] = None, extra_props: Sequence[str] = ()) -> None:
-        """``extra_props``: props beyond the scenario's (parked until used, e.g. a fault's occluder)."""
+                 ur_model: Optional[URModel] = None, extra_props: Sequence[str] = (),
+                 kinematics: Optional[Mapping[str, Sequence[float]]] = None) -> None:
+        """``extra_props``: props beyond the scenario's (parked until used, e.g. a fault's occluder).
+        ``kinematics``: the arm's joint origins from its factory calibration
+        (:func:`factory_kinematics`, or a ur_calibration file's), which the planner's model then
+        uses in place of the nominal ones (None: the nominal model)."""
         self.sim_cfg = validate_sim_config(dict(sim_cfg if sim_cfg is not None else load_config("sim")))
         cell = load_config("workcell")
         scen_all = load_config("scenarios")
@@ -158,9 +176,12 @@ class Simulation:
         self.target = self.scenario["target"]
         self.errors = active_errors(self.sim_cfg)
         build_seed = int(self.sim_cfg["mount_error"]["seed"])
-        # what the planner knows (nominal), and the arm as built (with its hidden deviations)
-        self.urdf = UrdfModel.from_string(workcell_urdf(self.tool))
-        self.tip_solver = IKSolver(self.urdf, "world", "tip")
+        # what the planner knows (nominal, or the factory calibration it was given), and the arm
+        # as built (with its hidden deviations)
+        self.kinematics = None if kinematics is None else {k: tuple(float(x) for x in v)
+                                                           for k, v in kinematics.items()}
+        self.urdf = UrdfModel.from_string(self.model_urdf(self.tool))
+        self.tip_solver = self.model_solver("tip")
         arm_deviation = None
         self._true_tip_solver = self.tip_solver
         if "arm_kinematics" in self.errors:
@@ -239,6 +260,17 @@ class Simulation:
                                inline_world=self.world, renderer=str(self.sim_cfg.get("renderer", "gl"))
                                ) if self.cameras else None
         self._place_target()
+
+    def model_urdf(self, tool: str) -> str:
+        """The workcell URDF with ``tool`` as the planner knows it: nominal, or with the factory
+        calibration's joint origins (``kinematics``)."""
+        xml = workcell_urdf(tool)
+        return xml if self.kinematics is None else apply_factory_kinematics(xml, self.kinematics)
+
+    def model_solver(self, link: str, tool: Optional[str] = None) -> IKSolver:
+        """IK/FK from world to ``link`` on the planner's model of the arm (see :meth:`model_urdf`)."""
+        urdf = self.urdf if tool is None or tool == self.tool else UrdfModel.from_string(self.model_urdf(tool))
+        return IKSolver(urdf, "world", link, calibrated=self.kinematics is not None)
 
     def stereo_model(self) -> "cm.StereoDisparityModel":
         """The stereo sensor as its driver describes it (the DisparityImage fields f, T and the
