@@ -87,3 +87,27 @@ def test_factory_kinematics_needs_a_build_or_a_calibration(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["--scenario", "tracking_einh", "--trials", "1", "--out", str(tmp_path), "--factory-kinematics"])
     assert "--factory-kinematics needs --build" in capsys.readouterr().err
+
+
+def test_the_nodes_find_a_builds_calibration_on_the_given_factory_kinematics(tmp_path, monkeypatch):
+    from hybrid_vs.calibration import io
+    from hybrid_vs.factory_kinematics import save_factory_kinematics
+    from hybrid_vs.sim.simulation import factory_kinematics
+    asked = []
+
+    def fake(build, sim_cfg=None, kinematics=None, **_):
+        asked.append((build, kinematics))
+        return load_calibration(), tmp_path / "cal.yaml"
+    monkeypatch.setattr(builds, "calibration_for_build", fake)
+    origins = factory_kinematics(builds.build_sim_config(31, paper_sim_config()))
+    path = tmp_path / "ur10_calibration.yaml"
+    save_factory_kinematics(path, origins)
+    io.resolve_calibration(build=31, world="paper", kinematics_file=path)
+    io.resolve_calibration(build=31, world="paper")
+    (build, given), (_, none) = asked
+    assert build == 31 and none is None
+    assert all(given[j] == pytest.approx(origins[j]) for j in origins)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kinematics: {shoulder: {x: 0}}\n")
+    with pytest.raises(ConfigError, match="bad.yaml"):
+        io.resolve_calibration(build=31, world="paper", kinematics_file=bad)
