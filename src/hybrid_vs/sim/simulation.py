@@ -183,7 +183,9 @@ class Simulation:
         self.urdf = UrdfModel.from_string(self.model_urdf(self.tool))
         self.tip_solver = self.model_solver("tip")
         arm_deviation = None
-        self._true_tip_solver = self.tip_solver
+        # the arm as built: the nominal one unless it has deviations (whatever the planner was given)
+        self._true_tip_solver = (self.tip_solver if self.kinematics is None else
+                                 IKSolver(UrdfModel.from_string(workcell_urdf(self.tool)), "world", "tip"))
         if "arm_kinematics" in self.errors:
             arm_deviation = draw_joint_deviations(build_seed, self.ur.joint_names, self.errors["arm_kinematics"])
             true_urdf = UrdfModel.from_string(deviate_joints(workcell_urdf(self.tool), arm_deviation))
