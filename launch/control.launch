@@ -22,7 +22,7 @@
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration as ur_calibration writes it (calibration_correction.launch target_filename): tf and the planner follow it; empty: the nominal kinematics"/>
-  <arg name="command_interface" default="action" doc="how the replanner sends its segments: action (follow_joint_trajectory: a refused segment is re-planned after a short back-off) or topic (the trajectory controller's command: a refused segment is noticed a second later)"/>
+  <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command, as the package's contract names it: a refused segment is noticed a second later) or action (follow_joint_trajectory: a refused segment is re-planned after a short back-off)"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach, switching the driver's controllers); empty: config/velocity_servo.yaml's"/>
   <arg name="_check_controller" value="$(eval controller if controller in ('', 'segmented', 'hybrid') else int('invalid value for arg controller: ' + controller))"/>

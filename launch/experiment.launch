@@ -18,7 +18,7 @@
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's format; for a simulated build: python -m hybrid_vs.experiments.builds --build N --factory-kinematics FILE): tf, the planner and the build's calibration follow it; empty: the nominal kinematics"/>
-  <arg name="command_interface" default="action" doc="how the replanner sends its segments: action (follow_joint_trajectory) or topic (the trajectory controller's command)"/>
+  <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command) or action (follow_joint_trajectory)"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>

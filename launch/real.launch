@@ -18,7 +18,7 @@
   <arg name="stereo_driver" default="" doc="a launch file starting the stereo camera's driver in namespace stereo (left/right image_raw and camera_info); empty: it runs elsewhere"/>
   <arg name="drivers" default="true" doc="start the drivers here"/>
   <arg name="stack" default="true" doc="start the package's nodes (false: the drivers only, for calibrate.launch sim:=false)"/>
-  <arg name="command_interface" default="action" doc="the replanner's segments: topic, or action (follow_joint_trajectory through the safety node)"/>
+  <arg name="command_interface" default="topic" doc="the replanner's segments: topic, or action (follow_joint_trajectory through the safety node)"/>
   <arg name="driver_ns" default="/ur_driver" doc="the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="controller" default="" doc="segmented (the paper's method) or hybrid (the velocity servo for the final approach, on the driver's joint_group_vel_controller); empty: config/velocity_servo.yaml's (segmented)"/>
   <arg name="rviz" default="true" doc="open rviz with rviz/workcell.rviz"/>

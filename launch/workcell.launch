@@ -21,7 +21,7 @@
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's kinematics file); empty: nominal"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace ur_robot_driver runs in, behind the safety node"/>
-  <arg name="command_interface" default="action" doc="the replanner's segments: action (follow_joint_trajectory) or topic (the trajectory controller's command)"/>
+  <arg name="command_interface" default="topic" doc="the replanner's segments: topic (the trajectory controller's command) or action (follow_joint_trajectory)"/>
   <arg name="refinement" default="false" doc="refine the Kinects' frames online from the stereo while in EinH (control.launch)"/>
   <arg name="refined_output" default="" doc="where calibration_publisher's ~save writes the refined calibration (control.launch)"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
