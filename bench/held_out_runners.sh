@@ -6,15 +6,19 @@
 # depend on the CPU. Writes results/held_out_runners/{inprocess/<scenario>, ros/<scenario>_b<N>};
 # what a run finished before is kept. Then: python bench/held_out_tables.py results/held_out_runners
 # Usage: bash bench/held_out_runners.sh   (about 100 minutes on 2 cores)
+#        SCENARIOS="bullseye" bash bench/held_out_runners.sh   (only these scenarios)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=$PWD/results/held_out_runners
 mkdir -p "$OUT/inprocess" "$OUT/ros"
 HELD=(21 22 23 24 25)
+SCENARIOS=${SCENARIOS:-ball straw hand bullseye}
+wanted() { [[ " $SCENARIOS " == *" $1 "* ]]; }
 
 inprocess() {
   for st in ball:"${HELD[*]}" straw:"${HELD[*]}" hand:"21 22 23" bullseye:"${HELD[*]}"; do
     s=${st%%:*}; builds=${st#*:}
+    wanted "$s" || continue
     t0=$(date +%s)
     # shellcheck disable=SC2086
     python -m hybrid_vs.experiments.sweep --workers 1 --seeds 1 --resume --modes hybrid --scenarios "$s" \
@@ -26,6 +30,7 @@ inprocess() {
 ros() {
   for st in ball:22:"${HELD[*]}" straw:24:"${HELD[*]}" hand:12:"21 22 23" bullseye:24:"21 22"; do
     s=${st%%:*}; rest=${st#*:}; n=${rest%%:*}; builds=${rest#*:}
+    wanted "$s" || continue
     for b in $builds; do
       dir="$OUT/ros/${s}_b${b}"
       [ -f "$dir/summary.json" ] && continue   # finished before
@@ -37,7 +42,7 @@ ros() {
   done
 }
 
-echo "commit $(git rev-parse --short HEAD) started $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
+echo "commit $(git rev-parse --short HEAD) scenarios: $SCENARIOS started $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
 inprocess &
 ros &
 wait
