@@ -49,7 +49,7 @@ trackers:
   ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
   bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: -0.004, surface: circle,
              stereo: {min_depth_fraction: 0.25}}
-  mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
+  mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25, self_filter: true}}
   glove:    {min_points: 15, depth_window_m: 0.20, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
   palm:     {min_points: 10, depth_window_m: 0.06, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25}}
   cube:     {min_points: 10, depth_window_m: 0.07, center_offset_m: 0.0115,

@@ -39,6 +39,9 @@ stereo:
   color: [0.1, 0.1, 0.12, 1.0]
   hfov: 0.7853981633974483          # 45 deg wide view frustum
   range: [0.20, 0.40]               # m from the sensor
+  correlation_window_px: 15         # stereo_image_proc's correlation_window_size (its default): the block
+                                    # matcher spreads the nearer disparity up to half of it across a depth
+                                    # edge, so the trackers' self-filter widens the tool's pixels by 7 px
 # Tool tips for the four tasks; `tip` is the one in use. Offsets along tool0 z (m).
 tools:
   touch:   {length: 0.26, radius: 0.006, color: [0.75, 0.75, 0.78, 1.0]}

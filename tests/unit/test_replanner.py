@@ -31,8 +31,21 @@ def test_point_goals_add_their_offset():
     assert goal.error_m(BALL + [0, 0, 0.1], BALL) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_a_goal_that_presses_lies_beyond_the_surface_along_the_tool_axis():
+    goal = ScenarioGoal.from_dict({"kind": "point", "press_m": 0.001})
+    axis = np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    assert np.allclose(goal.touch_point(BALL, axis), BALL + 0.001 * axis)
+    assert goal.error_m(BALL, BALL) == pytest.approx(0.0, abs=1e-12)      # scored on the target itself
+    # the smiley's: half of the hold band, so that band is centred on the surface
+    spec = load_config("replanner")
+    smiley = ReplannerConfig.from_dict(spec, "smiley")
+    assert smiley.goal.press_m == pytest.approx(spec["segments"]["hold_m"] / 2)
+
+
 @pytest.mark.parametrize("bad", [{"kind": "cone"}, {"kind": "sphere_surface"}, {"axis": "up"},
-                                 {"tolerance_m": -1}, {"radius": 0.04}])
+                                 {"tolerance_m": -1}, {"radius": 0.04}, {"press_m": -0.001},
+                                 {"kind": "sphere_surface", "radius_m": 0.04, "press_m": 0.001},
+                                 {"press_m": 0.001, "touches": False}])
 def test_goal_config_is_checked(bad):
     with pytest.raises(ConfigError):
         ScenarioGoal.from_dict(bad)

@@ -19,6 +19,7 @@ from hybrid_vs.config import load_config
 from hybrid_vs.description import KINECT_NAMES
 from hybrid_vs.perception.fusion import EtohFusion
 from hybrid_vs.perception.segmentation import load_profiles
+from hybrid_vs.perception.self_filter import wrist_self_filter
 from hybrid_vs.perception.trackers import Detection, KinectTracker, StereoTracker, TrackerParams, with_measured_offset
 from hybrid_vs.sim.simulation import Simulation, StepOutput
 
@@ -82,11 +83,12 @@ class PerceptionPipeline:
         einh_name = sim.scenario["einh_profile"]
         self.kinect_tracker = KinectTracker(profiles[etoh_name],
                                             TrackerParams.from_dict(trackers_cfg.get(etoh_name, {})))
+        self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.stereo_tracker = StereoTracker(profiles[einh_name], with_measured_offset(
             TrackerParams.from_dict(trackers_cfg.get(einh_name, {})), "stereo",
-            self.calibration.center_offset("stereo", einh_name)), self.calibration.depth_scale("stereo"))
+            self.calibration.center_offset("stereo", einh_name)), self.calibration.depth_scale("stereo"),
+            wrist_self_filter(load_config("workcell"), sim.tool, self.tool0_T_stereo))
         self.world_T_kinect = {k: self.calibration.frame(f"{k}_ir_optical_frame").parent_T_child for k in KINECT_NAMES}
-        self.tool0_T_stereo = self.calibration.frame("stereo_optical_frame").parent_T_child
         self.tool0 = sim.model_solver("tool0")   # the planner's model of the arm, as tf has it
         self.fusion = EtohFusion({k: T[:3, 3] for k, T in self.world_T_kinect.items()}, fusion_max_age_s)
         self.joints = TimeSeries(keep_s=JOINT_HISTORY_S)

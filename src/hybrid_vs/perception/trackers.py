@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Optional, Union
 
+import cv2
 import numpy as np
 
 from hybrid_vs.config import ConfigError, as_float, load_config, reject_unknown
@@ -33,6 +34,7 @@ from hybrid_vs.perception.points import (
     target_points,
 )
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
+from hybrid_vs.perception.self_filter import SelfFilter
 from hybrid_vs.perception.surface import (
     SURFACE_MODELS,
     circle_centre,
@@ -109,6 +111,7 @@ class TrackerParams:
     center_offset_m: float = 0.0    # visible-surface centroid -> target centre along the ray (m)
     min_depth_fraction: float = 0.0  # fewest blob pixels with a valid depth, as a fraction (0: any)
     surface: str = "points"         # points (centre of mass), plane or circle (flat targets)
+    self_filter: bool = False       # the wrist stereo: leave out the tool's pixels (perception.self_filter)
     kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
     stereo: Optional["TrackerParams"] = None   # resolved parameters for the wrist stereo
 
@@ -338,19 +341,37 @@ class _Tracker:
         return seg
 
     def _track(self, bgr: np.ndarray, points_of: Callable[[np.ndarray], np.ndarray], world_T_optical: np.ndarray,
-               what: str, rays_of: Callable[[np.ndarray], np.ndarray]) -> TrackResult:
+               what: str, rays_of: Callable[[np.ndarray], np.ndarray],
+               exclude: Optional[np.ndarray] = None) -> TrackResult:
         """Segment ``bgr``, take the blob's 3D points with ``points_of(mask)`` (optical frame, m)
         and finish; ``rays_of(mask)``: the rays (z = 1) that a flat target's surface model casts
-        (:meth:`_rays`). A ValueError from either is a bad input."""
+        (:meth:`_rays`). ``exclude``: (H, W) bool, pixels left out of the blob (the tool's). A
+        ValueError from either is a bad input."""
         seg = self._segment(bgr)
         if isinstance(seg, NoDetection):
             return seg
+        if exclude is not None:
+            seg = self._without(seg, exclude)
+            if isinstance(seg, NoDetection):
+                return seg
         try:
             points = points_of(seg.mask)
             rays = None if self.params.surface == "points" else rays_of(seg.mask)
         except ValueError as err:
             return NoDetection("bad_input", str(err))
         return self._finish(seg, points, world_T_optical, what, rays)
+
+    def _without(self, seg: Segmentation, exclude: np.ndarray) -> Union[Segmentation, NoDetection]:
+        """The blob less the pixels of ``exclude`` (its area and centroid again)."""
+        mask = seg.mask.copy()
+        mask[exclude] = 0
+        moments = cv2.moments(mask, binaryImage=True)
+        area = int(round(moments["m00"]))
+        if area < self.profile.min_area_px:
+            return NoDetection("empty_mask", f"the '{self.profile.name}' blob ({seg.area_px} px) has {area} px "
+                                             f"outside the tool's pixels, under {self.profile.min_area_px}")
+        return dataclasses.replace(seg, mask=mask, area_px=area,
+                                   centroid_px=(moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]))
 
     def _finish(self, seg: Segmentation, points_optical: np.ndarray, world_T_optical: np.ndarray,
                 what: str, rays: Optional[np.ndarray] = None) -> TrackResult:
@@ -440,9 +461,13 @@ class StereoTracker(_Tracker):
 
     sensor = "stereo"
 
-    def __init__(self, profile: LabProfile, params: Optional[TrackerParams] = None, depth_scale: float = 1.0) -> None:
+    def __init__(self, profile: LabProfile, params: Optional[TrackerParams] = None, depth_scale: float = 1.0,
+                 self_filter: Optional[SelfFilter] = None) -> None:
+        """``self_filter``: the tool's pixels, left out of the target's blob where its
+        parameters say ``self_filter`` (None: nothing left out)."""
         super().__init__(profile, params)
         self.depth_scale = as_float(depth_scale, "StereoTracker.depth_scale", 0.5, 2.0)
+        self.self_filter = self_filter if self.params.self_filter else None
 
     def process(self, bgr: np.ndarray, disparity: np.ndarray, f_px: float, baseline_m: float,
                 cx: float, cy: float, min_disparity: float, max_disparity: float,
@@ -471,10 +496,13 @@ class StereoTracker(_Tracker):
                        f"f_px={f_px}, baseline_m={baseline_m}, range [{min_disparity}, {max_disparity}]")
         if problem is not None:
             return NoDetection("bad_input", problem)
+        exclude = None
+        if self.self_filter is not None:
+            exclude = self.self_filter.mask(bgr.shape[1], bgr.shape[0], float(f_px), float(f_px), float(cx), float(cy))
         return self._track(bgr, lambda mask: points_from_disparity(
             disparity, mask, float(f_px), float(baseline_m) * self.depth_scale, float(cx), float(cy),
             float(min_disparity), float(max_disparity)), world_T_optical, "disparity",
-            lambda mask: self._rays(mask, float(f_px), float(f_px), float(cx), float(cy)))
+            lambda mask: self._rays(mask, float(f_px), float(f_px), float(cx), float(cy)), exclude)
 
 
 def with_measured_offset(params: TrackerParams, sensor: str, offset_m: Optional[float]) -> TrackerParams:

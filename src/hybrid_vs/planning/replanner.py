@@ -58,7 +58,10 @@ class ScenarioGoal:
     ``tolerance_m``: the scored distance at which the servo has converged.
     ``touches``: the tip ends in contact with the target (false: it keeps off it, as the follow
     experiment's standoff does); the velocity servo never feeds the target's motion forward
-    along the axis of a goal that touches, since a target that yields moves away when pushed."""
+    along the axis of a goal that touches, since a target that yields moves away when pushed.
+    ``press_m``: a ``point`` goal lies this far beyond the seen surface along the tool axis a*
+    (m): the replanner holds anywhere within ``segments.hold_m`` in front of its goal, and half
+    of that centres the band where the tip comes to rest on the surface (the straw's mouth)."""
 
     kind: str = "point"
     radius_m: float = 0.0
@@ -66,14 +69,18 @@ class ScenarioGoal:
     axis: str = "horizontal"
     tolerance_m: float = 0.005
     touches: bool = True
+    press_m: float = 0.0
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "goal") -> "ScenarioGoal":
         goal = cls(**checked_fields(spec, {"kind": choice_of(GOAL_KINDS), "axis": choice_of(AXIS_MODES),
                                            "radius_m": float_in(0.0, 1.0), "offset_m": vector_of(3),
-                                           "tolerance_m": float_in(1e-4, 0.5), "touches": as_bool}, where))
+                                           "tolerance_m": float_in(1e-4, 0.5), "touches": as_bool,
+                                           "press_m": float_in(0.0, 0.02)}, where))
         if goal.kind == "sphere_surface" and goal.radius_m <= 0.0:
             raise ConfigError(f"{where}.radius_m: a sphere_surface goal needs a radius > 0")
+        if goal.press_m > 0.0 and (goal.kind != "point" or not goal.touches):
+            raise ConfigError(f"{where}.press_m: only a point goal that touches presses on its target")
         return goal
 
     def touch_point(self, target_world: np.ndarray, axis_world: np.ndarray) -> np.ndarray:
@@ -81,7 +88,7 @@ class ScenarioGoal:
         target_world = np.asarray(target_world, dtype=float)
         if self.kind == "sphere_surface":
             return target_world - self.radius_m * np.asarray(axis_world, dtype=float)
-        return target_world + np.asarray(self.offset_m)
+        return target_world + np.asarray(self.offset_m) + self.press_m * np.asarray(axis_world, dtype=float)
 
     def error_m(self, tip_world: np.ndarray, target_world: np.ndarray) -> float:
         """The scored distance (m): tip to the sphere's surface, or tip to the goal point."""
