@@ -144,3 +144,28 @@ def test_without_arm_deviations_the_factory_file_is_the_nominal_arm():
     nominal = nominal_origins()
     for link, joint in LINK_JOINTS.items():
         assert np.allclose(origins[joint], [nominal[link][k] for k in ("x", "y", "z", "roll", "pitch", "yaw")])
+
+
+def test_the_bag_replay_places_the_tip_on_the_runs_model(tmp_path):
+    """hybrid_vs.analysis --kinematics-file: the tip the servo knew, as the run's tf had it."""
+    from hybrid_vs.experiments import analysis
+    from hybrid_vs.experiments.builds import build_sim_config
+    from hybrid_vs.sim.errors import with_world
+    from hybrid_vs.sim.simulation import factory_kinematics
+    cfg = build_sim_config(3, with_world(load_config("sim"), "paper"))
+    origins = factory_kinematics(cfg)
+    reference = IKSolver(UrdfModel.from_string(apply_factory_kinematics(workcell_urdf("straw"), origins)),
+                         "world", "tip", calibrated=True)
+    nominal = IKSolver(UrdfModel.from_string(workcell_urdf("straw")), "world", "tip")
+    replayed, replayed_nominal = analysis.tip_solver("straw", origins), analysis.tip_solver("straw")
+    for q in (HOME, HOME + 0.2):
+        assert np.allclose(replayed.fk(q), reference.fk(q), atol=1e-9)
+        assert np.allclose(replayed_nominal.fk(q), nominal.fk(q), atol=1e-9)
+        assert np.linalg.norm(replayed.fk(q)[:3, 3] - nominal.fk(q)[:3, 3]) > 5e-4
+    bag = tmp_path / "run.bag"
+    bag.write_bytes(b"")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kinematics: 3\n")
+    with pytest.raises(SystemExit) as exit_info:
+        analysis.main([str(bag), "--out", str(tmp_path / "out"), "--kinematics-file", str(bad)])
+    assert exit_info.value.code == 2

@@ -1,7 +1,7 @@
 """Recompute an experiment's results from its bag (``record:=true``), with the pure-Python
 ``rosbags`` library and no ROS master:
 
-    python -m hybrid_vs.analysis BAG --out DIR
+    python -m hybrid_vs.analysis BAG --out DIR [--kinematics-file FILE]
 
 writes DIR/summary.json, DIR/trials.csv and the plots, as the runners do. The trials are
 replayed with the runner's own rules (hybrid_vs.experiments.servoing.TrialMonitor) from what
@@ -9,7 +9,9 @@ the bag holds: /experiment/info (scenario, mode, seed, trials) and /experiment/t
 trial's start), /joint_states (the tip the servo knows, by forward kinematics), /sim/goal_truth and
 /sim/tip_truth (scored), /master/target, /master/target_lost, /master/mode, the segments sent
 (/scaled_pos_joint_traj_controller/command), /sim/demonstrator/arrived and the stage's verdicts
-(the sim/trial action's goals and results). Times are the bag's (sim time).
+(the sim/trial action's goals and results). Times are the bag's (sim time). The tip the servo
+knows is placed on the nominal kinematics, or with ``--kinematics-file`` on the arm's factory
+calibration that the run was given (``kinematics_file:=``), as its tf placed it.
 """
 from __future__ import annotations
 
@@ -19,17 +21,18 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.config import load_config
+from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
 from hybrid_vs.experiments.trials import with_outcome
+from hybrid_vs.factory_kinematics import apply_factory_kinematics, load_factory_kinematics
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.master import ETOH
 from hybrid_vs.planning.replanner import goal_axis
@@ -115,8 +118,18 @@ def read_bag(path: Path) -> dict:
     return series
 
 
-def replay(series: dict) -> tuple[dict, list]:
-    """The experiment's info and its trials' results, replayed from the bag's series."""
+def tip_solver(tool: str, kinematics: Optional[Mapping[str, tuple]] = None) -> IKSolver:
+    """FK from world to the tip of ``tool`` on the run's model of the arm: nominal, or with the
+    factory calibration's joint origins ``kinematics`` (as Simulation.model_solver and tf have it)."""
+    urdf = workcell_urdf(tool)
+    if kinematics is not None:
+        urdf = apply_factory_kinematics(urdf, kinematics)
+    return IKSolver(UrdfModel.from_string(urdf), "world", "tip", calibrated=kinematics is not None)
+
+
+def replay(series: dict, kinematics: Optional[Mapping[str, tuple]] = None) -> tuple[dict, list]:
+    """The experiment's info and its trials' results, replayed from the bag's series;
+    ``kinematics``: the factory calibration's joint origins the run's model had (None: nominal)."""
     if not series["/experiment/info"].values:
         raise BagError("no /experiment/info: was the bag recorded with experiment.launch record:=true?")
     info = series["/experiment/info"].values[-1]
@@ -132,7 +145,7 @@ def replay(series: dict) -> tuple[dict, list]:
     outcomes = {finishes[gid]: (ok, why) for gid, ok, why in series["/sim/trial/result"].values if gid in finishes}
     config = replanner_config(scenario["target"])
     rules = TrialRules.of(scenario)
-    solver = IKSolver(UrdfModel.from_string(workcell_urdf(scenario["tool"])), "world", "tip")
+    solver = tip_solver(scenario["tool"], kinematics)
     order = [list(series["joint_names"]).index(n) for n in solver.joint_names]
     modes = series["/master/mode"]
     switch_times = [t for i, t in enumerate(modes.times) if i and modes.values[i] != modes.values[i - 1]]
@@ -168,16 +181,20 @@ def replay(series: dict) -> tuple[dict, list]:
     return info, results
 
 
-def analyse(bag: Path, out: Path) -> dict:
-    """Replay ``bag`` and write DIR's summary, trials and plots; returns the summary."""
+def analyse(bag: Path, out: Path, kinematics_file: Optional[Path] = None) -> dict:
+    """Replay ``bag`` and write DIR's summary, trials and plots; returns the summary.
+    ``kinematics_file``: the arm's factory calibration the run was given (ur_calibration's
+    format; ConfigError if it does not read)."""
     wall0 = time.perf_counter()
+    kinematics = load_factory_kinematics(kinematics_file) if kinematics_file is not None else None
     series = read_bag(bag)
-    info, results = replay(series)
+    info, results = replay(series, kinematics)
     out.mkdir(parents=True, exist_ok=True)
     sim_span = series["/joint_states"].times[-1] - series["/joint_states"].times[0]
     rules = TrialRules.of(load_config("scenarios")["scenarios"][info["scenario"]])
+    extra = {"source": str(bag), "kinematics": "nominal" if kinematics is None else "factory"}
     summary = summarise(info["scenario"], info["mode"], "ros", int(info["seed"]), results, sim_span,
-                        time.perf_counter() - wall0, extra={"source": str(bag)}, timeout_s=rules.timeout_s)
+                        time.perf_counter() - wall0, extra=extra, timeout_s=rules.timeout_s)
     write_trials(out / "trials.csv", results)
     write_summary(out / "summary.json", summary)
     histories = [r.history for r in results if r.history]
@@ -196,13 +213,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.analysis", description=__doc__.splitlines()[0])
     parser.add_argument("bag", help="a bag recorded with experiment.launch record:=true")
     parser.add_argument("--out", required=True, help="results folder")
+    parser.add_argument("--kinematics-file", metavar="FILE",
+                        help="the arm's factory calibration the run was given (kinematics_file:=), so the tip the "
+                             "servo knew is placed as its tf placed it (default: the nominal kinematics)")
     args = parser.parse_args(argv)
     bag = Path(args.bag)
     if not bag.is_file():
         parser.error(f"{bag}: no such file")
     try:
-        summary = analyse(bag, Path(args.out))
-    except BagError as err:
+        summary = analyse(bag, Path(args.out), Path(args.kinematics_file) if args.kinematics_file else None)
+    except (BagError, ConfigError) as err:
         parser.error(str(err))
     print(json.dumps(summary, indent=2))
     print(figures_table(summary))
