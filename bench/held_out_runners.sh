@@ -7,9 +7,11 @@
 # what a run finished before is kept. Then: python bench/held_out_tables.py results/held_out_runners
 # Usage: bash bench/held_out_runners.sh   (about 100 minutes on 2 cores)
 #        SCENARIOS="bullseye" bash bench/held_out_runners.sh   (only these scenarios)
+#        RUNNERS=ros OUT=DIR bash bench/held_out_runners.sh     (only this runner, into DIR)
 set -uo pipefail
 cd "$(dirname "$0")/.."
-OUT=$PWD/results/held_out_runners
+OUT=${OUT:-$PWD/results/held_out_runners}
+RUNNERS=${RUNNERS:-inprocess ros}
 mkdir -p "$OUT/inprocess" "$OUT/ros"
 HELD=(21 22 23 24 25)
 SCENARIOS=${SCENARIOS:-ball straw hand bullseye}
@@ -42,8 +44,13 @@ ros() {
   done
 }
 
-echo "commit $(git rev-parse --short HEAD) scenarios: $SCENARIOS started $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
-inprocess &
-ros &
+echo "commit $(git rev-parse --short HEAD) scenarios: $SCENARIOS runners: $RUNNERS started $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
+for runner in $RUNNERS; do
+  case $runner in
+    inprocess) inprocess & ;;
+    ros) ros & ;;
+    *) echo "RUNNERS: $runner is not inprocess or ros" >&2; exit 2 ;;
+  esac
+done
 wait
 echo "finished $(date -u +%FT%TZ)" >> "$OUT/runs.txt"
