@@ -45,6 +45,7 @@ goals:
   smiley: {kind: point, offset_m: [0.0, 0.0, 0.0], tolerance_m: 0.01, press_m: 0.001}   # the mouth as seen: the paper's goal, the straw must touch it
                         # (it was 3 mm in front; 0 is the paper's goal, tried on dev build 7 only); press_m: half
                         # of segments.hold_m, so the tip's resting band [0, hold_m] in front of its goal is centred
-                        # on the surface, not wholly in front of it (the straw stopped up to 2 mm short on dev build 3)
+                        # on the surface, not wholly in front of it (the straw stopped up to 2 mm short on dev build 3);
+                        # the segments only: the velocity servo's deadband is centred on its goal already
   ball_standoff: {kind: sphere_surface, radius_m: 0.07, tolerance_m: 0.01, touches: false}   # the follow experiment: 3 cm off the 4 cm ball
   hand: {kind: point, offset_m: [0.0, 0.0, 0.10], axis: down, tolerance_m: 0.02, touches: false}

@@ -34,7 +34,8 @@ def test_point_goals_add_their_offset():
 def test_a_goal_that_presses_lies_beyond_the_surface_along_the_tool_axis():
     goal = ScenarioGoal.from_dict({"kind": "point", "press_m": 0.001})
     axis = np.array([np.cos(0.3), np.sin(0.3), 0.0])
-    assert np.allclose(goal.touch_point(BALL, axis), BALL + 0.001 * axis)
+    assert np.allclose(goal.segment_point(BALL, axis), BALL + 0.001 * axis)   # the segments press
+    assert np.allclose(goal.touch_point(BALL, axis), BALL)      # the velocity servo's deadband is centred on it
     assert goal.error_m(BALL, BALL) == pytest.approx(0.0, abs=1e-12)      # scored on the target itself
     # the smiley's: half of the hold band, so that band is centred on the surface
     spec = load_config("replanner")
@@ -91,6 +92,22 @@ def test_iterating_segments_converges_on_a_static_target(solver, limits):
     assert 2 <= len(errors) <= 6
     assert errors[-1] < 1e-3
     assert all(b < a for a, b in zip(errors, errors[1:]))
+
+
+def test_the_straws_segments_end_pressed_on_the_mouth(solver, limits):
+    """A tip 1.5 mm in front of the mouth as seen: within hold_m of the mouth, but the smiley's
+    segments aim press_m past it, so one more segment brings the tip onto the surface."""
+    p = planner(solver, limits, "smiley")
+    press, hold = p.config.goal.press_m, p.config.segments.hold_m
+    tip = solver.fk(HOME)[:3, 3]
+    axis = p.axis_for(tip, tip + np.array([0.05, 0.0, 0.0]), solver.fk(HOME)[:3, 2])
+    mouth = tip + 0.0015 * axis
+    assert np.linalg.norm(mouth - tip) < hold < np.linalg.norm(mouth + press * axis - tip)
+    out = p.plan(HOME, mouth, 0.0)
+    assert out.status == "planned", out.detail
+    end = solver.fk(out.segment.q_goal)[:3, 3]
+    assert float((end - mouth) @ axis) == pytest.approx(press, abs=3e-4)
+    assert p.plan(out.segment.q_goal, mouth, 0.0).status == "hold"     # and rests there
 
 
 def test_an_unreachable_target_is_reported_not_planned(solver, limits):

@@ -59,9 +59,11 @@ class ScenarioGoal:
     ``touches``: the tip ends in contact with the target (false: it keeps off it, as the follow
     experiment's standoff does); the velocity servo never feeds the target's motion forward
     along the axis of a goal that touches, since a target that yields moves away when pushed.
-    ``press_m``: a ``point`` goal lies this far beyond the seen surface along the tool axis a*
-    (m): the replanner holds anywhere within ``segments.hold_m`` in front of its goal, and half
-    of that centres the band where the tip comes to rest on the surface (the straw's mouth)."""
+    ``press_m``: the segmented replanner aims a ``point`` goal this far beyond the seen surface
+    along the tool axis a* (m, :meth:`segment_point`): it holds anywhere within
+    ``segments.hold_m`` in front of its aim, and half of that centres the band where the tip
+    comes to rest on the surface (the straw's mouth). The velocity servo, whose deadband is
+    centred on its goal already, and the trial monitor take :meth:`touch_point` itself."""
 
     kind: str = "point"
     radius_m: float = 0.0
@@ -88,7 +90,12 @@ class ScenarioGoal:
         target_world = np.asarray(target_world, dtype=float)
         if self.kind == "sphere_surface":
             return target_world - self.radius_m * np.asarray(axis_world, dtype=float)
-        return target_world + np.asarray(self.offset_m) + self.press_m * np.asarray(axis_world, dtype=float)
+        return target_world + np.asarray(self.offset_m)
+
+    def segment_point(self, target_world: np.ndarray, axis_world: np.ndarray) -> np.ndarray:
+        """Where a segment aims the tip (m, world): :meth:`touch_point`, ``press_m`` further
+        along the tool axis a*."""
+        return self.touch_point(target_world, axis_world) + self.press_m * np.asarray(axis_world, dtype=float)
 
     def error_m(self, tip_world: np.ndarray, target_world: np.ndarray) -> float:
         """The scored distance (m): tip to the sphere's surface, or tip to the goal point."""
@@ -255,7 +262,7 @@ class SegmentPlanner:
         world_T_tip = self.solver.fk_batch(q_start)[0]
         y_start = world_T_tip[:3, 3]
         axis = self.axis_for(y_start, target_world, world_T_tip[:3, 2])
-        point = cfg.goal.touch_point(target_world, axis)
+        point = cfg.goal.segment_point(target_world, axis)
 
         def outcome(status: str, segment: Optional[Segment], detail: str) -> PlanOutcome:
             ms = 1e3 * (time.perf_counter() - started)
