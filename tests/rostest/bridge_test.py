@@ -173,7 +173,8 @@ class BridgeTest(unittest.TestCase):
         self.assertEqual(client.get_state(), GoalStatus.SUCCEEDED, client.get_goal_status_text())
         self.assertLess(np.max(np.abs(self.q_after(done_s) - (start + 0.05))), 1e-3)
         client.send_goal(goal(start + np.array([0.0, 0.0, 9.0, 0.0, 0.0, 0.0]), 2.0))   # beyond the elbow's limit
-        wait_for(finished, what="the unsafe goal's result")
+        # the status and the result come on two topics: wait for both
+        wait_for(lambda: finished() and client.get_result() is not None, what="the unsafe goal's result")
         self.assertEqual(client.get_state(), GoalStatus.REJECTED)
         self.assertEqual(client.get_result().error_code, FollowJointTrajectoryResult.INVALID_GOAL)
         client.send_goal(goal(start, 3.0))                   # then a topic command cancels it
