@@ -40,6 +40,10 @@ profiles:
 #   surface             geometry (hybrid_vs.perception.surface): circle for the bulls-eye, flat and
 #     round (its outer contour cast onto the plane of its points, and the circle through it, which
 #     holds where the pointer hides part of the ring); points, the centre of mass, for the rest.
+#   self_filter         the wrist stereo leaves the tool's pixels out of the target (the mouth only):
+#     the tool's shape (workcell.yaml tools), the hand-eye calibration and half the block matcher's
+#     window (workcell.yaml stereo.correlation_window_px, stereo_image_proc's default); no number
+#     tuned. Chosen on dev builds 3 and 5: the straw's spread disparity had put the mouth 1-3 mm in front.
 #   min_depth_fraction  the wrist stereo's (0.25, chosen on the dev build 7, no truth read): a
 #     target inside its 0.20-0.40 m range has depth over nearly all of its blob (the ball held in
 #     view: 100 % of it in every frame), one beyond it only where the tool in front bleeds its

@@ -98,6 +98,12 @@ class TrackerParams:
     centre of mass misses toward the nearer side when the target is seen at an angle; ``circle``,
     for a flat circular target, the centre of the circle through the blob's outer contour on that
     plane, which also holds where part of the target is hidden (the tool in front of it).
+
+    ``self_filter``: the wrist stereo leaves the tool's own pixels, widened by the spread of its
+    disparity, out of the blob (:mod:`hybrid_vs.perception.self_filter`; the StereoTracker is
+    given the tool's silhouette). For a flat target that the tool touches (the mouth); not for a
+    sphere, whose centre offset assumes its whole visible cap.
+
     ``kinect`` / ``stereo``: the parameters to use instead with that sensor kind (None: these),
     e.g. a centre offset that also takes out a sensor's depth bias on the target's material.
     In YAML they are mappings of overrides; :meth:`for_sensor` resolves them, and the trackers
