@@ -59,6 +59,11 @@ def test_the_gated_demonstrator_waits_for_its_release():
     assert not demo.release(103.0)  # the last waypoint
     looping = GatedDemonstrator(demo.waypoints, speed_mps=0.15, loop=True)
     assert looping.release(0.0) and looping.release(5.0) and looping.waypoint_index(5.0) == 0
+    # a leg starts where the target really is (a ball pushed aside), and ends at the waypoint
+    off = GatedDemonstrator(demo.waypoints, speed_mps=0.15)
+    assert off.release(10.0, from_offset=np.array([0.0, 0.01, 0.0]))
+    np.testing.assert_allclose(off.position(10.0), [0.0, 0.01, 0.5])
+    np.testing.assert_allclose(off.position(12.1), [0.3, 0.0, 0.5])
 
 
 def test_pause_windows_are_where_the_target_rests():

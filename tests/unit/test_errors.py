@@ -317,6 +317,41 @@ def test_the_ball_yields_to_the_tip_and_the_push_is_measured(yields):
             assert np.linalg.norm(ball - centre) < 1e-6
         sim.reset_push()
         assert sim.push_m == 0.0
+        if yields:
+            # a fresh hold holds the ball where it is: it does not jump back into the tip
+            sim.step()
+            assert sim.push_m == 0.0
+            np.testing.assert_allclose(sim.world.prop_pose("ball")[:3, 3], ball, atol=1e-9)
+    finally:
+        sim.close()
+
+
+def test_a_carry_starts_where_the_pushed_ball_is():
+    from hybrid_vs.sim import props
+    from hybrid_vs.sim.demonstrator import GatedDemonstrator
+    from hybrid_vs.sim.simulation import Simulation
+    cfg = with_world(with_world(paper_sim_config(), "ideal"), "paper",
+                     tuple(s for s in SOURCES if s != "ball_yields"))
+    sim = Simulation("ball", 0.25, seed=1, sim_cfg=cfg, enable_cameras=False)
+    try:
+        sim.step()
+        tip = sim.true_tip_position()
+        centre = tip + np.array([props.BALL_RADIUS_M - 0.006, 0.0, 0.0])   # 6 mm into the ball
+        far = centre + np.array([0.2, 0.0, 0.0])
+        sim.demonstrator = GatedDemonstrator(np.array([centre, far]), speed_mps=0.15)
+        sim.reset_push()
+        for _ in range(3):
+            sim.step()
+        pushed = sim.world.prop_pose("ball")[:3, 3]
+        assert np.linalg.norm(pushed - centre) == pytest.approx(0.006, abs=1e-3)
+        sim.reset_push()
+        assert sim.carry_target(1)
+        sim.step()
+        # the leg starts where the ball is, not at the waypoint it was pushed off
+        assert np.linalg.norm(sim.world.prop_pose("ball")[:3, 3] - pushed) < 1e-3
+        for _ in range(int(2.0 / sim.dt)):
+            sim.step()
+        np.testing.assert_allclose(sim.world.prop_pose("ball")[:3, 3], far, atol=1e-6)
     finally:
         sim.close()
 

@@ -123,12 +123,15 @@ class GatedDemonstrator:
             raise ValueError(f"speed_mps must be > 0, got {self.speed_mps}")
         self._from = self.waypoints[self.index].copy()
 
-    def release(self, t: float, index: Optional[int] = None) -> bool:
+    def release(self, t: float, index: Optional[int] = None, from_offset: Optional[np.ndarray] = None) -> bool:
         """Start the leg to waypoint ``index`` (default: the next) at time t (s); False when at
-        the last one (and not looping)."""
+        the last one (and not looping). ``from_offset`` (m, world): where the target really is,
+        off :meth:`position` (a held ball the tip pushed aside): the leg starts there."""
         if index is None and self.index + 1 >= len(self.waypoints) and not self.loop:
             return False
         self._from = self.position(t)
+        if from_offset is not None:
+            self._from = self._from + np.asarray(from_offset, dtype=float)
         self.index = (self.index + 1) % len(self.waypoints) if index is None else int(index) % len(self.waypoints)
         self._leg_start_s = t
         self._duration_s = float(np.linalg.norm(self.waypoints[self.index] - self._from)) / self.speed_mps

@@ -24,7 +24,7 @@ from hybrid_vs.sim import camera_models as cm
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.arm_controller import ArmController
 from hybrid_vs.sim.arm_truth import ArmResponse, deviate_joints, draw_joint_deviations, factory_origins, quantise_joints
-from hybrid_vs.sim.demonstrator import Demonstrator, HandTremor, demonstrator_from_config
+from hybrid_vs.sim.demonstrator import Demonstrator, GatedDemonstrator, HandTremor, demonstrator_from_config
 from hybrid_vs.sim.errors import active_errors, stream_rng, validate_errors
 from hybrid_vs.sim.rendering import RENDERERS, CameraSpec, Frame, RenderPool, WorldSpec, stereo_params
 from hybrid_vs.sim.world import PARKED_POSITION, SimWorld, quat_of
@@ -217,7 +217,8 @@ class Simulation:
         tremor = self.errors.get("hand_tremor")
         self.tremor = None if tremor is None else HandTremor.from_params(tremor, stream_rng(self.seed, "hand_tremor"))
         self.ball_yields = "ball_yields" in self.errors
-        self._push = np.zeros(3)        # how far the tip has pushed the held ball (m, world)
+        self._push = np.zeros(3)        # how far the tip has pushed the held ball since reset_push (m, world)
+        self._held_off = np.zeros(3)    # where the hand holds the ball off its path: earlier pushes (m, world)
         self.push_m = 0.0               # the largest push (or penetration, if it does not yield) since reset_push
         timing = self.errors.get("camera_timing", {})
         self._timing_rng = stream_rng(self.seed, "camera_timing")
@@ -318,9 +319,20 @@ class Simulation:
 
     def reset_push(self) -> None:
         """Start measuring how far the tip pushes the held ball from now on (a new trial: the
-        demonstrator holds it afresh)."""
+        demonstrator holds it afresh, where it is: a ball the tip had pushed aside stays there)."""
+        self._held_off = self._held_off + self._push
         self._push = np.zeros(3)
         self.push_m = 0.0
+
+    def carry_target(self, index: int) -> bool:
+        """The demonstrator carries the target from where it is to waypoint ``index`` (a
+        GatedDemonstrator's :meth:`~hybrid_vs.sim.demonstrator.GatedDemonstrator.release`); what
+        the tip had pushed the held ball aside is carried out along the way."""
+        if not isinstance(self.demonstrator, GatedDemonstrator):
+            raise TypeError(f"carry_target: the demonstrator is a {type(self.demonstrator).__name__}, not gated")
+        offset = self._held_off + self._push
+        self._held_off, self._push = np.zeros(3), np.zeros(3)
+        return self.demonstrator.release(self.time, index, from_offset=offset)
 
     # --- commands -----------------------------------------------------------------------------
     def command_trajectory(self, traj: Trajectory) -> None:
@@ -389,7 +401,7 @@ class Simulation:
             position = np.asarray(PARKED_POSITION, dtype=float)
         if self.tremor is not None and self.time >= self.target_hidden_until:
             position = position + self.tremor.offset(self.time)
-        position = position + self._push
+        position = position + self._held_off + self._push
         if self._target_position is None or not np.array_equal(position, self._target_position):
             self._target_position = position
             self.world.place(self.target, position)

@@ -172,7 +172,7 @@ class CarriedTargetStage(Stage):
     def carry_on(self, trial: int) -> None:
         """Queue the demonstrator's leg to trial's waypoint (none for trial 0: it is there)."""
         if trial > 0:
-            self._do(lambda: self.sim.demonstrator.release(self.sim.time, trial))
+            self._do(lambda: self.sim.carry_target(trial))
 
 
 class BallStage(CarriedTargetStage):
