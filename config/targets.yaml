@@ -44,13 +44,18 @@ profiles:
 #     the tool's shape (workcell.yaml tools), the hand-eye calibration and half the block matcher's
 #     window (workcell.yaml stereo.correlation_window_px, stereo_image_proc's default); no number
 #     tuned. Chosen on dev builds 3 and 5: the straw's spread disparity had put the mouth 1-3 mm in front.
+#   rest_average        the wrist stereo averages the ball's estimates while it rests (the ball only):
+#     the target prediction's rest window (velocity_servo.yaml prediction), no number of its own.
+#     Chosen on dev builds 3 and 5: each frame's ~2 mm scatter along the sensor's axis drove the
+#     resting tip into the held ball; on the flat mouth the mean only lagged (dev build 3).
 #   min_depth_fraction  the wrist stereo's (0.25, chosen on the dev build 7, no truth read): a
 #     target inside its 0.20-0.40 m range has depth over nearly all of its blob (the ball held in
 #     view: 100 % of it in every frame), one beyond it only where the tool in front bleeds its
 #     disparity into the target's pixels (the bulls-eye 0.45 m behind the pointer: 6 % of its blob,
 #     all of it at the pointer's depth).
 trackers:
-  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267, stereo: {min_depth_fraction: 0.25}}
+  ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267,
+             stereo: {min_depth_fraction: 0.25, rest_average: true}}
   bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: -0.004, surface: circle,
              stereo: {min_depth_fraction: 0.25}}
   mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25, self_filter: true}}

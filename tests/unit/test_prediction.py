@@ -45,6 +45,8 @@ def test_a_target_at_rest_is_at_rest_and_a_slow_one_moves():
     window = np.mean([r[1] for r in f._recent], axis=0)
     np.testing.assert_allclose(f.predict(10.0), window)
     assert not np.allclose(f.predict(10.0), f.x[:3])
+    np.testing.assert_allclose(f.rest_position(), window)
+    assert slow.rest_position() is None and ConstantVelocityFilter(params()).rest_position() is None
 
 
 def test_an_outlier_is_left_out_but_a_move_restarts_it():

@@ -121,6 +121,45 @@ def test_stereo_sphere_centre_with_offset():
 
 
 
+def test_stereo_rest_average_takes_the_scatter_out_of_a_ball_at_rest_only():
+    """Frames of a still ball whose disparity scatters (a per-frame shift, as one frame of a block
+    matcher's noise moves the whole cap): averaged where the params say rest_average, each frame
+    as it is otherwise; a ball that moves is taken as each frame comes."""
+    rng = np.random.default_rng(2)
+    centre = np.array([0.02, 0.01, 0.30])
+    bgr, disparity = stereo_frame(centre)
+    plain = StereoTracker(BALL, TrackerParams(center_offset_m=OFFSET_M))
+    truth = run_stereo(plain, bgr, disparity).position_world       # without the scatter
+    rest = StereoTracker(BALL, TrackerParams(center_offset_m=OFFSET_M, rest_average=True))
+    assert plain.rest is None and rest.rest is not None
+    plain_err, rest_err = [], []
+    for k in range(30):
+        noisy = (disparity * (1.0 + rng.normal(0.0, 0.006))).astype(np.float32)   # ~2 mm along the axis
+        a = run_stereo(plain, bgr, noisy)
+        b = rest.process(bgr, noisy, F_PX, BASELINE_M, STEREO_INTR.cx, STEREO_INTR.cy, D_MIN, D_MAX,
+                         WORLD_T_OPTICAL, stamp_s=0.1 * k)
+        np.testing.assert_allclose(b.position_world, transform_points(WORLD_T_OPTICAL, b.position_optical[None])[0],
+                                   atol=1e-12)
+        if k >= 8:
+            plain_err.append(np.linalg.norm(a.position_world - truth))
+            rest_err.append(np.linalg.norm(b.position_world - truth))
+    assert np.median(rest_err) < 0.6 * np.median(plain_err)
+    # without a stamp nothing is averaged (the calibration's single frames)
+    np.testing.assert_array_equal(run_stereo(rest, bgr, disparity).position_world,
+                                  run_stereo(plain, bgr, disparity).position_world)
+    # a ball carried at 15 cm/s: each frame as it comes
+    moving = StereoTracker(BALL, TrackerParams(center_offset_m=OFFSET_M, rest_average=True))
+    for k in range(10):
+        c = centre + np.array([0.015 * k, 0.0, 0.0])
+        b_img, d_img = stereo_frame(c)
+        b = moving.process(b_img, d_img, F_PX, BASELINE_M, STEREO_INTR.cx, STEREO_INTR.cy, D_MIN, D_MAX,
+                           WORLD_T_OPTICAL, stamp_s=0.1 * k)
+        if k >= 3:
+            np.testing.assert_array_equal(b.position_world, run_stereo(plain, b_img, d_img).position_world)
+    assert load_tracker_params("stereo")["ball"].rest_average
+    assert not any(p.rest_average for name, p in load_tracker_params("stereo").items() if name != "ball")
+
+
 def test_stereo_depth_scale_multiplies_the_points():
     """A baseline that the driver believes 3 % too long reads every point 3 % too far; the
     calibrated depth scale brings it back."""

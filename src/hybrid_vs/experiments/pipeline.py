@@ -130,7 +130,7 @@ class PerceptionPipeline:
                 intr = spec.intrinsics
                 result = self.stereo_tracker.process(frame.bgr, frame.disparity, model.f_px, model.baseline_m,
                                                      intr.cx, intr.cy, model.min_disparity, model.max_disparity,
-                                                     world_T_optical)
+                                                     world_T_optical, frame.capture_time)
                 if isinstance(result, Detection):
                     estimates.append(Estimate("einh", frame.capture_time, result.position_world,
                                               result.position_optical))

@@ -31,7 +31,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from hybrid_vs.config import ConfigError, checked_fields, float_in
+from hybrid_vs.config import ConfigError, checked_fields, float_in, load_config
 
 
 def _count(value: Any, name: str) -> int:
@@ -62,6 +62,11 @@ class PredictorParams:
             "max_horizon_s": float_in(0.0, 5.0), "rest_speed_mps": float_in(0.0, 10.0),
             "rest_window_s": float_in(0.05, 10.0),
             "max_rejections": _count}, where))
+
+
+def prediction_params() -> PredictorParams:
+    """config/velocity_servo.yaml ``prediction`` (ConfigError naming a bad value)."""
+    return PredictorParams.from_dict(load_config("velocity_servo").get("prediction", {}))
 
 
 class ConstantVelocityFilter:
@@ -146,6 +151,13 @@ class ConstantVelocityFilter:
         if float(np.linalg.norm(slope)) <= self.params.rest_speed_mps:
             return None
         return self.x[3:].copy()
+
+    def rest_position(self) -> Optional[np.ndarray]:
+        """For a target at rest (see :meth:`moving_velocity`), the mean (m, world) of the last
+        ``rest_window_s`` of estimates; None when it moves, or before the first estimate."""
+        if self.x is None or not self._recent or self.moving_velocity() is not None:
+            return None
+        return np.mean([r[1] for r in self._recent], axis=0)
 
     def predict(self, t_s: float) -> Optional[np.ndarray]:
         """The position (m, world) at ``t_s`` (s), at most ``max_horizon_s`` past the last

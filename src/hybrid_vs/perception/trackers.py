@@ -33,6 +33,7 @@ from hybrid_vs.perception.points import (
     points_from_disparity,
     target_points,
 )
+from hybrid_vs.perception.prediction import ConstantVelocityFilter, prediction_params
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
 from hybrid_vs.perception.self_filter import SelfFilter
 from hybrid_vs.perception.surface import (
@@ -104,6 +105,14 @@ class TrackerParams:
     given the tool's silhouette). For a flat target that the tool touches (the mouth); not for a
     sphere, whose centre offset assumes its whole visible cap.
 
+    ``rest_average``: the wrist stereo aims at a target at rest by the mean of its estimates over
+    the target prediction's rest window (config/velocity_servo.yaml ``prediction``: the last
+    0.6 s, slower than 3 cm/s), not by each, and at a moving one by each as it comes. For the
+    ball, whose centre comes from a curved cap across many disparity planes, so that each frame's
+    scatter (~2 mm along the axis) is noise that averages out; not for a flat target, which
+    snaps to one or two planes whose error changes with the range as the tool comes in, so that
+    a mean over the last 0.6 s only lags (the straw stopped short with it on dev build 3).
+
     ``kinect`` / ``stereo``: the parameters to use instead with that sensor kind (None: these),
     e.g. a centre offset that also takes out a sensor's depth bias on the target's material.
     In YAML they are mappings of overrides; :meth:`for_sensor` resolves them, and the trackers
@@ -118,6 +127,7 @@ class TrackerParams:
     min_depth_fraction: float = 0.0  # fewest blob pixels with a valid depth, as a fraction (0: any)
     surface: str = "points"         # points (centre of mass), plane or circle (flat targets)
     self_filter: bool = False       # the wrist stereo: leave out the tool's pixels (perception.self_filter)
+    rest_average: bool = False      # the wrist stereo: a target at rest is the mean of its recent estimates
     kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
     stereo: Optional["TrackerParams"] = None   # resolved parameters for the wrist stereo
 
@@ -474,11 +484,13 @@ class StereoTracker(_Tracker):
         super().__init__(profile, params)
         self.depth_scale = as_float(depth_scale, "StereoTracker.depth_scale", 0.5, 2.0)
         self.self_filter = self_filter if self.params.self_filter else None
+        self.rest = ConstantVelocityFilter(prediction_params()) if self.params.rest_average else None
 
     def process(self, bgr: np.ndarray, disparity: np.ndarray, f_px: float, baseline_m: float,
                 cx: float, cy: float, min_disparity: float, max_disparity: float,
-                world_T_optical: np.ndarray) -> TrackResult:
-        """The target in one frame.
+                world_T_optical: np.ndarray, stamp_s: Optional[float] = None) -> TrackResult:
+        """The target in one frame (averaged with the last ones where its parameters say
+        ``rest_average`` and ``stamp_s``, the frame's capture time (s), is given).
 
         Args:
             bgr: (H, W, 3) uint8 left (rectified) colour image.
@@ -488,6 +500,7 @@ class StereoTracker(_Tracker):
             min_disparity, max_disparity: the valid disparity range (px); 0 <= min (stereo_image_proc's
                 default is 0, its invalid pixels below it).
             world_T_optical: 4x4 pose of the left camera's optical frame in the world (m).
+            stamp_s: the frame's stamp (s), in increasing order from frame to frame.
 
         Returns:
             A :class:`Detection`, or a :class:`NoDetection` (never raises on the inputs' content).
@@ -505,10 +518,19 @@ class StereoTracker(_Tracker):
         exclude = None
         if self.self_filter is not None:
             exclude = self.self_filter.mask(bgr.shape[1], bgr.shape[0], float(f_px), float(f_px), float(cx), float(cy))
-        return self._track(bgr, lambda mask: points_from_disparity(
+        result = self._track(bgr, lambda mask: points_from_disparity(
             disparity, mask, float(f_px), float(baseline_m) * self.depth_scale, float(cx), float(cy),
             float(min_disparity), float(max_disparity)), world_T_optical, "disparity",
             lambda mask: self._rays(mask, float(f_px), float(f_px), float(cx), float(cy)), exclude)
+        if self.rest is None or stamp_s is None or not isinstance(result, Detection):
+            return result
+        self.rest.update(float(stamp_s), result.position_world)
+        mean = self.rest.rest_position()
+        if mean is None:
+            return result
+        optical_T_world = np.linalg.inv(np.asarray(world_T_optical, dtype=float))
+        return dataclasses.replace(result, position_world=mean,
+                                   position_optical=optical_T_world[:3, :3] @ mean + optical_T_world[:3, 3])
 
 
 def with_measured_offset(params: TrackerParams, sensor: str, offset_m: Optional[float]) -> TrackerParams:
