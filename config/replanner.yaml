@@ -38,6 +38,11 @@ segments:
   refusal_backoff_s: 0.1   # after the controller refuses a segment (its action's result), none for this long,
                            # doubled at each refusal in a row up to overrun_s, so the next starts from joints
                            # that caught up: a few times the arm's 34 ms lag; not tuned on any build
+  approach_clearance_m: 0.02  # beyond the paper: a ball is approached from in front, never through it; where the
+                              # line to its surface point digs into it, the tip goes out this far off the surface
+                              # and around it first (hybrid_vs.planning.approach; 0: straight, the paper). Chosen
+                              # on dev builds 3 and 5, not tuned: half the ball's radius
+  approach_margin_m: 0.001    # ... a line that digs in no deeper than this goes straight
 # The tip's goal for each target (scenarios.yaml `target`), and the scored tolerance.
 goals:
   ball: {kind: sphere_surface, radius_m: 0.04, tolerance_m: 0.005}

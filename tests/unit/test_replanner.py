@@ -110,6 +110,41 @@ def test_the_straws_segments_end_pressed_on_the_mouth(solver, limits):
     assert p.plan(out.segment.q_goal, mouth, 0.0).status == "hold"     # and rests there
 
 
+def test_a_ball_beside_or_behind_the_tip_is_gone_around_not_through(solver, limits):
+    """The tip where it lagged a ball carried up past it (on its underside) or past it (behind
+    it): the segments go out and around the ball and come in from its front, and no segment's
+    line digs into the ball; a ball in front of the tip is approached straight, as before."""
+    from hybrid_vs.planning.approach import chord_dig_m
+    p = planner(solver, limits)
+    r = p.config.goal.radius_m
+    home_tip = solver.fk(HOME)[:3, 3]
+    ahead = home_tip + np.array([0.10, 0.0, 0.0])
+    straight = p.plan(HOME, ahead, 0.0)
+    assert straight.status == "planned"
+    to_goal = straight.segment.goal_point - home_tip                       # eq. 1 toward the goal point itself
+    assert np.linalg.norm(np.cross(straight.segment.y_goal - home_tip, to_goal)) < 1e-9
+    for offset in ([0.0, 0.0, r + 0.001], [-0.015, 0.0, r - 0.003], [-r - 0.001, 0.0, 0.0]):
+        start = solver.fk(HOME).copy()
+        start[:3, 3] += [0.2, 0.0, 0.0]           # out in the cell, the tool horizontal along +x
+        q0 = solver.solve(start, HOME)
+        assert q0 is not None
+        ball = start[:3, 3] + np.array(offset)    # the tip under it, under its front, behind it
+        q, dug, segments = q0, [], 0
+        for _ in range(8):
+            out = p.plan(q, ball, 0.0)
+            if out.status == "hold":
+                break
+            assert out.status == "planned", out.detail
+            start, end = solver.fk(q)[:3, 3], solver.fk(out.segment.q_goal)[:3, 3]
+            dug.append(chord_dig_m(start, end, ball, r))
+            q, segments = out.segment.q_goal, segments + 1
+        tip = solver.fk(q)[:3, 3]
+        axis = p.axis_for(tip, ball, solver.fk(q)[:3, 2])
+        assert p.plan(q, ball, 0.0).status == "hold", offset        # it arrived ...
+        assert np.linalg.norm(tip - p.config.goal.touch_point(ball, axis)) < p.config.segments.hold_m
+        assert segments >= 2 and max(dug) < 2e-3, (offset, dug)    # ... around, never through
+
+
 def test_an_unreachable_target_is_reported_not_planned(solver, limits):
     out = planner(solver, limits).plan(HOME, np.array([0.9, 0.9, 0.25]), 0.0)
     assert out.status == "unreachable" and "out of reach" in out.detail

@@ -36,6 +36,7 @@ from hybrid_vs.config import (
     vector_of,
 )
 from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.planning.approach import approach_via
 from hybrid_vs.planning.eq1 import GoalParams, goal_position, goal_yaw, tool_axis
 from hybrid_vs.planning.eq2 import Eq2Result, Eq2Weights, solve_eq2
 from hybrid_vs.planning.hold import HoldRules, TickInputs
@@ -115,7 +116,11 @@ class SegmentParams:
     the measured joints, which lag the reference and may be late, if they are within
     ``reference_tol_rad`` of it. After the controller refuses a segment, none is sent for
     ``refusal_backoff_s`` (s), doubled at each refusal in a row up to ``overrun_s``, so that the
-    next is planned from joints that have caught up rather than re-sent into the same refusal."""
+    next is planned from joints that have caught up rather than re-sent into the same refusal.
+    A ball (a ``sphere_surface`` goal that touches) is approached from in front: where the line
+    to its surface point would dig more than ``approach_margin_m`` into it, the segment goes
+    first to ``approach_clearance_m`` off the surface and around it (0: straight, the paper;
+    :mod:`hybrid_vs.planning.approach`)."""
 
     hold_m: float = 0.002
     max_goal_error_m: float = 0.01
@@ -123,13 +128,17 @@ class SegmentParams:
     overrun_s: float = 1.0
     reference_tol_rad: float = 0.05
     refusal_backoff_s: float = 0.1
+    approach_clearance_m: float = 0.0
+    approach_margin_m: float = 0.001
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "segments") -> "SegmentParams":
         return cls(**checked_fields(spec, {"hold_m": float_in(0.0, 0.1), "max_goal_error_m": float_in(1e-4, 1.0),
                                            "arrive_tol_rad": float_in(1e-5, 0.1), "overrun_s": float_in(0.0, 30.0),
                                            "reference_tol_rad": float_in(0.0, 0.5),
-                                           "refusal_backoff_s": float_in(0.0, 30.0)},
+                                           "refusal_backoff_s": float_in(0.0, 30.0),
+                                           "approach_clearance_m": float_in(0.0, 0.2),
+                                           "approach_margin_m": float_in(0.0, 0.05)},
                                     where))
 
 
@@ -272,7 +281,12 @@ class SegmentPlanner:
 
         if float(np.linalg.norm(point - y_start)) < cfg.segments.hold_m:
             return outcome("hold", None, f"goal point within {cfg.segments.hold_m * 1e3:.1f} mm of the tip")
-        y_goal = goal_position(y_start, point, cfg.eq1)
+        aim = point
+        if cfg.goal.kind == "sphere_surface" and cfg.goal.touches and cfg.segments.approach_clearance_m > 0.0:
+            via = approach_via(y_start, target_world, cfg.goal.radius_m, -axis, cfg.segments.approach_clearance_m,
+                               cfg.segments.approach_margin_m)
+            aim = point if via is None else via
+        y_goal = goal_position(y_start, aim, cfg.eq1)
         eq2 = solve_eq2(self.solver, y_goal, axis, q_start, self.limits.lower, self.limits.upper, cfg.eq2)
         if eq2.position_error_m > cfg.segments.max_goal_error_m:
             return outcome("unreachable", None,
