@@ -145,6 +145,25 @@ def test_a_ball_beside_or_behind_the_tip_is_gone_around_not_through(solver, limi
         assert segments >= 2 and max(dug) < 2e-3, (offset, dug)    # ... around, never through
 
 
+def test_eq2_trapped_on_its_way_is_started_again_from_the_closed_form_ik(solver, limits):
+    """From the arm turned half round on its base, eq. 2's local search from the start ends far
+    from y*; the planner starts it again from the closed-form IK's nearest solution, which
+    reaches y* (that segment is then judged on its own: here its joint-space line would leave
+    the workcell)."""
+    from hybrid_vs.planning.eq2 import solve_eq2
+    p = planner(solver, limits)
+    q0 = HOME + np.array([np.pi, 0.0, 0.0, 0.0, 0.0, 0.0])
+    ball = np.array([0.30, 0.0, 0.6])
+    tip = solver.fk(q0)[:3, 3]
+    axis = p.axis_for(tip, ball, solver.fk(q0)[:3, 2])
+    y_goal = p.config.goal.touch_point(ball, axis)
+    y_goal = tip + 0.8 * (y_goal - tip)                      # eq. 1, far from the goal
+    trapped = solve_eq2(solver, y_goal, axis, q0, limits.lower, limits.upper, p.config.eq2)
+    assert trapped.position_error_m > p.config.segments.max_goal_error_m
+    out = p.plan(q0, ball, 0.0)
+    assert "out of reach" not in out.detail, out.detail
+
+
 def test_an_unreachable_target_is_reported_not_planned(solver, limits):
     out = planner(solver, limits).plan(HOME, np.array([0.9, 0.9, 0.25]), 0.0)
     assert out.status == "unreachable" and "out of reach" in out.detail

@@ -10,7 +10,9 @@ past the tip) it crosses the ball.
 :func:`approach_via` finds those lines and, for them, a point to go to first: out to
 ``clearance_m`` off the surface, and around the ball toward its front in steps no larger than
 acos(r / (r + clearance_m)), so that no step's chord cuts into the ball. From the front the tip
-then comes in along the tool axis. Units: m, rad; every point in the world frame.
+then comes in along the tool axis. Where the arm cannot reach that point with the tool's axis
+(the far low corners of the cell), the replanner goes straight, as the paper does, rather than
+not at all. Units: m, rad; every point in the world frame.
 """
 from __future__ import annotations
 

@@ -281,13 +281,23 @@ class SegmentPlanner:
 
         if float(np.linalg.norm(point - y_start)) < cfg.segments.hold_m:
             return outcome("hold", None, f"goal point within {cfg.segments.hold_m * 1e3:.1f} mm of the tip")
-        aim = point
+        aims = [point]
         if cfg.goal.kind == "sphere_surface" and cfg.goal.touches and cfg.segments.approach_clearance_m > 0.0:
             via = approach_via(y_start, target_world, cfg.goal.radius_m, -axis, cfg.segments.approach_clearance_m,
                                cfg.segments.approach_margin_m)
-            aim = point if via is None else via
-        y_goal = goal_position(y_start, aim, cfg.eq1)
-        eq2 = solve_eq2(self.solver, y_goal, axis, q_start, self.limits.lower, self.limits.upper, cfg.eq2)
+            if via is not None:
+                aims.insert(0, via)   # around the ball if the arm reaches there, else straight (the paper's)
+        for aim in aims:
+            y_goal = goal_position(y_start, aim, cfg.eq1)
+            eq2 = solve_eq2(self.solver, y_goal, axis, q_start, self.limits.lower, self.limits.upper, cfg.eq2)
+            if eq2.position_error_m <= cfg.segments.max_goal_error_m:
+                break
+        if eq2.position_error_m > cfg.segments.max_goal_error_m:
+            # eq. 2 is local: where the joint limits trap it on the way from q_start, it starts
+            # again from the closed-form IK's solution nearest q_start, if there is one
+            seed = self.solver.solve(goal_pose(y_goal, axis), q_start)
+            if seed is not None:
+                eq2 = solve_eq2(self.solver, y_goal, axis, seed, self.limits.lower, self.limits.upper, cfg.eq2)
         if eq2.position_error_m > cfg.segments.max_goal_error_m:
             return outcome("unreachable", None,
                            f"y* = {np.round(y_goal, 3).tolist()} m is out of reach: eq. 2 ends "
