@@ -42,7 +42,7 @@ segments:
                               # line to its surface point digs into it, the tip goes out this far off the surface
                               # and around it first (hybrid_vs.planning.approach; 0: straight, the paper). Chosen
                               # on dev builds 3 and 5, not tuned: half the ball's radius
-  approach_margin_m: 0.001    # ... a line that digs in no deeper than this goes straight
+  approach_margin_m: 0.001    # ... a line that digs in no deeper than this goes straight (chosen, not tuned: 1 mm)
 # The tip's goal for each target (scenarios.yaml `target`), and the scored tolerance.
 goals:
   ball: {kind: sphere_surface, radius_m: 0.04, tolerance_m: 0.005}
