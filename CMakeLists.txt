@@ -36,6 +36,7 @@ catkin_install_python(PROGRAMS
   scripts/replanner
   scripts/safety
   scripts/stereo_tracker
+  scripts/tracking_runner
   scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

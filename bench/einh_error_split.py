@@ -18,10 +18,8 @@ from hybrid_vs.calibration.io import load_calibration
 from hybrid_vs.config import load_config
 from hybrid_vs.experiments import tracking
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
-from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.simulation import Simulation, factory_kinematics
-from hybrid_vs.transforms import invert
 
 MM = 1000.0
 
@@ -44,35 +42,30 @@ def main() -> None:
     else:
         calibration, _ = calibration_for_build(args.build, sim_cfg, kinematics=kinematics)
     sim = Simulation("tracking_einh", 0.25, seed=args.seed, sim_cfg=sim_cfg, render_workers=0, kinematics=kinematics)
-    pipe = PerceptionPipeline(sim, calibration)
-    truth = TimeSeries()
-    tool0 = sim.model_solver("tool0")
-    tip = sim.model_solver("tip")
     held: dict = {"samples": [], "on": False}
 
     def on_estimate(est) -> None:
-        true = truth.at(est.stamp)
-        if est.source == "einh" and held["on"] and true is not None:
+        true = backend.log.truth.at(est.stamp)
+        if held["on"] and true is not None:
             held["samples"].append((est.position_world - true, est.position_optical))
 
-    tracking._run(sim, pipe, truth, tracking.SETTLE_S, on_estimate)
+    backend = tracking.InProcessTracking(sim, calibration, on_estimate)   # the experiment's own motion and pipeline
+    tool0 = sim.model_solver("tool0")
     world_T_target = sim.fixed_target_pose
     mount = calibration.frame("stereo_optical_frame").parent_T_child
     medians = []
     for k, (distance, azimuth, elevation) in enumerate(sim.scenario["viewpoints"]):
-        view = tracking.viewpoint_pose(world_T_target, distance, azimuth, elevation)
-        q = tool0.solve(view @ invert(mount), sim.controller.q)
-        if q is None:
-            print(json.dumps({"view": k, "note": "no IK"}))
+        ready, why = backend.begin(k)
+        if not ready:
+            print(json.dumps({"view": k, "note": why}))
             continue
-        move_s = tracking._move(sim, q, 0.2, lambda qq: tip.fk(qq)[:3, 3])
-        tracking._run(sim, pipe, truth, move_s + 0.3, on_estimate)
         held.update(samples=[], on=True)
-        tracking._run(sim, pipe, truth, float(sim.scenario["hold"]), on_estimate)
+        backend.measure(k)
         held["on"] = False
         if not held["samples"]:
             print(json.dumps({"view": k, "note": "no estimate"}))
             continue
+        view = tracking.viewpoint_pose(world_T_target, distance, azimuth, elevation)
         errors = np.array([e for e, _ in held["samples"]])
         axis = view[:3, 2]
         along = errors @ axis

@@ -1,11 +1,13 @@
 <?xml version="1.0"?>
 <!-- An experiment through the whole ROS graph: the workcell with the experiments' demonstrator
      and the experiment runner, which is required, so the launch ends with the experiment.
-     Writes results_dir/summary.json and results_dir/trials.csv. -->
+     Writes results_dir/summary.json and results_dir/trials.csv. The servoing experiments run
+     experiment_runner; the tracking experiments run tracking_runner, with no Master and no
+     replanner (the bridge's stage moves the arm). -->
 <launch>
-  <arg name="scenario" default="ball" doc="the experiment: ball | bullseye | straw | hand"/>
+  <arg name="scenario" default="ball" doc="the experiment: ball | bullseye | straw | hand (servoing) | tracking_etoh | tracking_einh | tracking_etoh_corners (tracking)"/>
   <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
-  <arg name="trials" default="22" doc="trials (servoing actions; the scenario says how they cycle through waypoints, locations and start poses)"/>
+  <arg name="trials" default="22" doc="trials (servoing actions, or the tracking experiments' legs, viewpoints or holds; the scenario says how they cycle through waypoints, locations and start poses)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
   <arg name="build" default="-1" doc="the simulated cell as built (mount_error.seed), calibrated first (cached) and published in place of calibration_file; -1: the shipped build and calibration_file"/>
   <arg name="results_dir" default="$(env HOME)/.ros/hybrid_vs_results" doc="where summary.json, trials.csv and the bag go"/>
@@ -25,7 +27,7 @@
   <arg name="resume" default="false" doc="keep the finished trials of an interrupted run in results_dir (same scenario, mode, seed) and run the rest"/>
   <arg name="runner_required" default="true" doc="the launch ends with the runner (false for rostest, whose test node ends it)"/>
 
-  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw or hand): ' + scenario))"/>
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'tracking_etoh_corners') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw, hand, tracking_etoh, tracking_einh or tracking_etoh_corners): ' + scenario))"/>
 
   <include file="$(find hybrid_vs)/launch/workcell.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -46,9 +48,10 @@
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
+    <arg name="servo" value="$(eval not scenario.startswith('tracking_'))"/>
   </include>
 
-  <node name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">
+  <node unless="$(eval scenario.startswith('tracking_'))" name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="trials" value="$(arg trials)"/>
@@ -58,5 +61,15 @@
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="controller" value="$(arg controller)"/>
+  </node>
+  <node if="$(eval scenario.startswith('tracking_'))" name="tracking_runner" pkg="hybrid_vs" type="tracking_runner" output="screen" required="$(arg runner_required)">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="trials" value="$(arg trials)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="build" value="$(arg build)"/>
+    <param name="results_dir" value="$(arg results_dir)"/>
+    <param name="wall_timeout" value="$(arg wall_timeout)"/>
+    <param name="resume" value="$(arg resume)"/>
   </node>
 </launch>

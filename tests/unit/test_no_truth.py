@@ -11,10 +11,10 @@ ROOT = Path(__file__).resolve().parents[2]
 # the targets' true poses, the truth topics and the stages' truth.
 TRUTH = re.compile(r"\b(kinect_pose|stereo_pose|_?mount_error|build_seed|prop_pose|fixed_target_pose|"
                    r"target_truth|goal_truth|TruthSample|world_T_target_true)\b|\.truth\(")
-# The simulator, the experiments (scoring and fault injection), the bag's scoring, and the two
+# The simulator, the experiments (scoring and fault injection), the bag's scoring, and the
 # nodes that stand for the simulator and the scoring in the graph.
 ALLOWED = ("src/hybrid_vs/sim/", "src/hybrid_vs/experiments/",
-           "scripts/pybullet_bridge", "scripts/experiment_runner")
+           "scripts/pybullet_bridge", "scripts/experiment_runner", "scripts/tracking_runner")
 
 
 def sources() -> list[Path]:

@@ -106,7 +106,7 @@ class InProcessTrials:
             # as the bridge does: a set-up or finish the arm refuses is abandoned, and the trial has failed
             self.stage.abort()
             return False, f"the {kind} of the trial failed: {err}"
-        return (True, "") if kind == "begin" else self.stage.outcome()
+        return self.stage.set_up() if kind == "begin" else self.stage.outcome()
 
     def begin(self, trial: int) -> tuple[bool, str]:
         return self._stage("begin", trial)

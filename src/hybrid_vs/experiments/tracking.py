@@ -1,4 +1,4 @@
-"""The paper's "Tracking Accuracy" experiments, in-process.
+"""The paper's "Tracking Accuracy" experiments, for both runners.
 
 - tracking_etoh: the red ball fixed to the tool tip moves along the scenario's path at about
   10 cm/s; every fused EtoH estimate is scored against the ball's true position at the
@@ -13,164 +13,176 @@
 
 A trial succeeds when its median error is within the paper's figure for that sensor (38 mm
 EtoH, 18 mm EinH); summary.json's median_error_mm is over every estimate of every trial.
+
+The sequence is written once (:func:`run_tracking_sequence`) for both runners: the simulator's
+stage (:class:`hybrid_vs.sim.staging.TrackingStage`) makes the motion, set up by BEGIN and
+measured during END; each estimate is scored against the truth at its stamp
+(:class:`ErrorLog`), and a trial takes those stamped inside its measured leg. In-process
+(:func:`run_tracking`) the stage steps with the simulation and the perception pipeline; through
+ROS (scripts/tracking_runner) the bridge serves it on the sim/trial action and the estimates
+come from /etoh/target or /einh/target.
 """
 from __future__ import annotations
 
-from typing import Callable, Optional
+import bisect
+from typing import Callable, Optional, Protocol, Sequence
 
 import numpy as np
 
-from hybrid_vs.arm.trajectory import Trajectory, rest_to_rest
+from hybrid_vs.arm.trajectory import CommandRefused
 from hybrid_vs.calibration.io import Calibration, load_calibration, shipped_calibration_file
 from hybrid_vs.config import load_config
 from hybrid_vs.experiments.pipeline import PerceptionPipeline, TimeSeries
 from hybrid_vs.experiments.results import TrialResult
-from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.experiments.trials import with_outcome
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
+from hybrid_vs.sim.staging import TRACKING_STAGES, make_stage, viewpoint_pose  # noqa: F401 (viewpoint_pose: API)
 
 PAPER_MEDIAN_MM = {name: float(load_config("paper")[name]["hybrid"]["median_error_mm"])
                    for name in ("tracking_etoh", "tracking_einh", "tracking_etoh_corners")}
-SETTLE_S = 1.0          # let the trackers and fusion see the target before a trial starts
-MOVE_SPEED_FRACTION = 0.8  # moves between trials peak at this fraction of the limits
+LATE_S = 0.5   # sim s waited after a leg for the estimates stamped in it (latency and processing)
+TRUTH_KEEP_S = 30.0   # sim s of the target's truth kept to score estimates at their stamps
 
 
-def _run(sim: Simulation, pipe: PerceptionPipeline, truth: TimeSeries, seconds: float,
-         on_estimate: Callable, until: Optional[Callable[[], bool]] = None) -> None:
-    end = sim.time + seconds
-    while sim.time < end - 1e-9:
-        out = sim.step()
+def source_of(scenario: str) -> str:
+    """The estimate a tracking scenario scores: "einh" (the stereo tracker) or "etoh" (fusion)."""
+    return "einh" if scenario == "tracking_einh" else "etoh"
+
+
+class ErrorLog:
+    """The target's truth and the estimates (m, world) with their stamps (s); :meth:`between`
+    scores a leg's estimates against the truth at their stamps, so an estimate may come before
+    the truth of its instant does."""
+
+    def __init__(self, keep_s: float = TRUTH_KEEP_S) -> None:
+        self.truth = TimeSeries(keep_s=keep_s)
+        self.keep_s = keep_s
+        self.stamps: list[float] = []
+        self.positions: list[np.ndarray] = []
+
+    def add_truth(self, stamp_s: float, position_world: np.ndarray) -> None:
+        self.truth.add(stamp_s, position_world)
+
+    def add_estimate(self, stamp_s: float, position_world: np.ndarray) -> None:
+        i = bisect.bisect_right(self.stamps, stamp_s)
+        self.stamps.insert(i, stamp_s)
+        self.positions.insert(i, np.asarray(position_world, dtype=float).copy())
+        if self.stamps[0] < stamp_s - 2.0 * self.keep_s:   # older than any truth kept
+            first = bisect.bisect_left(self.stamps, stamp_s - self.keep_s)
+            del self.stamps[:first], self.positions[:first]
+
+    def between(self, start_s: float, end_s: float) -> list[float]:
+        """The errors (mm) of the estimates stamped in [start_s, end_s], in stamp order (those
+        with no truth at their stamp left out)."""
+        lo, hi = bisect.bisect_left(self.stamps, start_s - 1e-9), bisect.bisect_right(self.stamps, end_s + 1e-9)
+        errors = []
+        for stamp, position in zip(self.stamps[lo:hi], self.positions[lo:hi]):
+            true = self.truth.at(stamp)
+            if true is not None:
+                errors.append(1000.0 * float(np.linalg.norm(position - true)))
+        return errors
+
+
+class TrackingBackend(Protocol):
+    """What the tracking sequence asks of a runner."""
+
+    def begin(self, trial: int) -> tuple[bool, str]:
+        """The stage's set-up of ``trial``: (ready, why not)."""
+
+    def measure(self, trial: int) -> Optional[tuple[list, bool, str]]:
+        """The stage's measured leg of ``trial``: (the errors in mm of the estimates stamped
+        in it, the leg was made, why not); None if the run was cut short."""
+
+
+def run_tracking_sequence(backend: TrackingBackend, scenario: str, trials: int, done: Sequence[TrialResult] = (),
+                          progress: Optional[Callable[[list], None]] = None) -> list[TrialResult]:
+    """Trials ``len(done)`` .. ``trials - 1`` of a tracking scenario through ``backend``, after
+    the finished ``done``; ``progress`` is called with the results after each. Stops early if
+    the run is cut short."""
+    threshold = PAPER_MEDIAN_MM[scenario]
+    results = list(done)
+    for k in range(len(results), trials):
+        ready, why = backend.begin(k)
+        if not ready:
+            result = TrialResult(k, False, note=why)
+        else:
+            measured = backend.measure(k)
+            if measured is None:
+                break
+            samples, ok, why = measured
+            result = with_outcome(tracking_trial(k, samples, threshold), ok, why)
+        results.append(result)
+        if progress is not None:
+            progress(results)
+    return results
+
+
+class InProcessTracking:
+    """The tracking sequence's in-process backend: the stage steps before each simulator step,
+    and the pipeline's estimates of the scenario's source are logged as they come (and handed
+    to ``on_estimate``, if given, for a closer look)."""
+
+    def __init__(self, sim: Simulation, calibration: Calibration,
+                 on_estimate: Optional[Callable[[object], None]] = None) -> None:
+        self.sim = sim
+        self.on_estimate = on_estimate
+        self.pipe = PerceptionPipeline(sim, calibration)
+        self.stage = make_stage(sim)
+        self.source = source_of(sim.scenario_name)
+        self.log = ErrorLog()
+
+    def _step(self) -> None:
+        out = self.sim.step()
         if out.truth is not None:
-            truth.add(out.truth.stamp, out.truth.world_T_target[:3, 3])
-        for est in pipe.feed(out):
-            on_estimate(est)
-        if until is not None and until():
-            return
+            self.log.add_truth(out.truth.stamp, out.truth.world_T_target[:3, 3])
+        for est in self.pipe.feed(out):
+            if est.source == self.source:
+                self.log.add_estimate(est.stamp, est.position_world)
+                if self.on_estimate is not None:
+                    self.on_estimate(est)
 
+    def _stage_until_idle(self, kind: str) -> Optional[str]:
+        """Step until the stage is done; why it failed (the arm refused a move), None if it did not."""
+        try:
+            self.stage.step()
+            while self.stage.busy:
+                self._step()
+                self.stage.step()
+        except CommandRefused as err:
+            self.stage.abort()
+            return f"the {kind} of the trial failed: {err}"
+        return None
 
-def _move(sim: Simulation, q_goal: np.ndarray, speed_mps: float, tip_of) -> float:
-    """Command a smooth rest-to-rest joint move whose tip speed stays under ``speed_mps`` and
-    within MOVE_SPEED_FRACTION of every limit; returns its duration (s)."""
-    traj = rest_to_rest(sim.controller.q, q_goal, sim.limits, tip_of, MOVE_SPEED_FRACTION, speed_mps)
-    sim.command_trajectory(traj)
-    return traj.duration
+    def begin(self, trial: int) -> tuple[bool, str]:
+        self.stage.begin(trial)
+        failed = self._stage_until_idle("begin")
+        return (False, failed) if failed else self.stage.set_up()
 
-
-def _move_line(sim: Simulation, tip: IKSolver, orientation: np.ndarray, start: np.ndarray, end: np.ndarray,
-               speed_mps: float, step_m: float = 0.02) -> Optional[float]:
-    """Command the tip along the straight line start -> end at ``speed_mps`` (IK every ``step_m``,
-    linear in joint space between); returns the duration (s), None when a point has no IK."""
-    n = max(1, int(np.ceil(np.linalg.norm(end - start) / step_m)))
-    q = sim.controller.q.copy()
-    qs, times = [], []
-    for k in range(1, n + 1):
-        point = start + (end - start) * k / n
-        q = tip.solve(make_transform(orientation, point), q)
-        if q is None:
-            return None
-        qs.append(q)
-        times.append(np.linalg.norm(point - start) / speed_mps)
-    sim.command_trajectory(Trajectory(np.asarray(times), np.asarray(qs)))
-    return float(times[-1])
+    def measure(self, trial: int) -> tuple[list, bool, str]:
+        start = self.sim.time
+        self.stage.end(trial)
+        failed = self._stage_until_idle("end")
+        end = self.sim.time
+        until = end + LATE_S
+        while self.sim.time < until - 1e-9:
+            self._step()
+        ok, why = (False, failed) if failed else self.stage.outcome()
+        return self.log.between(start, end), ok, why
 
 
 def run_tracking(sim: Simulation, trials: int, progress=None,
                  calibration: Optional[Calibration] = None) -> list[TrialResult]:
-    """Run ``trials`` tracking trials of sim's scenario; returns their results. ``progress``
-    (if given) is called with the results so far after each trial. ``calibration``: the
-    sensors' extrinsics (default config/calibration.yaml)."""
-    name = sim.scenario_name
+    """Run ``trials`` tracking trials of sim's scenario in-process; returns their results.
+    ``progress`` (if given) is called with the results so far after each trial.
+    ``calibration``: the sensors' extrinsics (default config/calibration.yaml)."""
     if calibration is None:
         calibration = load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
-    pipe = PerceptionPipeline(sim, calibration)
-    truth = TimeSeries()
-    tip = sim.model_solver("tip")
-    tool0 = sim.model_solver("tool0")
-    source = "einh" if name == "tracking_einh" else "etoh"
-    threshold = PAPER_MEDIAN_MM[name]
-    results: list[TrialResult] = []
-    current: dict = {"samples": [], "active": False}
-
-    def on_estimate(est) -> None:
-        if est.source != source or not current["active"]:
-            return
-        true = truth.at(est.stamp)
-        if true is not None:
-            current["samples"].append(1000.0 * float(np.linalg.norm(est.position_world - true)))
-
-    _run(sim, pipe, truth, SETTLE_S, on_estimate)
-    if name == "tracking_etoh_corners":
-        settle = float(sim.scenario["settle"])
-        for k in range(trials):
-            start, end = sim.demonstrator.pause_window(k)
-            _run(sim, pipe, truth, max(0.0, start + settle - sim.time), on_estimate)
-            current.update(samples=[], active=True)
-            _run(sim, pipe, truth, max(0.0, end - sim.time), on_estimate)
-            current["active"] = False
-            results.append(_trial(k, current["samples"], threshold))
-            if progress:
-                progress(results)
-    elif name == "tracking_etoh":
-        waypoints = np.asarray(sim.scenario["path"]["waypoints"], dtype=float)
-        speed = float(sim.scenario["path"]["speed"])
-        orientation = tip.fk(sim.controller.q)[:3, :3]
-        legs = [(waypoints[i], waypoints[i + 1]) for i in range(len(waypoints) - 1)]
-        goal = make_transform(orientation, waypoints[0])
-        q = tip.solve(goal, sim.controller.q)
-        _run(sim, pipe, truth, _move(sim, q, 0.2, lambda qq: tip.fk(qq)[:3, 3]) + 0.5, on_estimate)
-        for k in range(trials):
-            a, b = legs[k % len(legs)]
-            current.update(samples=[], active=True)
-            duration = _move_line(sim, tip, orientation, tip.fk(sim.controller.q)[:3, 3], b, speed)
-            if duration is None:
-                results.append(TrialResult(k, False, note=f"no IK on the line to {b.tolist()}"))
-                if progress:
-                    progress(results)
-                continue
-            _run(sim, pipe, truth, duration + 0.2, on_estimate)
-            results.append(_trial(k, current["samples"], threshold))
-            current["active"] = False
-            if progress:
-                progress(results)
-    else:
-        world_T_target = sim.fixed_target_pose
-        nominal = calibration.frame("stereo_optical_frame").parent_T_child
-        viewpoints = sim.scenario["viewpoints"]
-        hold = float(sim.scenario["hold"])
-        for k in range(trials):
-            dist, az, el = viewpoints[k % len(viewpoints)]
-            world_T_optical = viewpoint_pose(world_T_target, dist, az, el)
-            q_goal = tool0.solve(world_T_optical @ invert(nominal), sim.controller.q)
-            if q_goal is None:
-                results.append(TrialResult(k, False, note=f"no IK for viewpoint {k}"))
-                if progress:
-                    progress(results)
-                continue
-            _run(sim, pipe, truth, _move(sim, q_goal, 0.2, lambda qq: tip.fk(qq)[:3, 3]) + 0.3, on_estimate)
-            current.update(samples=[], active=True)
-            _run(sim, pipe, truth, hold, on_estimate)
-            current["active"] = False
-            results.append(_trial(k, current["samples"], threshold))
-            if progress:
-                progress(results)
-    return results
+    return run_tracking_sequence(InProcessTracking(sim, calibration), sim.scenario_name, trials, progress=progress)
 
 
-def viewpoint_pose(world_T_target: np.ndarray, distance_m: float, azimuth_rad: float,
-                   elevation_rad: float) -> np.ndarray:
-    """world_T_optical of a camera ``distance_m`` from the target along its optical axis, seen
-    from ``azimuth``/``elevation`` off the target's normal (the target body's +x)."""
-    direction_target = rot_z(azimuth_rad) @ rot_y(-elevation_rad) @ np.array([1.0, 0.0, 0.0])
-    direction = world_T_target[:3, :3] @ direction_target
-    position = world_T_target[:3, 3] + distance_m * direction
-    z_axis = -direction
-    rot = look_at_rotation(z_axis, up=np.array([0.0, 0.0, 1.0]))  # x = optical z
-    # optical frame: z forward, x right, y down
-    optical = np.column_stack([-rot[:, 1], -rot[:, 2], rot[:, 0]])
-    return make_transform(optical, position)
-
-
-def _trial(k: int, samples: list, threshold_mm: float) -> TrialResult:
+def tracking_trial(k: int, samples: Sequence[float], threshold_mm: float) -> TrialResult:
+    """Trial k's result from its errors (mm): a success where their median is within
+    ``threshold_mm``."""
     if not samples:
         return TrialResult(k, False, detections=0, note="no estimate")
     median = float(np.median(samples))
@@ -179,4 +191,4 @@ def _trial(k: int, samples: list, threshold_mm: float) -> TrialResult:
 
 
 def is_tracking(scenario: str) -> bool:
-    return scenario in PAPER_MEDIAN_MM
+    return scenario in TRACKING_STAGES

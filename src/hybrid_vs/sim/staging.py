@@ -1,11 +1,12 @@
 """The experimenter between servoing actions, in the simulator: what is done before a trial
 (carry the ball on, place the bulls-eye, move the arm to a start pose, pick the cube) and after
 it (release the cube), and what the simulator's truth says at the end (the box pushed, the
-cube on the palm).
+cube on the palm). For the tracking experiments, where nothing servos, the experimenter also
+makes the measured motion (:class:`TrackingStage`).
 
 A resumed experiment (:meth:`Stage.start_at`) starts trial k with the world as the set-up of
 trial k expects it. Both experiment runners use one :class:`Stage` per scenario: the in-process runner steps it
-with the simulator, the pybullet bridge steps it on /sim/trial/begin and /sim/trial/end. Call
+with the simulator, the pybullet bridge steps it on the sim/trial action (BEGIN, END). Call
 :meth:`Stage.step` before every ``Simulation.step``; :attr:`Stage.busy` says whether what was
 asked is still going on. ROS-free.
 
@@ -22,6 +23,9 @@ Set-ups:
 - hand: the servo paused, the gripper picks the cube from its stand (above, down, close, up),
   then the demonstrator carries the hand to location k. After the trial the cube is
   released and left ``rest_s`` to come to rest.
+- tracking_etoh, tracking_einh, tracking_etoh_corners: BEGIN brings the target into the trial's
+  view (the tip to the path's start, the sensor to a viewpoint, the demonstrator's next hold),
+  END makes the measured leg (see :class:`TrackingStage`).
 """
 from __future__ import annotations
 
@@ -30,18 +34,24 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from hybrid_vs.arm.trajectory import CommandRefused, check_trajectory, rest_to_rest
+from hybrid_vs.arm.trajectory import CommandRefused, Trajectory, check_trajectory, rest_to_rest
+from hybrid_vs.calibration.io import nominal_calibration
 from hybrid_vs.config import ConfigError
+from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.replanner import goal_pose
 from hybrid_vs.sim import props as props_mod
 from hybrid_vs.sim.demonstrator import GatedDemonstrator
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.transforms import invert, make_transform, rot_z
+from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
 
 SETTLE_START_S = 1.0   # the trackers and fusion see the ball before the first trial
 STATIC_SETTLE_S = 1.0  # after a static target is placed, before the servo starts
 MOVE_FRACTION = 0.8    # moves to a start pose peak at this fraction of the limits
 MOVE_MARGIN_S = 0.1    # waited after a move's planned end
+PLACE_SPEED_MPS = 0.2  # the tracking experiments' moves into place keep the tip under this
+PATH_SETTLE_S = 0.5    # tracking_etoh: after the move to the path's start, before the first leg
+LINE_MARGIN_S = 0.2    # tracking_etoh: a leg's measure goes on this long after the line's end
+VIEW_SETTLE_S = 0.3    # tracking_einh: after the move to a viewpoint, before its hold
 
 
 class Stage:
@@ -78,6 +88,10 @@ class Stage:
         """Whether the target rests where the trial wants it."""
         demo = self.sim.demonstrator
         return demo.arrived(self.sim.time) if isinstance(demo, GatedDemonstrator) else True
+
+    def set_up(self) -> tuple[bool, str]:
+        """Whether the set-up that :meth:`begin` queued could be done, once it is: (ready, why not)."""
+        return True, ""
 
     def outcome(self) -> tuple[bool, str]:
         """What the truth says after :meth:`end` is done: (nothing went wrong, why if it did)."""
@@ -120,24 +134,30 @@ class Stage:
     def _wait(self, duration_s: float) -> None:
         self._wait_until(lambda: self.sim.time + duration_s)
 
-    def _move(self, q_goal: np.ndarray) -> None:
-        """Move the arm from rest to rest to ``q_goal`` (rad) and wait until it has arrived. When
-        the straight move would break a limit (its tip out of the bounds, where the last trial
-        ended low and the start pose is across the cell), it goes through the home pose; a move
-        that the controller still refuses raises CommandRefused."""
-        self._queue.append(self._move_action(q_goal, via_home=True))
+    def _move(self, q_goal: np.ndarray, max_tip_speed: Optional[float] = None) -> None:
+        """Move the arm from rest to rest to ``q_goal`` (rad), the tip under ``max_tip_speed``
+        (m/s) if given, and wait until it has arrived. When the straight move would break a limit
+        (its tip out of the bounds, where the last trial ended low and the start pose is across
+        the cell), it goes through the home pose; a move that the controller still refuses raises
+        CommandRefused."""
+        self._queue.append(self._move_action(lambda: q_goal, via_home=True, max_tip_speed=max_tip_speed))
 
-    def _move_action(self, q_goal: np.ndarray, via_home: bool) -> Callable:
+    def _move_action(self, q_goal_of: Callable[[], Optional[np.ndarray]], via_home: bool,
+                     max_tip_speed: Optional[float] = None) -> Callable:
         def start():
             sim, controller = self.sim, self.sim.controller
-            move = rest_to_rest(controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION)
+            q_goal = q_goal_of()
+            if q_goal is None:   # nowhere to go (the subclass has said why)
+                return None
+            move = rest_to_rest(controller.q, q_goal, sim.limits, sim.tip_position, MOVE_FRACTION, max_tip_speed)
             if via_home:
                 try:
                     check_trajectory(move, controller.limits, controller.tip_of, controller.tolerances,
                                      controller.tips_of)
                 except CommandRefused:   # home first; the straight move from there comes next
-                    move = rest_to_rest(controller.q, sim.home_q, sim.limits, sim.tip_position, MOVE_FRACTION)
-                    self._queue.appendleft(self._move_action(q_goal, via_home=False))
+                    move = rest_to_rest(controller.q, sim.home_q, sim.limits, sim.tip_position, MOVE_FRACTION,
+                                        max_tip_speed)
+                    self._queue.appendleft(self._move_action(lambda: q_goal, False, max_tip_speed))
             sim.command_trajectory(move)
             until = sim.time + move.duration + MOVE_MARGIN_S
             return lambda: sim.time >= until - 1e-9
@@ -357,7 +377,150 @@ class HandStage(CarriedTargetStage):
                        f"{1000 * (z - top):.0f} mm above it")
 
 
+class TrackingStage(Stage):
+    """The tracking experiments (:mod:`hybrid_vs.experiments.tracking`), with no servo running:
+    :meth:`begin` brings the target into trial k's view, unscored; :meth:`end` runs the measured
+    leg (the line at the path's speed, the hold at a viewpoint or a corner) and is done when it
+    is over. The runners score the estimates stamped between the two."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self._why = ""            # why the set-up or the leg could not be done
+        self._started = False
+
+    def begin(self, trial: int) -> None:
+        self._why = ""
+        if not self._started:     # the trackers and fusion see the target first
+            self._started = True
+            self._wait(SETTLE_START_S)
+
+    def set_up(self) -> tuple[bool, str]:
+        return not self._why, self._why
+
+    def outcome(self) -> tuple[bool, str]:
+        return not self._why, self._why
+
+
+class PathTrackingStage(TrackingStage):
+    """tracking_etoh: the ball on the tip. Trial k is leg k of the scenario's path (cycling),
+    from where the last leg ended, in a straight line at the path's speed, the tool in the
+    home orientation; the first set-up moves the tip to its leg's start."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        path = sim.scenario["path"]
+        self.waypoints = np.asarray(path["waypoints"], dtype=float)
+        self.speed_mps = float(path["speed"])
+        self.orientation = sim.tip_solver.fk(sim.controller.q)[:3, :3]
+        self._placed = False
+
+    def leg(self, trial: int) -> tuple[np.ndarray, np.ndarray]:
+        i = trial % (len(self.waypoints) - 1)
+        return self.waypoints[i], self.waypoints[i + 1]
+
+    def begin(self, trial: int) -> None:
+        super().begin(trial)
+        if not self._placed:
+            self._placed = True
+            self._move(self._ik(make_transform(self.orientation, self.leg(trial)[0])), max_tip_speed=PLACE_SPEED_MPS)
+            self._wait(PATH_SETTLE_S - MOVE_MARGIN_S)
+
+    def end(self, trial: int) -> None:
+        sim = self.sim
+
+        def start():
+            self._why = ""
+            end = self.leg(trial)[1]
+            traj = line_trajectory(sim.tip_solver, self.orientation, sim.tip_position(sim.controller.q), end,
+                                   self.speed_mps, sim.controller.q)
+            if traj is None:
+                self._why = f"no IK on the line to {end.tolist()}"
+                return None
+            sim.command_trajectory(traj)
+            until = sim.time + traj.duration + LINE_MARGIN_S
+            return lambda: sim.time >= until - 1e-9
+        self._queue.append(start)
+
+
+class ViewpointStage(TrackingStage):
+    """tracking_einh: the static bulls-eye. Trial k moves the stereo sensor (placed with the
+    mount's design pose, config/workcell.yaml) to viewpoint k (cycling) and holds it there for
+    the scenario's ``hold`` s."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self.tool0_T_optical = nominal_calibration().frame("stereo_optical_frame").parent_T_child
+        self.tool0 = sim.model_solver("tool0")
+        self.viewpoints = [tuple(map(float, v)) for v in sim.scenario["viewpoints"]]
+        self.hold_s = float(sim.scenario["hold"])
+
+    def begin(self, trial: int) -> None:
+        super().begin(trial)
+        sim = self.sim
+
+        def goal() -> Optional[np.ndarray]:
+            distance, azimuth, elevation = self.viewpoints[trial % len(self.viewpoints)]
+            view = viewpoint_pose(sim.fixed_target_pose, distance, azimuth, elevation)
+            q = self.tool0.solve(view @ invert(self.tool0_T_optical), sim.controller.q)
+            if q is None:
+                self._why = f"no IK for viewpoint {trial % len(self.viewpoints)}"
+            return q
+        self._queue.append(self._move_action(goal, via_home=True, max_tip_speed=PLACE_SPEED_MPS))
+        self._wait(VIEW_SETTLE_S - MOVE_MARGIN_S)
+
+    def end(self, trial: int) -> None:
+        self._wait(self.hold_s)
+
+
+class CornerTrackingStage(TrackingStage):
+    """tracking_etoh_corners: the demonstrator holds the ball at each corner in turn; trial k is
+    its k-th hold, after the scenario's ``settle`` s of it."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self.settle_s = float(sim.scenario["settle"])
+
+    def begin(self, trial: int) -> None:
+        super().begin(trial)
+        self._wait_until(lambda: self.sim.demonstrator.pause_window(trial)[0] + self.settle_s)
+
+    def end(self, trial: int) -> None:
+        self._wait_until(lambda: self.sim.demonstrator.pause_window(trial)[1])
+
+
+def line_trajectory(solver: IKSolver, orientation: np.ndarray, start: np.ndarray, end: np.ndarray,
+                    speed_mps: float, q_start: np.ndarray, step_m: float = 0.02) -> Optional[Trajectory]:
+    """The solver's link along the straight line start -> end (m, world) at ``speed_mps``, in
+    ``orientation``: IK every ``step_m`` from ``q_start`` (rad), linear in joint space between;
+    None where a point has no IK."""
+    n = max(1, int(np.ceil(np.linalg.norm(end - start) / step_m)))
+    q = np.asarray(q_start, dtype=float).copy()
+    qs, times = [], []
+    for k in range(1, n + 1):
+        point = start + (end - start) * k / n
+        q = solver.solve(make_transform(orientation, point), q)
+        if q is None:
+            return None
+        qs.append(q)
+        times.append(np.linalg.norm(point - start) / speed_mps)
+    return Trajectory(np.asarray(times), np.asarray(qs))
+
+
+def viewpoint_pose(world_T_target: np.ndarray, distance_m: float, azimuth_rad: float,
+                   elevation_rad: float) -> np.ndarray:
+    """world_T_optical of a camera ``distance_m`` from the target along its optical axis, seen
+    from ``azimuth``/``elevation`` off the target's normal (the target body's +x)."""
+    direction_target = rot_z(azimuth_rad) @ rot_y(-elevation_rad) @ np.array([1.0, 0.0, 0.0])
+    direction = world_T_target[:3, :3] @ direction_target
+    position = world_T_target[:3, 3] + distance_m * direction
+    rot = look_at_rotation(-direction, up=np.array([0.0, 0.0, 1.0]))  # x = optical z
+    optical = np.column_stack([-rot[:, 1], -rot[:, 2], rot[:, 0]])    # z forward, x right, y down
+    return make_transform(optical, position)
+
+
 STAGES: dict[str, type] = {"ball": BallStage, "bullseye": StaticStage, "straw": StrawStage, "hand": HandStage}
+TRACKING_STAGES: dict[str, type] = {"tracking_etoh": PathTrackingStage, "tracking_einh": ViewpointStage,
+                                    "tracking_etoh_corners": CornerTrackingStage}
 
 
 def stage_class(scenario: str) -> type:
@@ -368,5 +531,7 @@ def stage_class(scenario: str) -> type:
 
 
 def make_stage(sim: Simulation) -> Stage:
-    """The stage for the simulation's scenario."""
+    """The stage for the simulation's scenario: a servoing experiment's or a tracking one's."""
+    if sim.scenario_name in TRACKING_STAGES:
+        return TRACKING_STAGES[sim.scenario_name](sim)
     return stage_class(sim.scenario_name)(sim)
