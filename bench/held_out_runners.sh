@@ -8,6 +8,8 @@
 # Usage: bash bench/held_out_runners.sh   (about 100 minutes on 2 cores)
 #        SCENARIOS="bullseye" bash bench/held_out_runners.sh   (only these scenarios)
 #        RUNNERS=ros OUT=DIR bash bench/held_out_runners.sh     (only this runner, into DIR)
+#        SCENARIOS="tracking_etoh tracking_einh" bash bench/held_out_runners.sh   (the tracking
+#          experiments, 5 legs and 8 viewpoints a build: not in the default set)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-$PWD/results/held_out_runners}
@@ -18,19 +20,22 @@ SCENARIOS=${SCENARIOS:-ball straw hand bullseye}
 wanted() { [[ " $SCENARIOS " == *" $1 "* ]]; }
 
 inprocess() {
-  for st in ball:"${HELD[*]}" straw:"${HELD[*]}" hand:"21 22 23" bullseye:"${HELD[*]}"; do
+  for st in ball:"${HELD[*]}" straw:"${HELD[*]}" hand:"21 22 23" bullseye:"${HELD[*]}" \
+            tracking_etoh:"${HELD[*]}" tracking_einh:"${HELD[*]}"; do
     s=${st%%:*}; builds=${st#*:}
     wanted "$s" || continue
     t0=$(date +%s)
+    trials=(); case $s in tracking_etoh) trials=(--trials 5) ;; tracking_einh) trials=(--trials 8) ;; esac
     # shellcheck disable=SC2086
     python -m hybrid_vs.experiments.sweep --workers 1 --seeds 1 --resume --modes hybrid --scenarios "$s" \
-      --builds $builds --out "$OUT/inprocess/$s" > "$OUT/inprocess/$s.log" 2>&1
+      "${trials[@]}" --builds $builds --out "$OUT/inprocess/$s" > "$OUT/inprocess/$s.log" 2>&1
     echo "inprocess $s rc=$? wall=$(( $(date +%s) - t0 )) s" >> "$OUT/runs.txt"
   done
 }
 
 ros() {
-  for st in ball:22:"${HELD[*]}" straw:24:"${HELD[*]}" hand:12:"21 22 23" bullseye:24:"21 22"; do
+  for st in ball:22:"${HELD[*]}" straw:24:"${HELD[*]}" hand:12:"21 22 23" bullseye:24:"21 22" \
+            tracking_etoh:5:"${HELD[*]}" tracking_einh:8:"${HELD[*]}"; do
     s=${st%%:*}; rest=${st#*:}; n=${rest%%:*}; builds=${rest#*:}
     wanted "$s" || continue
     for b in $builds; do
