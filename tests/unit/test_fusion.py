@@ -139,3 +139,19 @@ def test_clear_reset_and_bad_input():
     with pytest.raises(ValueError):
         EtohFusion(CAMERAS, -1.0)
     np.testing.assert_allclose(fusion.camera_positions["kinect2"], CAMERAS["kinect2"])
+
+
+def test_fuse_new_gives_an_estimate_only_when_a_newer_detection_went_into_it():
+    fusion = EtohFusion(CAMERAS, MAX_AGE_S)
+    assert fusion.fuse_new(10.0) is None                     # nothing seen yet
+    report_all(fusion, stamp=10.0)
+    first = fusion.fuse_new(10.05)
+    assert first is not None and first.cameras_used == ["kinect1", "kinect4"]
+    assert fusion.fuse_new(10.06) is None                    # the same detections again: no copy
+    fusion.update("kinect3", 10.1, TARGET)                   # newer, but not one of the two closest
+    assert fusion.fuse(10.12).stamp_s == 10.0 and fusion.fuse_new(10.12) is None
+    fusion.update("kinect4", 10.2, TARGET)                   # one of the two: a new estimate
+    assert fusion.fuse_new(10.22).stamp_s == pytest.approx(10.2)
+    fusion.reset()
+    report_all(fusion, stamp=9.0)                            # after a reset, older stamps count again
+    assert fusion.fuse_new(9.1) is not None

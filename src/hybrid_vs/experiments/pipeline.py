@@ -137,7 +137,7 @@ class PerceptionPipeline:
                 else:
                     self.no_detection["stereo"] = self.no_detection.get("stereo", 0) + 1
         if kinect_seen:
-            fused = self.fusion.fuse(self.sim.time, allowed=self.allowed_kinects)
+            fused = self.fusion.fuse_new(self.sim.time, allowed=self.allowed_kinects)
             if fused is not None:
                 estimates.append(Estimate("etoh", fused.stamp_s, fused.position_world,
                                           cameras=list(fused.cameras_used)))

@@ -14,6 +14,10 @@ and, on :meth:`EtohFusion.fuse`:
    ties broken by name): rule ``closest_two``;
 4. otherwise: the mean of all fresh detections of the allowed cameras: rule ``all_available``;
 5. no fresh detection at all: None.
+
+:meth:`EtohFusion.fuse_new` is what the virtual sensor publishes (the etoh_fusion node and the
+in-process pipeline alike): a fused estimate only when a detection newer than the last one it
+gave has gone into it, so that a detection of a camera not among the two closest adds no copy.
 """
 from __future__ import annotations
 
@@ -70,6 +74,7 @@ class EtohFusion:
         self.max_age_s = float(max_age_s)
         self._latest: dict[str, tuple[float, np.ndarray]] = {}
         self.previous: Optional[FusionResult] = None
+        self._last_new_stamp = -math.inf    # the stamp of the last estimate fuse_new gave (s)
         """The last result of :meth:`fuse` (None before the first, or after :meth:`reset`)."""
 
     @property
@@ -105,6 +110,17 @@ class EtohFusion:
         """Forget every detection and the previous estimate."""
         self._latest.clear()
         self.previous = None
+        self._last_new_stamp = -math.inf
+
+    def fuse_new(self, now_s: float, allowed: Optional[Iterable[str]] = None,
+                 fov_check: Optional[FovCheck] = None) -> Optional[FusionResult]:
+        """:meth:`fuse`, or None when its result holds no detection newer (by stamp) than the
+        last one this returned: nothing new to publish."""
+        result = self.fuse(now_s, allowed, fov_check)
+        if result is None or result.stamp_s <= self._last_new_stamp:
+            return None
+        self._last_new_stamp = result.stamp_s
+        return result
 
     def fresh(self, now_s: float, allowed: Optional[Iterable[str]] = None) -> dict[str, tuple[float, np.ndarray]]:
         """The detections (stamp s, position m) of the allowed cameras no older than
