@@ -19,11 +19,13 @@ HOME = np.array(load_config("scenarios")["defaults"]["home_q"])
 DT = 0.008
 
 
-def servo(solver, limits, goal="ball", **params):
+def servo(solver, limits, goal="ball", approach=False, **params):
     cfg = ReplannerConfig.from_dict(load_config("replanner"), goal)
     planner = SegmentPlanner(solver, limits, cfg)
     spec = {**load_config("velocity_servo")["servo"], **params}
-    return VelocityServo(solver, limits, cfg.goal, planner.axis_for, VelocityServoParams.from_dict(spec), DT)
+    clearance = (cfg.segments.approach_clearance_m, cfg.segments.approach_margin_m) if approach else (0.0, 0.0)
+    return VelocityServo(solver, limits, cfg.goal, planner.axis_for, VelocityServoParams.from_dict(spec), DT,
+                         *clearance)
 
 
 def run(vs, q, target, seconds, velocity=None, target_at=None):
@@ -109,6 +111,23 @@ def test_it_closes_on_a_static_goal_within_the_tcp_limit(solver, limits):
     assert final < 0.003
     assert commands[-1].halt == "" and np.allclose(commands[-1].qd, 0.0)   # in the deadband, at rest
     assert vs.in_deadband
+
+
+@pytest.mark.parametrize("approach", [True, False])
+def test_from_behind_a_ball_it_goes_round_it_as_the_segments_do(solver, limits, approach):
+    vs = servo(solver, limits, approach=approach)
+    pose = solver.fk(HOME)
+    tip = pose[:3, 3]
+    ball = tip + np.array([0.06, 0.02, 0.0])
+    axis = vs.axis_for(tip, ball, pose[:3, 2])
+    ball = tip - 0.06 * axis                   # the tip behind the ball: its front faces away
+    _, tips, _ = run(vs, HOME.copy(), ball, 6.0)
+    inside = vs.goal.radius_m - np.linalg.norm(tips - ball, axis=1)
+    if approach:
+        assert inside.max() < 0.0015           # never more than the margin (and a step) into it
+        assert vs.goal.error_m(tips[-1], ball) < 0.003
+    else:                                      # straight at the front point: through the ball
+        assert inside.max() > 0.02
 
 
 def test_it_halts_on_stale_joint_states_and_stale_targets(solver, limits):

@@ -94,7 +94,9 @@ class ServoLoop:
         self.controller = continuous.controller
         self.continuous = ContinuousServo(sim.tip_solver, sim.limits, self.config.goal,
                                           self.scheduler.planner.axis_for, continuous,
-                                          1.0 / float(sim.sim_cfg["joint_state_rate"]))
+                                          1.0 / float(sim.sim_cfg["joint_state_rate"]),
+                                          (self.config.segments.approach_clearance_m,
+                                           self.config.segments.approach_margin_m))
         self._qd = np.zeros(6)                                   # the measured joint velocities (rad/s)
 
     @property

@@ -56,15 +56,17 @@ class ContinuousServo:
 
     def __init__(self, solver: IKSolver, limits: ArmLimits, goal: ScenarioGoal,
                  axis_for: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
-                 config: ContinuousConfig, dt_s: float) -> None:
+                 config: ContinuousConfig, dt_s: float, approach_m: tuple = (0.0, 0.0)) -> None:
         """``axis_for`` (tip, target, current axis -> a*, unit, world) is the replanner's eq. 1
-        axis; ``dt_s`` the joint-state period (s)."""
+        axis; ``dt_s`` the joint-state period (s); ``approach_m`` the segments'
+        (approach_clearance_m, approach_margin_m), for the way round a ball."""
         self.solver = solver
         self.goal = goal
         self.axis_for = axis_for
         self.controller = config.controller
         self.handover = Handover(config.controller, config.handover)
-        self.velocity_servo = VelocityServo(solver, limits, goal, axis_for, config.servo, dt_s)
+        self.velocity_servo = VelocityServo(solver, limits, goal, axis_for, config.servo, dt_s,
+                                            float(approach_m[0]), float(approach_m[1]))
         self.predictors = {source: ConstantVelocityFilter(config.prediction) for source in SOURCES}
         self.command: Optional[VelocityCommand] = None   # the last one returned
         self.mode = ""

@@ -23,6 +23,11 @@ controller, for ``/joint_group_vel_controller/command`` at the joint-state rate:
 4. ruckig limits its acceleration and jerk online (:class:`JerkLimiter`); where its output's
    TCP speed would exceed the cap (each joint follows its own profile), it is scaled back.
 
+Toward a ball from beside or behind it (the ball carried past the tip), the goal point is first
+the segments' way round it (:func:`hybrid_vs.planning.approach.approach_via`, the replanner's
+``segments.approach_clearance_m`` and ``approach_margin_m``), so the tip never cuts through the
+ball to reach the side that faces the tool.
+
 It halts (decelerates to zero, jerk-limited) on a stale joint state or a stale target, and
 inside ``deadband_m`` of the goal. It never stops sending: the UR's velocity controller keeps its
 last command, so a halt is a stream of zeros, not silence.
@@ -41,6 +46,7 @@ import ruckig
 from hybrid_vs.arm.trajectory import ArmLimits
 from hybrid_vs.config import ConfigError, checked_fields, float_in, vector_of
 from hybrid_vs.kinematics import IKSolver
+from hybrid_vs.planning.approach import approach_via
 from hybrid_vs.planning.replanner import ScenarioGoal
 
 N_JOINTS = 6
@@ -191,6 +197,8 @@ class VelocityServo:
     axis_for: Any                      # (tip, target, current axis) -> a* (unit, world)
     params: VelocityServoParams
     dt_s: float
+    approach_clearance_m: float = 0.0   # the segments' approach around a ball (0: straight at it)
+    approach_margin_m: float = 0.0
     limiter: JerkLimiter = field(init=False)
     in_deadband: bool = field(init=False, default=False)
 
@@ -228,6 +236,12 @@ class VelocityServo:
         tip, axis_now = pose[:3, 3], pose[:3, 2]
         axis = self.axis_for(tip, np.asarray(target_world, dtype=float), axis_now)
         goal = self.goal.touch_point(target_world, axis)
+        if self.goal.kind == "sphere_surface" and self.goal.touches and self.approach_clearance_m > 0.0:
+            # from beside or behind the ball, around it first, as the segments go (planning.approach)
+            via = approach_via(tip, target_world, self.goal.radius_m, -axis, self.approach_clearance_m,
+                               self.approach_margin_m)
+            if via is not None:
+                goal = via
         error = goal - tip
         distance = float(np.linalg.norm(error))
         # hysteresis: in at the deadband, out at twice it
