@@ -85,7 +85,8 @@ def test_a_trial_whose_median_is_beyond_the_papers_figure_fails_and_one_without_
 
 
 def test_each_tracking_scenario_has_its_stage_and_source():
-    assert [source_of(s) for s in ("tracking_etoh", "tracking_einh", "tracking_etoh_corners")] == ["etoh", "einh", "etoh"]
+    scenarios = ("tracking_etoh", "tracking_einh", "tracking_etoh_corners")
+    assert [source_of(s) for s in scenarios] == ["etoh", "einh", "etoh"]
     for scenario, cls in (("tracking_etoh", PathTrackingStage), ("tracking_einh", ViewpointStage),
                           ("tracking_etoh_corners", CornerTrackingStage)):
         sim = Simulation(scenario, 0.25, seed=1, enable_cameras=False)
