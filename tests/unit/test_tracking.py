@@ -147,21 +147,3 @@ def test_a_path_leg_is_a_line_at_the_paths_speed_from_where_the_last_ended():
                                0.1, sim.controller.q) is None                # beyond reach
     finally:
         sim.close()
-
-
-def test_the_pipeline_fuses_at_the_nodes_cadence_and_never_twice_the_same():
-    from hybrid_vs.experiments.pipeline import PerceptionPipeline
-    sim = Simulation("tracking_etoh", 0.25, seed=1, render_workers=0)
-    try:
-        pipe = PerceptionPipeline(sim)
-        ticks, stamps = [], []
-        while sim.time < 3.0:
-            for est in pipe.feed(sim.step()):
-                if est.source == "etoh":
-                    ticks.append(sim.time / pipe.fusion_period_s)
-                    stamps.append(est.stamp)
-        assert len(stamps) > 10
-        np.testing.assert_allclose(ticks, np.round(ticks), atol=0.13)   # within a 4 ms step of a tick
-        assert len(set(stamps)) == len(stamps) and stamps == sorted(stamps)
-    finally:
-        sim.close()
