@@ -4,14 +4,11 @@ the simulator's frames, with the calibrated extrinsics (never the simulator's tr
 - Kinect i: KinectTracker on (bgr, depth_mm), world_T_optical from the calibration file.
 - Stereo: StereoTracker on (bgr, disparity), world_T_optical = FK(q at capture) composed with the
   calibrated tool0_T_stereo, as tf would give it at the image's stamp.
-- EtoH: EtohFusion of the Kinect detections, as etoh_fusion: at the ticks of its timer
-  (config/fusion.yaml rate_hz), once a detection has come since the last, and only an estimate
-  that a newer detection went into (EtohFusion.fuse_new).
+- EtoH: EtohFusion of the Kinect detections, as etoh_fusion.
 """
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -76,14 +73,8 @@ class PerceptionPipeline:
     def __init__(self, sim: Simulation, calibration: Optional[Calibration] = None,
                  fusion_max_age_s: Optional[float] = None) -> None:
         """``fusion_max_age_s``: default config/fusion.yaml ``max_age_s``."""
-        fusion_cfg = load_config("fusion")
         if fusion_max_age_s is None:
-            fusion_max_age_s = float(fusion_cfg["max_age_s"])
-        # fused at the etoh_fusion node's cadence: at each tick of rate_hz (sim), if a Kinect
-        # detection came since the last, so that detections of one instant are fused together
-        self.fusion_period_s = 1.0 / float(fusion_cfg["rate_hz"])
-        self._next_fusion_s = 0.0
-        self._unfused = False
+            fusion_max_age_s = float(load_config("fusion")["max_age_s"])
         self.sim = sim
         self.calibration = calibration or load_calibration(shipped_calibration_file(sim.sim_cfg.get("world")))
         profiles = load_profiles()
@@ -145,12 +136,8 @@ class PerceptionPipeline:
                                               result.position_optical))
                 else:
                     self.no_detection["stereo"] = self.no_detection.get("stereo", 0) + 1
-        self._unfused = self._unfused or kinect_seen
-        now = self.sim.time
-        if now >= self._next_fusion_s - 1e-9:    # a tick of the node's timer
-            self._next_fusion_s = (math.floor(now / self.fusion_period_s + 1e-9) + 1) * self.fusion_period_s
-            fused = self.fusion.fuse_new(now, allowed=self.allowed_kinects) if self._unfused else None
-            self._unfused = False
+        if kinect_seen:
+            fused = self.fusion.fuse_new(self.sim.time, allowed=self.allowed_kinects)
             if fused is not None:
                 estimates.append(Estimate("etoh", fused.stamp_s, fused.position_world,
                                           cameras=list(fused.cameras_used)))
