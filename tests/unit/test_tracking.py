@@ -147,3 +147,15 @@ def test_a_path_leg_is_a_line_at_the_paths_speed_from_where_the_last_ended():
                                0.1, sim.controller.q) is None                # beyond reach
     finally:
         sim.close()
+
+
+def test_the_pipeline_never_gives_the_same_fused_estimate_twice():
+    from hybrid_vs.experiments.pipeline import PerceptionPipeline
+    sim = Simulation("tracking_etoh", 0.25, seed=1, render_workers=0)
+    try:
+        pipe = PerceptionPipeline(sim)
+        stamps = [est.stamp for _ in range(750) for est in pipe.feed(sim.step()) if est.source == "etoh"]
+        assert len(stamps) > 10
+        assert len(set(stamps)) == len(stamps) and stamps == sorted(stamps)
+    finally:
+        sim.close()
