@@ -1,6 +1,7 @@
 """The experiments' stages: set-ups and verdicts in the simulator, without the servo."""
 import numpy as np
 import pytest
+from stepping import run
 
 from hybrid_vs.arm.trajectory import CommandRefused, check_trajectory, rest_to_rest
 from hybrid_vs.config import ConfigError
@@ -15,17 +16,6 @@ from hybrid_vs.sim.staging import (
     make_stage,
     stage_class,
 )
-
-
-def run(sim, stage, max_s=60.0):
-    """Step the stage and the simulator until the stage is done; the sim time it took (s)."""
-    t0 = sim.time
-    stage.step()
-    while stage.busy:
-        assert sim.time - t0 < max_s, "the stage never finished"
-        sim.step()
-        stage.step()
-    return sim.time - t0
 
 
 @pytest.fixture

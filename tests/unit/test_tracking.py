@@ -2,6 +2,7 @@
 scoring of estimates by their stamps, and the sequence's handling of failed set-ups and legs."""
 import numpy as np
 import pytest
+from stepping import run
 
 from hybrid_vs.experiments.results import TrialResult
 from hybrid_vs.experiments.tracking import ErrorLog, run_tracking_sequence, source_of
@@ -16,17 +17,6 @@ from hybrid_vs.sim.staging import (
     make_stage,
     viewpoint_pose,
 )
-
-
-def run(sim, stage, max_s=60.0):
-    """Step the stage and the simulator until the stage is done; the sim time it took (s)."""
-    t0 = sim.time
-    stage.step()
-    while stage.busy:
-        assert sim.time - t0 < max_s, "the stage never finished"
-        sim.step()
-        stage.step()
-    return sim.time - t0
 
 
 def test_an_estimate_is_scored_against_the_truth_at_its_stamp_even_if_it_came_first():
