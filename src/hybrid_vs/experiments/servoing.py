@@ -101,7 +101,7 @@ class InProcessTrials:
     def _stage(self, kind: str, trial: int) -> tuple[bool, str]:
         try:
             (self.stage.begin if kind == "begin" else self.stage.end)(trial)
-            _stage_until_idle(self.loop, self.stage)
+            self.stage.run_until_idle(self.loop.step)   # the servo paused or not, as the stage wants
         except CommandRefused as err:
             # as the bridge does: a set-up or finish the arm refuses is abandoned, and the trial has failed
             self.stage.abort()
@@ -179,14 +179,6 @@ class TrialMonitor:
                            switches=switches - self.switches0,
                            note="" if converged else f"no convergence within {self.rules.timeout_s:.0f} s",
                            history=self.history)
-
-
-def _stage_until_idle(loop: ServoLoop, stage: Stage) -> None:
-    """Step the loop (the servo paused or not, as the stage wants) until the stage is done."""
-    stage.step()
-    while stage.busy:
-        loop.step()
-        stage.step()
 
 
 def _servo_until_done(loop: ServoLoop, stage: Stage, monitor: "TrialMonitor") -> TrialResult:

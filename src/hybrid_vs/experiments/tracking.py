@@ -56,7 +56,6 @@ class ErrorLog:
 
     def __init__(self, keep_s: float = TRUTH_KEEP_S) -> None:
         self.truth = TimeSeries(keep_s=keep_s)
-        self.keep_s = keep_s
         self.stamps: list[float] = []
         self.positions: list[np.ndarray] = []
 
@@ -67,8 +66,9 @@ class ErrorLog:
         i = bisect.bisect_right(self.stamps, stamp_s)
         self.stamps.insert(i, stamp_s)
         self.positions.insert(i, np.asarray(position_world, dtype=float).copy())
-        if self.stamps[0] < stamp_s - 2.0 * self.keep_s:   # older than any truth kept
-            first = bisect.bisect_left(self.stamps, stamp_s - self.keep_s)
+        keep_s = self.truth.keep_s
+        if self.stamps[0] < stamp_s - 2.0 * keep_s:   # older than any truth kept
+            first = bisect.bisect_left(self.stamps, stamp_s - keep_s)
             del self.stamps[:first], self.positions[:first]
 
     def between(self, start_s: float, end_s: float) -> list[float]:
@@ -144,10 +144,7 @@ class InProcessTracking:
     def _stage_until_idle(self, kind: str) -> Optional[str]:
         """Step until the stage is done; why it failed (the arm refused a move), None if it did not."""
         try:
-            self.stage.step()
-            while self.stage.busy:
-                self._step()
-                self.stage.step()
+            self.stage.run_until_idle(self._step)
         except CommandRefused as err:
             self.stage.abort()
             return f"the {kind} of the trial failed: {err}"

@@ -118,6 +118,14 @@ class Stage:
             action = self._queue.popleft()
             self._waiting = action()
 
+    def run_until_idle(self, step: Callable[[], object]) -> None:
+        """Step the stage and ``step()`` (one simulator step, with whatever the runner feeds on
+        it) until what was asked is done; a move the arm refuses raises CommandRefused."""
+        self.step()
+        while self.busy:
+            step()
+            self.step()
+
     # --- actions: each returns None (done) or a predicate that says when it is done ------------
     def _do(self, fn: Callable[[], object]) -> None:
         """Queue ``fn``, done at once (its return value is ignored)."""
