@@ -24,25 +24,32 @@ import numpy as np
 from hybrid_vs.sim import scene_mesh
 from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.rendering import RENDERERS, CameraRenderer
-from hybrid_vs.sim.simulation import Simulation, camera_specs
+from hybrid_vs.sim.simulation import Simulation, camera_specs, pose_velocity
 
 SEED = 7
 
 
 def record(sim_seconds: float) -> tuple[Simulation, list]:
-    """(the simulation, [(camera, world_T_optical, snapshot)]) of a ball run, cameras at their rates."""
+    """(the simulation, [(camera, world_T_optical, snapshot, sim time s, camera velocity)]) of a
+    ball run, cameras at their rates; the stereo's velocity (linear m/s, angular rad/s, world)
+    over the step before its frame."""
     sim = Simulation("ball", tcp_speed_limit=0.25, enable_cameras=False)
     specs = camera_specs(sim.sim_cfg)
     period = {s.name: 1.0 / float(sim.sim_cfg[s.kind]["rate"]) for s in specs}
     due = {s.name: 1.0 for s in specs}     # after the first simulated second
     shots = []
+    stereo_was = sim.world.stereo_pose()
     while sim.time < sim_seconds:
         sim.step()
+        stereo_now = sim.world.stereo_pose()
         for s in specs:
             if sim.time + 1e-9 >= due[s.name]:
                 due[s.name] += period[s.name]
-                pose = sim.world.stereo_pose() if s.kind == "stereo" else sim.world.kinect_pose(s.name)
-                shots.append((s.name, pose, sim.world.snapshot()))
+                stereo = s.kind == "stereo"
+                pose = stereo_now if stereo else sim.world.kinect_pose(s.name)
+                velocity = pose_velocity(stereo_was, stereo_now, sim.dt) if stereo else None
+                shots.append((s.name, pose, sim.world.snapshot(), sim.time, velocity))
+        stereo_was = stereo_now
     return sim, shots
 
 
@@ -55,13 +62,13 @@ def time_renderer(sim: Simulation, shots: list, renderer: str, world: str | None
     try:
         for s in specs:                      # warm-up: contexts, meshes, the Kinects' backgrounds
             first = next(shot for shot in shots if shot[0] == s.name)
-            r.render(s.name, first[1], first[2], 0.0)
+            r.render(s.name, first[1], first[2], -1.0)
         full = {"kinect": [], "stereo": []}
         draw = {"kinect": [], "stereo": []}
-        for camera, pose, snapshot in shots:
+        for camera, pose, snapshot, at, velocity in shots:
             spec = r.cameras[camera]
             started = time.perf_counter()
-            r.render(camera, pose, snapshot, 0.0)
+            r.render(camera, pose, snapshot, at, camera_velocity=velocity)
             full[kinds[camera]].append(time.perf_counter() - started)
             started = time.perf_counter()
             r._draw(spec, pose, snapshot)
@@ -86,7 +93,7 @@ def time_embree(sim: Simulation, shots: list) -> dict:
     shapes = {k: scene_mesh.scene_shapes(w.client) for k, w in worlds.items()}
     times = {"kinect": [], "stereo": []}
     try:
-        for camera, pose, snapshot in shots[: 60]:
+        for camera, pose, snapshot, _at, _velocity in shots[: 60]:
             kind = specs[camera].kind
             world: SimWorld = worlds[kind]
             world.apply_snapshot(snapshot)

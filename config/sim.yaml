@@ -132,6 +132,23 @@ errors:
     peak_bias_m: 0.02          # toward the camera, at the highlight's centre
     exponent: 20.0             # (n . h)^exponent: the highlight's extent
     source: "specular reflections give view-dependent false matches (Bhat & Nayar, ICCV 1995); no figure: chosen peak a little above the plane step x 3"
+  stereo_half_occlusion:       # what the left camera sees and the right one cannot has no match
+    enabled: true
+    source: "geometry of the baseline: half-occluded pixels have no correspondence (Belhumeur & Mumford, CVPR 1992; Egnal & Wildes, PAMI 2002); a block matcher's uniqueness test rejects most of them (stereo_image_proc's uniqueness_ratio 15, Disparity.cfg), the rest are the fattening above"
+  stereo_motion_blur:          # the wrist cameras' exposure smears what moves against them, the arm's own motion included
+    enabled: true
+    exposure_s: 0.010
+    source: "no figure for the paper's wrist stereo; chosen: 10 ms, an indoor auto-exposure of a global-shutter USB stereo pair at 30 fps (a third of its frame time), half the Kinect's 20 ms below since the pair is smaller and brighter-lensed; the matcher sees the blurred images"
+  color_specular:              # the glossy ball's highlight in the colour images: the light's reflection, saturated at its centre
+    enabled: true
+    peak_fraction: 1.0         # toward white at the lobe's centre
+    exponent: 20.0             # (n . h)^exponent, as stereo_specular's lobe
+    source: "a dielectric's specular reflection of the lamp is far brighter than its diffuse colour, so the spot's centre clips to white (Shafer's dichromatic model, Color Res. Appl. 1985); the lobe is the one stereo_specular uses"
+  shadows:                     # the arm, the person and the gantry shadow what lies under them
+    enabled: true
+    map_px: 256
+    half_extent_m: 1.3
+    source: "the renderer's own light (TinyRenderer's direction, ambient 0.6, diffuse 0.35): a shadow keeps the ambient part only; no figure for the real cell's lamps, whose several sources make softer shadows; the map's 10 mm cells over the 1.8 m table, corners included"
   lighting:                    # the colour images' brightness: a slow drift and a per-frame auto-exposure wobble
     enabled: true
     gain_amplitude: 0.08

@@ -158,10 +158,12 @@ class GLRenderer:
         return self._targets[key]
 
     def render(self, world_T_shapes: np.ndarray, intr: PinholeIntrinsics, world_T_optical: np.ndarray,
-               near_m: float, far_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               near_m: float, far_m: float,
+               colour: bool = True) -> tuple[Optional[np.ndarray], np.ndarray, np.ndarray]:
         """``(bgr, z_m, seg)`` of the shapes at ``world_T_shapes`` (S, 4, 4) seen from
         ``world_T_optical`` (4x4): uint8 (H, W, 3), float32 (H, W) optical-axis depth (m, ``far_m``
-        where nothing is seen) and int32 (H, W) pybullet body ids (-1 = background)."""
+        where nothing is seen) and int32 (H, W) pybullet body ids (-1 = background). With
+        ``colour`` False only the depth is read back: ``(None, z_m, empty)``."""
         poses = np.asarray(world_T_shapes, dtype=np.float64)
         if poses.shape != (len(self.shapes), 4, 4):
             raise ValueError(f"GLRenderer.render: expected ({len(self.shapes)}, 4, 4) poses, got {poses.shape}")
@@ -175,12 +177,19 @@ class GLRenderer:
             self.prog["proj"].value = proj
             self.prog["depth"].value = depth
         fbo.use()
-        fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)   # white, and "nothing seen" in the data
+        if colour:
+            fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)   # white, and "nothing seen" in the data
+        else:
+            fbo.clear(float(far_m), 1.0, 1.0, 1.0, depth=1.0)   # the depth alone: far_m where nothing is seen
         if self._vao is not None:
             import moderngl
             self.ctx.enable(moderngl.DEPTH_TEST)
             self._poses.use(0)
             self._vao.render()
+        if not colour:
+            z_only = np.empty((intr.height, intr.width), np.float32)
+            fbo.read_into(z_only, components=1, attachment=1, dtype="f4")
+            return None, z_only, np.empty((0, 0), np.int32)
         bgr = np.empty((intr.height, intr.width, 3), np.uint8)
         fbo.read_into(bgr, components=3, attachment=0, alignment=1)
         fbo.read_into(data, components=2, attachment=1, dtype="f4")

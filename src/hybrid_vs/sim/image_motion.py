@@ -82,3 +82,54 @@ def move_body_colour(bgr: np.ndarray, seg: np.ndarray, body: int, flow_px_s: np.
     out = bgr.copy()
     out[box] = np.clip(np.rint(base * (1.0 - a) + moved * a), 0, 255).astype(np.uint8)
     return out
+
+
+_MAX_BLUR_SAMPLES = 12   # a smear longer than this many px is sampled this many times
+
+
+def camera_flow(intr: PinholeIntrinsics, z_m: np.ndarray, linear_optical: np.ndarray,
+                angular_optical: np.ndarray,
+                bodies: tuple[tuple[np.ndarray, np.ndarray], ...] = ()) -> np.ndarray:
+    """The image velocity (px/s, (H, W, 2) float32, (u, v)) of every pixel of a camera moving at
+    ``linear_optical`` (m/s) and ``angular_optical`` (rad/s), both in its optical frame, over the
+    depth image ``z_m`` (m, > 0). ``bodies``: (mask (H, W) bool, velocity m/s in the optical frame)
+    of what moves in the world, whose pixels add their own motion."""
+    z = np.maximum(np.asarray(z_m, dtype=np.float32), np.float32(1e-3))
+    h, w = z.shape
+    rx = ((np.arange(w, dtype=np.float32) - np.float32(intr.cx)) / np.float32(intr.fx))[None, :]
+    ry = ((np.arange(h, dtype=np.float32) - np.float32(intr.cy)) / np.float32(intr.fy))[:, None]
+    v = np.asarray(linear_optical, dtype=np.float32)
+    om = np.asarray(angular_optical, dtype=np.float32)
+    # a fixed point P = z (rx, ry, 1) moves by -v - omega x P in the camera's frame
+    px_dot = -v[0] - z * (om[1] - om[2] * ry)
+    py_dot = -v[1] - z * (om[2] * rx - om[0])
+    pz_dot = -v[2] - z * (om[0] * ry - om[1] * rx)
+    for mask, velocity in bodies:
+        vb = np.asarray(velocity, dtype=np.float32)
+        px_dot = px_dot + np.where(mask, vb[0], np.float32(0.0))
+        py_dot = py_dot + np.where(mask, vb[1], np.float32(0.0))
+        pz_dot = pz_dot + np.where(mask, vb[2], np.float32(0.0))
+    flow = np.empty((h, w, 2), np.float32)
+    flow[..., 0] = np.float32(intr.fx) * (px_dot - rx * pz_dot) / z
+    flow[..., 1] = np.float32(intr.fy) * (py_dot - ry * pz_dot) / z
+    return flow
+
+
+def blur_along_flow(bgr: np.ndarray, flow_px_s: np.ndarray, exposure_s: float) -> np.ndarray:
+    """``bgr`` (uint8 (H, W, 3)) integrated over an exposure of ``exposure_s`` centred on its
+    instant: each pixel averages the image along its own smear ``flow * exposure`` (px), sampled
+    at least once a pixel up to :data:`_MAX_BLUR_SAMPLES`. ``bgr`` itself when nothing smears by
+    half a pixel."""
+    smear = np.asarray(flow_px_s, dtype=np.float32) * np.float32(exposure_s)
+    longest = float(np.sqrt((smear ** 2).sum(axis=-1)).max()) if smear.size else 0.0
+    if longest < 0.5:
+        return bgr
+    samples = min(_MAX_BLUR_SAMPLES, int(math.ceil(longest)) + 1)
+    h, w = bgr.shape[:2]
+    gx = np.arange(w, dtype=np.float32)[None, :].repeat(h, axis=0)
+    gy = np.arange(h, dtype=np.float32)[:, None].repeat(w, axis=1)
+    acc = np.zeros(bgr.shape, np.float32)
+    for s in np.linspace(-0.5, 0.5, samples, dtype=np.float32):
+        acc += cv2.remap(bgr, gx - s * smear[..., 0], gy - s * smear[..., 1], cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+    return np.clip(acc / samples + 0.5, 0, 255).astype(np.uint8)

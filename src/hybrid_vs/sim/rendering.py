@@ -30,8 +30,10 @@ from hybrid_vs.sim import scene_mesh
 from hybrid_vs.sim.errors import stream_rng
 from hybrid_vs.sim.frame_slots import SLOTS, FrameHeader, FrameSlots
 from hybrid_vs.sim.gl_render import DEFAULT_LIGHT_DIRECTION
-from hybrid_vs.sim.image_motion import image_flow, move_body_colour
+from hybrid_vs.sim.highlight import specular_lobe
+from hybrid_vs.sim.image_motion import blur_along_flow, camera_flow, image_flow, move_body_colour
 from hybrid_vs.sim.kinect_model import KinectErrors
+from hybrid_vs.sim.shadows import LightView, light_view, shade
 from hybrid_vs.sim.stereo_model import StereoErrors
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
 
@@ -123,6 +125,15 @@ class WorldDrawer:
             return cm.render(client, intr, world_T_optical, near_m, far_m, need_segmentation=True)
         return gl.render(scene_mesh.link_frames(client, gl.shapes), intr, world_T_optical, near_m, far_m)
 
+    def depth(self, client: int, intr: cm.PinholeIntrinsics, world_T_optical: np.ndarray, near_m: float,
+              far_m: float) -> np.ndarray:
+        """The optical-axis depth (m, ``far_m`` where nothing is seen) alone, as :meth:`draw`'s."""
+        gl = self._gl_for(client) if self.renderer == "gl" else None
+        if gl is None:
+            return cm.render(client, intr, world_T_optical, near_m, far_m, need_segmentation=True)[1]
+        return gl.render(scene_mesh.link_frames(client, gl.shapes), intr, world_T_optical, near_m, far_m,
+                         colour=False)[1]
+
     def forget(self, client: int) -> None:
         """Release what was built for ``client`` (before it disconnects)."""
         cached = self._gl.pop(client, None)
@@ -153,6 +164,11 @@ class ImageErrors:
         self.max_offset_s = spec.errors.get("color_depth_offset", {}).get("max_offset_s", 0.0) if kinect else 0.0
         self.exposure_s = spec.errors.get("motion_blur", {}).get("exposure_s", 0.0) if kinect else 0.0
         self._offset_rng = stream_rng(seed, "color_depth_offset", spec.index)
+        stereo = spec.kind == "stereo"
+        self.stereo_exposure_s = spec.errors.get("stereo_motion_blur", {}).get("exposure_s", 0.0) if stereo else 0.0
+        highlight = spec.errors.get("color_specular")
+        self.highlight_peak = highlight["peak_fraction"] if highlight else 0.0
+        self.highlight_exponent = highlight["exponent"] if highlight else 1.0
 
     @property
     def moves_bodies(self) -> bool:
@@ -170,6 +186,43 @@ class ImageErrors:
             flow = image_flow(intr, world_T_optical, position, velocity)
             bgr = move_body_colour(bgr, seg, int(body), flow, offset, self.exposure_s, background)
         return bgr
+
+    def add_highlight(self, bgr: np.ndarray, z_m: np.ndarray, glossy: Optional[np.ndarray],
+                      intr: cm.PinholeIntrinsics, light_optical: np.ndarray,
+                      lit: Optional[np.ndarray] = None) -> np.ndarray:
+        """The lamp's reflection on the glossy pixels: toward white by ``peak_fraction`` times the
+        specular lobe, where the light reaches (``lit``, the lit fraction; None: everywhere)."""
+        if self.highlight_peak <= 0.0 or glossy is None:
+            return bgr
+        lobe = specular_lobe(z_m, glossy, intr, light_optical, self.highlight_exponent)
+        if lobe is None:
+            return bgr
+        box, weight = lobe
+        if lit is not None:
+            weight = weight * (lit[box] >= 0.999)
+        out = bgr.copy()
+        patch = out[box].astype(np.float32)
+        a = (self.highlight_peak * weight).astype(np.float32)[..., None]
+        out[box] = np.clip(patch + (255.0 - patch) * a + 0.5, 0, 255).astype(np.uint8)
+        return out
+
+    def blur_own_motion(self, bgr: np.ndarray, z_m: np.ndarray, seg: np.ndarray, intr: cm.PinholeIntrinsics,
+                        world_T_optical: np.ndarray, motion: tuple,
+                        camera_velocity: Optional[tuple]) -> np.ndarray:
+        """The wrist camera's exposure: each pixel smeared by its image motion (the camera's own
+        velocity ``camera_velocity``, (linear m/s, angular rad/s) in the world, over the depth
+        ``z_m``, plus each moving body of ``motion``) over ``stereo_motion_blur.exposure_s``."""
+        if self.stereo_exposure_s <= 0.0:
+            return bgr
+        rot = np.asarray(world_T_optical, dtype=float)[:3, :3]
+        linear, angular = (np.zeros(3), np.zeros(3)) if camera_velocity is None else camera_velocity
+        bodies = tuple((((seg & 0xFFFFFF) == int(body)) & (seg >= 0), rot.T @ np.asarray(velocity, dtype=float))
+                       for body, _position, velocity in motion if np.any(np.asarray(velocity) != 0.0))
+        if not bodies and not np.any(np.asarray(linear) != 0.0) and not np.any(np.asarray(angular) != 0.0):
+            return bgr
+        flow = camera_flow(intr, z_m, rot.T @ np.asarray(linear, dtype=float),
+                           rot.T @ np.asarray(angular, dtype=float), bodies)
+        return blur_along_flow(bgr, flow, self.stereo_exposure_s)
 
     def gain(self, capture_time: float) -> float:
         """The brightness factor at ``capture_time`` (s); draws the frame's wobble."""
@@ -242,6 +295,12 @@ class CameraRenderer:
             self.images[c.name] = ImageErrors(c, build_seed, seed)
         any_world = next(iter(self.worlds.values()))
         self.glossy_ids = np.array(any_world.glossy_body_ids(), dtype=np.int64)
+        shadows = next((c.errors["shadows"] for c in cameras if "shadows" in c.errors), None)
+        self._light: Optional[LightView] = (
+            light_view(_LIGHT_WORLD, np.zeros(3), shadows["half_extent_m"], int(round(shadows["map_px"])))
+            if shadows else None)
+        self._static_light: Optional[np.ndarray] = None
+        self._light_maps: dict[tuple[str, float], np.ndarray] = {}
 
     def _world_for(self, spec: CameraSpec) -> SimWorld:
         if self._inline or spec.kind == "stereo":
@@ -274,11 +333,37 @@ class CameraRenderer:
         cv2.copyTo(seg, front, out_seg)
         return out_bgr, out_z, out_seg
 
+    def _light_depth(self, spec: CameraSpec, capture_time: float) -> np.ndarray:
+        """The shadow map at ``capture_time`` (the snapshot already applied): drawn in the
+        camera's world; a fixed Kinect's dynamic layer is composited over the static layer's map,
+        drawn once, as its image is."""
+        view = self._light
+        assert view is not None
+        composite = not (self._inline or spec.kind == "stereo")
+        key = ("dynamic" if composite else "all", round(capture_time, 9))
+        if key not in self._light_maps:
+            if len(self._light_maps) > 4:
+                self._light_maps.clear()
+            world = self._world_for(spec)
+            z = self.drawer.depth(world.client, view.intrinsics, view.world_T_light, view.near_m, view.far_m)
+            if composite:
+                if self._static_light is None:
+                    static = self.world_spec.build(layer="static")
+                    self._static_light = self.drawer.depth(static.client, view.intrinsics, view.world_T_light,
+                                                           view.near_m, view.far_m)
+                    self.drawer.forget(static.client)
+                    static.close()
+                z = np.minimum(z, self._static_light)
+            self._light_maps[key] = z
+        return self._light_maps[key]
+
     def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
-               capture_time: float, motion: tuple = ()) -> Frame:
+               capture_time: float, motion: tuple = (), camera_velocity: Optional[tuple] = None) -> Frame:
         """Render ``camera`` at its true pose ``world_T_optical`` (with the scene ``snapshot``
         applied, unless rendering inline) and return what its driver would publish. ``motion``:
-        the bodies that move, as (body id, position m, velocity m/s) in the world."""
+        the bodies that move, as (body id, position m, velocity m/s) in the world;
+        ``camera_velocity``: the camera's own (linear m/s, angular rad/s) in the world (None: at
+        rest)."""
         started = time.perf_counter()
         spec = self.cameras[camera]
         bgr, z_m, seg = self._draw(spec, world_T_optical, snapshot)
@@ -293,15 +378,25 @@ class CameraRenderer:
             glossy = hit if glossy is None else glossy | hit
         if glossy is not None:
             glossy &= seg >= 0
+        light = np.asarray(world_T_optical, dtype=float)[:3, :3].T @ _LIGHT_WORLD
+        lit = None
+        if self._light is not None and "shadows" in spec.errors:
+            seen_bgr, lit = shade(seen_bgr, z_m, z_m < spec.far_m, spec.drawn, world_T_optical, self._light,
+                                  self._light_depth(spec, capture_time), _LIGHT_WORLD)
+        seen_bgr = images.add_highlight(seen_bgr, z_m, glossy, spec.drawn, light, lit)
+        if spec.kind == "stereo":
+            seen_bgr = images.blur_own_motion(seen_bgr, z_m, seg, spec.drawn, world_T_optical, motion,
+                                              camera_velocity)
         rng = self.rngs[camera]
         colour = images.apply(seen_bgr, capture_time)
         if spec.kind == "kinect":
+            # the depth's amplitude is the IR's: the colour image's light does not reach it
             frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
                           depth_mm=self.models[camera].apply(z_m, bgr, glossy))
         else:
-            light = np.asarray(world_T_optical, dtype=float)[:3, :3].T @ _LIGHT_WORLD
+            # the matcher works on the images as exposed (shadows, highlight, blur)
             frame = Frame(camera, capture_time, cm.add_color_noise(colour, spec.color_noise_sigma, rng),
-                          disparity=self.models[camera].apply(z_m, bgr, glossy, spec.drawn, light))
+                          disparity=self.models[camera].apply(z_m, seen_bgr, glossy, spec.drawn, light))
         frame.render_s = time.perf_counter() - started
         return frame
 
@@ -326,8 +421,8 @@ def worker_loop(conn: Connection) -> None:
             message = conn.recv()
             if message is None:
                 break
-            ticket, camera, pose, snapshot, capture_time, motion = message
-            frame = renderer.render(camera, pose, snapshot, capture_time, motion)
+            ticket, camera, pose, snapshot, capture_time, motion, camera_velocity = message
+            frame = renderer.render(camera, pose, snapshot, capture_time, motion, camera_velocity)
             arrays = {k: v for k, v in (("bgr", frame.bgr), ("depth_mm", frame.depth_mm),
                                         ("disparity", frame.disparity)) if v is not None}
             conn.send((ticket, slots.write(frame.camera, frame.capture_time, frame.render_s, arrays)))
@@ -398,16 +493,17 @@ class RenderPool:
             conn.recv()
 
     def submit(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot, capture_time: float,
-               motion: tuple = ()) -> int:
-        """Start rendering ``camera``; returns a ticket for :meth:`result`. ``motion``: see
-        :meth:`CameraRenderer.render`."""
+               motion: tuple = (), camera_velocity: Optional[tuple] = None) -> int:
+        """Start rendering ``camera``; returns a ticket for :meth:`result`. ``motion`` and
+        ``camera_velocity``: see :meth:`CameraRenderer.render`."""
         ticket = self._next
         self._next += 1
         if self._inline is not None:
-            self._done[ticket] = self._inline.render(camera, world_T_optical, None, capture_time, motion)
+            self._done[ticket] = self._inline.render(camera, world_T_optical, None, capture_time, motion,
+                                                     camera_velocity)
         else:
             w = self._assign[camera]
-            self._conns[w].send((ticket, camera, world_T_optical, snapshot, capture_time, motion))
+            self._conns[w].send((ticket, camera, world_T_optical, snapshot, capture_time, motion, camera_velocity))
             self._pending[ticket] = w
         return ticket
 

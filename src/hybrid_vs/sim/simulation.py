@@ -241,7 +241,9 @@ class Simulation:
             self._latency[spec.name] = float(section["latency"])
         self._in_flight: list[tuple[float, int, float]] = []  # (due time, ticket, stamp error)
         self._target_was: Optional[np.ndarray] = None       # the target's position a step ago (m)
-        self._colour_sees_motion = bool({"color_depth_offset", "motion_blur"} & set(self.errors))
+        self._colour_sees_motion = bool({"color_depth_offset", "motion_blur", "stereo_motion_blur"} & set(self.errors))
+        self._stereo_moves = "stereo_motion_blur" in self.errors   # the wrist camera's own motion blurs it
+        self._stereo_was: Optional[np.ndarray] = None       # the stereo's world pose a step ago
         self._stereo_meta: Optional[cm.StereoDisparityModel] = None
         self._target_position: Optional[np.ndarray] = None
         self._person_for: Optional[np.ndarray] = None  # target position the person was posed for
@@ -479,11 +481,20 @@ class Simulation:
                     velocity = np.zeros(3)
                 self._target_was = target_now
                 motion = ((self.world.props[self.target].body_id, target_now, velocity),)
+            stereo_velocity = None
+            if self._stereo_moves:
+                stereo_now = self.world.stereo_pose()
+                stereo_velocity = (None if self._stereo_was is None
+                                   else pose_velocity(self._stereo_was, stereo_now, self.dt))
+                if stereo_velocity is not None and float(np.linalg.norm(stereo_velocity[0])) > MAX_TARGET_SPEED_MPS:
+                    stereo_velocity = None          # the arm was set there (a reset), not moved
+                self._stereo_was = stereo_now
             for spec in self.cameras:
                 if self._cam_sched[spec.name].due(self.time):
                     snapshot = snapshot or self.world.snapshot()
                     pose = self.world.stereo_pose() if spec.kind == "stereo" else self.world.kinect_pose(spec.name)
-                    ticket = self.pool.submit(spec.name, pose, snapshot, self.time, motion)
+                    ticket = self.pool.submit(spec.name, pose, snapshot, self.time, motion,
+                                              stereo_velocity if spec.kind == "stereo" else None)
                     due = self.time + self._latency[spec.name]
                     stamp_error = 0.0
                     if self._delivery_jitter > 0.0:
@@ -531,3 +542,13 @@ class Simulation:
             self.pool.close()
             self.pool = None
         self.world.close()
+
+
+def pose_velocity(world_T_was: np.ndarray, world_T_now: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(linear m/s, angular rad/s), both in the world, of a frame that moved from ``world_T_was``
+    to ``world_T_now`` (4x4) in ``dt`` s (first order in the rotation: one physics step)."""
+    linear = (world_T_now[:3, 3] - world_T_was[:3, 3]) / dt
+    d = world_T_now[:3, :3] @ world_T_was[:3, :3].T
+    angular = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]]) / dt
+    return linear, angular
+

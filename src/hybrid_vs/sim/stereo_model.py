@@ -9,6 +9,7 @@ from typing import Any, Mapping, Optional
 import cv2
 import numpy as np
 
+from hybrid_vs.sim.highlight import specular_lobe
 from hybrid_vs.sim.sensor_noise import (
     _BILINEAR_STD_GAIN,
     _BYTE_LEVELS,
@@ -83,6 +84,7 @@ class StereoErrors:
     specular_on_prob: float = 0.0      # per frame: a false match at the glossy highlight
     specular_peak_bias_m: float = 0.0  # toward the camera, at the highlight's centre
     specular_exponent: float = 20.0
+    half_occlusion: bool = False       # what the right camera cannot see has no match
 
     @classmethod
     def from_sources(cls, errors: Mapping[str, Mapping[str, float]]) -> "StereoErrors":
@@ -96,6 +98,7 @@ class StereoErrors:
             spec = errors["stereo_specular"]
             kw.update(specular_on_prob=spec["on_prob"], specular_peak_bias_m=spec["peak_bias_m"],
                       specular_exponent=spec["exponent"])
+        kw["half_occlusion"] = "stereo_half_occlusion" in errors
         return cls(**kw)
 
 
@@ -281,6 +284,8 @@ class StereoDisparityModel:
             drop = cv2.compare(u[1], thr, cv2.CMP_LT, dst=t8)
         cv2.bitwise_not(drop, dst=drop)
         cv2.bitwise_and(keep, drop, dst=keep)
+        if self.errors.half_occlusion:
+            keep[self.half_occluded(z)] = 0
         cv2.bitwise_and(index, keep, dst=index)
         disparity = cv2.LUT(index, self._disp_lut)
         if self.errors.fattening_px > 0:
@@ -303,28 +308,28 @@ class StereoDisparityModel:
         """In place on ``noise`` (plane steps): glossy pixels read nearer by up to
         ``specular_peak_bias_m`` where the surface normal (from the depth image) is close to the
         half vector of the view and the light: (n . h)^exponent, a view-dependent highlight."""
-        x, y, bw, bh = cv2.boundingRect(glossy)
-        if bw < 3 or bh < 3:
+        lobe = specular_lobe(z, glossy, intr, light, self.errors.specular_exponent)
+        if lobe is None:
             return
-        box = (slice(y, y + bh), slice(x, x + bw))
-        zb = z[box].astype(np.float64)
-        zb[~np.isfinite(zb)] = 0.0          # nothing seen there (and never glossy)
-        us, vs = np.meshgrid(np.arange(x, x + bw), np.arange(y, y + bh))
-        rx, ry = (us - intr.cx) / intr.fx, (vs - intr.cy) / intr.fy
-        dz_du = cv2.Sobel(zb, cv2.CV_64F, 1, 0, ksize=3) / 8.0
-        dz_dv = cv2.Sobel(zb, cv2.CV_64F, 0, 1, ksize=3) / 8.0
-        a, b = intr.fx * dz_du, intr.fy * dz_dv
-        # outward normal (toward the camera) of the surface point z (rx, ry, 1)
-        n = np.stack([a, b, -(a * rx + b * ry + zb)], axis=-1)
-        n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)   # zero where there is no surface
-        view = -np.stack([rx, ry, np.ones_like(rx)], axis=-1)
-        view /= np.linalg.norm(view, axis=-1, keepdims=True)
-        half = view + light / np.linalg.norm(light)
-        half /= np.maximum(np.linalg.norm(half, axis=-1, keepdims=True), 1e-12)
-        weight = np.clip(np.sum(n * half, axis=-1), 0.0, 1.0) ** self.errors.specular_exponent
+        box, weight = lobe
         bias_steps = (self.errors.specular_peak_bias_m / self.params.plane_step_m) * weight
         nb = noise[box]
-        nb -= np.where(glossy[box] > 0, bias_steps, 0.0).astype(np.float32)
+        nb -= bias_steps.astype(np.float32)
+
+    def half_occluded(self, z_m: np.ndarray) -> np.ndarray:
+        """Where the left image sees what the right camera cannot (bool (H, W)): the right camera
+        sits ``baseline_m`` along +x, so left pixel u lands at u - d (d = f T / z) in its image,
+        and a nearer surface at some u' > u that lands left of it hides it (the ordering
+        constraint). Half a pixel of tolerance keeps slanted surfaces visible."""
+        z = np.asarray(z_m, dtype=np.float32)
+        d = np.zeros(z.shape, np.float32)
+        np.divide(np.float32(self._ft), z, out=d, where=np.isfinite(z) & (z > 0.0))
+        x_right = np.arange(z.shape[1], dtype=np.float32)[None, :] - d
+        # the least right-image column of everything to the right of each pixel
+        rightmost_min = np.minimum.accumulate(x_right[:, ::-1], axis=1)[:, ::-1]
+        hidden = np.zeros(z.shape, bool)
+        hidden[:, :-1] = rightmost_min[:, 1:] < x_right[:, :-1] - 0.5
+        return hidden
 
     def _fatten(self, disparity: np.ndarray) -> None:
         """In place: a block matcher's window spreads the nearer surface's disparity
