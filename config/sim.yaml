@@ -138,7 +138,7 @@ errors:
   stereo_motion_blur:          # the wrist cameras' exposure smears what moves against them, the arm's own motion included
     enabled: true
     exposure_s: 0.010
-    source: "no figure for the paper's wrist stereo; chosen: 10 ms, an indoor auto-exposure of a global-shutter USB stereo pair at 30 fps (a third of its frame time), half the Kinect's 20 ms below since the pair is smaller and brighter-lensed; the matcher sees the blurred images"
+    source: "no figure for the paper's wrist stereo; chosen 10 ms, an auto-exposure under workcell lighting of a third of a 30 fps frame (the Kinect's colour: 20 ms, motion_blur); the matcher sees the blurred images"
   color_specular:              # the glossy ball's highlight in the colour images: the light's reflection, saturated at its centre
     enabled: true
     peak_fraction: 1.0         # toward white at the lobe's centre
@@ -170,7 +170,7 @@ errors:
   motion_blur:                 # the Kinect's colour exposure smears what moves
     enabled: true
     exposure_s: 0.020
-    source: "colour integration up to 66 ms in dim light (libfreenect2 libfreenect2.hpp; auto-exposure drops to 15 fps); chosen 20 ms for a lit workcell. The stereo's colour and disparity come from one exposure pair, not modelled"
+    source: "colour integration up to 66 ms in dim light (libfreenect2 libfreenect2.hpp; auto-exposure drops to 15 fps); chosen 20 ms for a lit workcell. The wrist stereo's exposure is stereo_motion_blur's"
   hand_tremor:                 # the demonstrator's hand at rest: tremor and postural drift
     enabled: true
     tremor_amplitude_m: 0.0005
