@@ -7,7 +7,9 @@ camera's true pose. Then each renderer (``gl`` and ``tinyrenderer``) renders eve
 through hybrid_vs.sim.rendering.CameraRenderer as a render worker does (its own worlds, the
 Kinects' static background drawn once, one thread): the drawing, the colour noise and the
 Kinect depth or stereo disparity model. Medians in ms, per camera kind and renderer, and the
-drawing alone (``draw``). For the choice of renderer, Embree's ray casting (embreex) of the same
+drawing alone (``draw``); the same frames in the ideal world (``_ideal``) and with every error
+source but the shadows (``_no_shadows``). Each frame has its own instant, so each draws its own
+shadow map. For the choice of renderer, Embree's ray casting (embreex) of the same
 meshes is timed too: the intersections alone, before any shading or sensor model, for the
 Kinects' moving layer and the stereo's whole scene.
 """
@@ -53,10 +55,11 @@ def record(sim_seconds: float) -> tuple[Simulation, list]:
     return sim, shots
 
 
-def time_renderer(sim: Simulation, shots: list, renderer: str, world: str | None = None) -> dict:
+def time_renderer(sim: Simulation, shots: list, renderer: str, world: str | None = None,
+                  off: tuple[str, ...] = ()) -> dict:
     """Median ms per frame (sensor models included, and drawing alone) with ``renderer``, the
-    sensors of ``world`` (default: the simulation's)."""
-    specs = camera_specs(with_world(sim.sim_cfg, world))
+    sensors of ``world`` (default: the simulation's) with the sources ``off`` switched off."""
+    specs = camera_specs(with_world(sim.sim_cfg, world, off))
     kinds = {s.name: s.kind for s in specs}
     r = CameraRenderer(sim.world_spec, specs, SEED, renderer=renderer, gl_threads=1)
     try:
@@ -125,6 +128,9 @@ def render_figures(sim_seconds: float = 6.0) -> dict:
         # the same frames with the ideal world's sensor models (none of the real cell's error sources)
         for key, value in time_renderer(sim, shots, "gl", "ideal").items():
             figures[key.replace("_ms", "_ms_ideal")] = value
+        # and every source but the shadows, the dearest of them
+        for key, value in time_renderer(sim, shots, "gl", None, ("shadows",)).items():
+            figures[key.replace("_ms", "_ms_no_shadows")] = value
         figures.update(time_embree(sim, shots))
     finally:
         sim.close()

@@ -1,7 +1,7 @@
 """The two runners side by side on held-out builds, from bench/held_out_runners.sh's results.
 
     python bench/held_out_tables.py results/held_out_runners [--json FILE]
-    python bench/held_out_tables.py --pairs ROS_DIR:INPROCESS_DIR ... [--json FILE]
+    python bench/held_out_tables.py --pairs ROS_DIR:INPROCESS_DIR ... [--json FILE] [--labels A B]
 
 Each run is a folder with trials.csv and summary.json. A trial of one runner and the trial of the
 same index in the other start alike (same build, seed and set-up), so the runners' gap is
@@ -75,9 +75,10 @@ def runs_of_pairs(specs: Sequence[str]) -> dict:
     return out
 
 
-def table(runs: dict) -> tuple[str, dict]:
-    lines = ["| scenario, hybrid | build | success, ROS | success, in-process | gap (points) "
-             "| time to goal, ROS / in-process (s) |", "|---|---|---|---|---|---|"]
+def table(runs: dict, labels: Sequence[str] = ("ROS", "in-process")) -> tuple[str, dict]:
+    a, b = labels
+    lines = [f"| scenario, hybrid | build | success, {a} | success, {b} | gap (points) "
+             f"| time to goal, {a} / {b} (s) |", "|---|---|---|---|---|---|"]
     figures: dict = {}
     for scenario, items in runs.items():
         pairs: list = []
@@ -106,6 +107,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("root", nargs="?", default=None, help="bench/held_out_runners.sh's results folder")
     parser.add_argument("--pairs", nargs="+", default=[], metavar="ROS_DIR:INPROCESS_DIR")
     parser.add_argument("--json", default=None, help="also write the figures here")
+    parser.add_argument("--labels", nargs=2, default=("ROS", "in-process"), metavar=("FIRST", "SECOND"),
+                        help="the two runs' names in the table (default: ROS in-process)")
     args = parser.parse_args(argv)
     if (args.root is None) == (not args.pairs):
         parser.error("give either the results folder or --pairs")
@@ -113,7 +116,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not runs:
         print("held_out_tables: no finished pair of runs", file=sys.stderr)
         return 1
-    text, figures = table(runs)
+    text, figures = table(runs, args.labels)
     print(text)
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")

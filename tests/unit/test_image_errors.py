@@ -194,3 +194,14 @@ def test_shadows_and_highlights_are_the_same_inline_and_in_the_workers():
         assert np.mean(np.abs(a - b) > 40) < 0.01, cam
         darker.append(np.mean(runs["bare"][cam].bgr.astype(int).sum(axis=-1) - a.sum(axis=-1) > 60))
     assert max(darker) > 0.02, darker                  # something lies in a shadow
+
+
+def test_the_wrist_cameras_velocity_from_two_poses():
+    from hybrid_vs.sim.simulation import pose_velocity
+    from hybrid_vs.transforms import rot_z
+    was, now = np.eye(4), np.eye(4)
+    now[:3, :3] = rot_z(0.002)
+    now[:3, 3] = [0.001, 0.0, -0.0004]
+    linear, angular = pose_velocity(was, now, 0.004)
+    np.testing.assert_allclose(linear, [0.25, 0.0, -0.1])
+    np.testing.assert_allclose(angular, [0.0, 0.0, 0.5], rtol=1e-5)

@@ -7,8 +7,7 @@ map. :func:`shade` darkens each pixel of a camera's colour image whose surface p
 behind the map's surface: there the light's diffuse part is blocked and only the ambient stays,
 ``ambient / (ambient + diffuse max(n.l, 0))``. The test runs on a grid of a third of a map cell
 as the camera sees it (2 to 8 px) and is interpolated between (shadows under several lamps are
-soft at their edges anyway). Pure
-numpy/OpenCV; units m, px.
+soft at their edges anyway). Pure numpy/OpenCV; units m, px.
 """
 from __future__ import annotations
 
@@ -68,7 +67,7 @@ def shade(bgr: np.ndarray, z_m: np.ndarray, seen: np.ndarray, intr: PinholeIntri
     at ``world_T_optical`` whose perfect depth is ``z_m`` (m), ``seen`` (bool) marking the pixels
     that show a surface, under the shadow map ``light_depth_m`` of ``view``. ``bgr`` itself (and
     None) when nothing is in shadow."""
-    step = test_step(z_m, seen, intr, view)
+    step = grid_step(z_m, seen, intr, view)
     zs = np.asarray(z_m, dtype=np.float32)[::step, ::step]
     ok = np.asarray(seen, dtype=bool)[::step, ::step] & np.isfinite(zs)
     if not ok.any():
@@ -101,7 +100,7 @@ def shade(bgr: np.ndarray, z_m: np.ndarray, seen: np.ndarray, intr: PinholeIntri
     n_dot_l = _cosine_to_light(zs[r0:r1, c0:c1], intr, step, int(c0), int(r0),
                                light_opt / np.linalg.norm(light_opt))[rows - r0, cols - c0]
     # a surface at a grazing angle to the light spans more depth within one map cell: the
-    # tolerance grows with the tangent of that angle (slope-scaled bias), up to ten cells
+    # tolerance grows with the tangent of that angle (slope-scaled bias), up to elevenfold
     tangent = np.sqrt(np.maximum(1.0 - n_dot_l ** 2, 0.0)) / np.maximum(n_dot_l, 0.1)
     shadowed = behind > view.bias_m * (1.0 + tangent)
     if not shadowed.any():
@@ -134,7 +133,7 @@ def _cosine_to_light(z_m: np.ndarray, intr: PinholeIntrinsics, step: int, c0: in
     return np.clip((a * lx + b * ly + c * lz) / norm, 0.0, 1.0)
 
 
-def test_step(z_m: np.ndarray, seen: np.ndarray, intr: PinholeIntrinsics, view: LightView) -> int:
+def grid_step(z_m: np.ndarray, seen: np.ndarray, intr: PinholeIntrinsics, view: LightView) -> int:
     """The test's grid (px): a third of a shadow-map cell as the camera sees it at the median
     depth of what it sees, 2 to 8 px."""
     sample = np.asarray(z_m, dtype=np.float32)[::16, ::16][np.asarray(seen, dtype=bool)[::16, ::16]]
