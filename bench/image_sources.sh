@@ -13,14 +13,7 @@ NEW=(shadows color_specular stereo_motion_blur stereo_half_occlusion)
 sweep() { python -m hybrid_vs.experiments.sweep --seeds 1 --resume "$@"; }
 for b in "${HELD[@]}"; do python -m hybrid_vs.experiments.builds --build "$b" > /dev/null; done
 sweep --workers 2 --scenarios tracking_etoh tracking_einh --modes hybrid --builds "${HELD[@]}" --out $OUT/tracking
-CAL=$(python -m hybrid_vs.experiments.builds --build 21 | tail -1)
-budget() { sweep --workers 2 --trials 4 --scenarios tracking_etoh tracking_einh --modes hybrid --builds 21 "$@"; }
-budget --calibration "$CAL" --out $OUT/budget4/all_on
-for src in $(python -c "from hybrid_vs.sim.errors import SOURCES; print(' '.join(sorted(SOURCES)))"); do
-  budget --off "$src" --calibration "$CAL" --out $OUT/budget4/off_$src
-done
-budget --world ideal --out $OUT/budget4/ideal
-python -m hybrid_vs.experiments.budget $OUT --on budget4/all_on --off-root budget4 --ideal budget4/ideal
+bash bench/error_budget.sh $OUT 2
 sweep --workers 2 --scenarios ball --modes hybrid --builds "${HELD[@]}" --out $OUT/ball
 for b in "${HELD[@]}"; do   # the same trials without the four, on the build's paper-world calibration
   CAL=$(python -m hybrid_vs.experiments.builds --build "$b" | tail -1)

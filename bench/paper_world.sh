@@ -15,16 +15,7 @@ sweep --scenarios tracking_etoh tracking_einh --modes hybrid --builds "${HELD[@]
 sweep --scenarios ball --modes hybrid kinect_only --builds "${HELD[@]}" --out $OUT/ball
 sweep --scenarios bullseye --modes hybrid --builds "${HELD[@]}" --out $OUT/bullseye
 sweep --scenarios straw --modes hybrid --builds "${HELD[@]}" --out $OUT/straw
-# the error budget: build 21's tracking, 4 trials a row, every source on, each off in turn and the
-# ideal world, on build 21's paper-world calibration
-CAL=$(python -m hybrid_vs.experiments.builds --build 21 | tail -1)
-budget() { sweep --trials 4 --scenarios tracking_etoh tracking_einh --modes hybrid --builds 21 "$@"; }
-budget --calibration "$CAL" --out $OUT/budget4/all_on
-for src in $(python -c "from hybrid_vs.sim.errors import SOURCES; print(' '.join(sorted(SOURCES)))"); do
-  budget --off "$src" --calibration "$CAL" --out $OUT/budget4/off_$src
-done
-budget --world ideal --out $OUT/budget4/ideal
-python -m hybrid_vs.experiments.budget $OUT --on budget4/all_on --off-root budget4 --ideal budget4/ideal
+bash bench/error_budget.sh $OUT "$W"
 sweep --scenarios hand --modes hybrid kinect_only --builds 21 22 23 --out $OUT/hand
 # the ideal world (none of the error sources), on two of the held-out builds
 sweep --world ideal --scenarios tracking_etoh tracking_einh --modes hybrid --builds 21 22 --out $OUT/ideal_tracking
