@@ -13,6 +13,8 @@ NEW=(shadows color_specular stereo_motion_blur stereo_half_occlusion)
 sweep() { python -m hybrid_vs.experiments.sweep --seeds 1 --resume "$@"; }
 for b in "${HELD[@]}"; do python -m hybrid_vs.experiments.builds --build "$b" > /dev/null; done
 sweep --workers 2 --scenarios tracking_etoh tracking_einh --modes hybrid --builds "${HELD[@]}" --out $OUT/tracking
+# the EtoH tracking's five legs, as the figure before the four was measured
+sweep --workers 2 --scenarios tracking_etoh --modes hybrid --trials 5 --builds "${HELD[@]}" --out $OUT/tracking5
 bash bench/error_budget.sh $OUT 2
 sweep --workers 2 --scenarios ball --modes hybrid --builds "${HELD[@]}" --out $OUT/ball
 for b in "${HELD[@]}"; do   # the same trials without the four, on the build's paper-world calibration
