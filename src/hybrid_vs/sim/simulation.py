@@ -481,7 +481,7 @@ class Simulation:
                     velocity = np.zeros(3)
                 self._target_was = target_now
                 motion = ((self.world.props[self.target].body_id, target_now, velocity),)
-            stereo_velocity = None
+            stereo_velocity, stereo_now = None, None
             if self._stereo_moves:
                 stereo_now = self.world.stereo_pose()
                 stereo_velocity = (None if self._stereo_was is None
@@ -492,7 +492,10 @@ class Simulation:
             for spec in self.cameras:
                 if self._cam_sched[spec.name].due(self.time):
                     snapshot = snapshot or self.world.snapshot()
-                    pose = self.world.stereo_pose() if spec.kind == "stereo" else self.world.kinect_pose(spec.name)
+                    if spec.kind == "stereo":
+                        pose = stereo_now if stereo_now is not None else self.world.stereo_pose()
+                    else:
+                        pose = self.world.kinect_pose(spec.name)
                     ticket = self.pool.submit(spec.name, pose, snapshot, self.time, motion,
                                               stereo_velocity if spec.kind == "stereo" else None)
                     due = self.time + self._latency[spec.name]
