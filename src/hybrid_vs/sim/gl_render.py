@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from typing import Optional, Sequence
 
+import cv2
 import numpy as np
 
 from hybrid_vs.perception.camera import PinholeIntrinsics
@@ -153,8 +154,10 @@ class GLRenderer:
             color = self.ctx.renderbuffer((width, height), 4, dtype="f1")
             data = self.ctx.renderbuffer((width, height), 2, dtype="f4")
             depth = self.ctx.depth_renderbuffer((width, height))
+            # read back with all of each attachment's components: mesa converts on the CPU when
+            # a read asks for fewer (RGB of RGBA, R of RG) and that costs 5-8 times the copy
             self._targets[key] = (self.ctx.framebuffer(color_attachments=[color, data], depth_attachment=depth),
-                                  np.empty((height, width, 2), np.float32))
+                                  np.empty((height, width, 2), np.float32), np.empty((height, width, 4), np.uint8))
         return self._targets[key]
 
     def render(self, world_T_shapes: np.ndarray, intr: PinholeIntrinsics, world_T_optical: np.ndarray,
@@ -167,7 +170,7 @@ class GLRenderer:
         poses = np.asarray(world_T_shapes, dtype=np.float64)
         if poses.shape != (len(self.shapes), 4, 4):
             raise ValueError(f"GLRenderer.render: expected ({len(self.shapes)}, 4, 4) poses, got {poses.shape}")
-        fbo, data = self._target(intr.width, intr.height)
+        fbo, data, bgra = self._target(intr.width, intr.height)
         if self._vao is not None:
             # texel (column c, row s) = column c of shape s's matrix
             self._poses.write(np.ascontiguousarray(poses.transpose(0, 2, 1), dtype=np.float32).tobytes())
@@ -186,13 +189,11 @@ class GLRenderer:
             self.ctx.enable(moderngl.DEPTH_TEST)
             self._poses.use(0)
             self._vao.render()
-        if not colour:
-            z_only = np.empty((intr.height, intr.width), np.float32)
-            fbo.read_into(z_only, components=1, attachment=1, dtype="f4")
-            return None, z_only, np.empty((0, 0), np.int32)
-        bgr = np.empty((intr.height, intr.width, 3), np.uint8)
-        fbo.read_into(bgr, components=3, attachment=0, alignment=1)
         fbo.read_into(data, components=2, attachment=1, dtype="f4")
+        if not colour:
+            return None, np.ascontiguousarray(data[..., 0]), np.empty((0, 0), np.int32)
+        fbo.read_into(bgra, components=4, attachment=0)
+        bgr = cv2.cvtColor(bgra, cv2.COLOR_BGRA2BGR)
         seg = np.negative(data[..., 1]).astype(np.int32)
         z_m = np.ascontiguousarray(data[..., 0])
         np.copyto(z_m, np.float32(far_m), where=seg < 0)
@@ -200,7 +201,7 @@ class GLRenderer:
 
     def release(self) -> None:
         """Free the GL objects (the context stays for the process)."""
-        for fbo, _ in self._targets.values():
+        for fbo, *_ in self._targets.values():
             fbo.release()
         self._targets = {}
         for obj in (self._vao, self._vbo, self._ibo, self._poses, self.prog):

@@ -410,8 +410,16 @@ class KinectDepthModel:
             nodes_shape = (int(math.ceil(shape2[0] / step)) + 1, int(math.ceil(shape2[1] / step)) + 1)
             nodes = cv2.LUT(_random_bytes(rng, nodes_shape), _NORMAL_TABLE)
             cv2.resize(nodes, self._angle_size, dst=t2, interpolation=cv2.INTER_LINEAR)
-            sig2 = self.params.sigma_z_mm(z2, 0.0).astype(np.float32)
-            b2 += t2 * sig2 * np.float32(e.correlated_gain * _BILINEAR_STD_GAIN)
+            # sigma_z at normal incidence, c0 + c1 z + c2 z^2 (:meth:`KinectNoiseParams.sigma_z_mm`),
+            # in float32 in place
+            p = self.params
+            sig2 = np.multiply(z2, np.float32(p.axial_c2_mm_per_m2), out=sc.get("bs2", shape2, np.float32))
+            sig2 += np.float32(p.axial_c1_mm_per_m)
+            sig2 *= z2
+            sig2 += np.float32(p.axial_c0_mm)
+            sig2 *= np.float32(e.correlated_gain * _BILINEAR_STD_GAIN)
+            t2 *= sig2
+            b2 += t2
         return cv2.resize(b2, (w, h), dst=sc.get("bias", (h, w), np.float32), interpolation=cv2.INTER_LINEAR)
 
     # -- the model ---------------------------------------------------------------------------

@@ -33,7 +33,7 @@ from hybrid_vs.sim.gl_render import DEFAULT_LIGHT_DIRECTION
 from hybrid_vs.sim.highlight import specular_lobe
 from hybrid_vs.sim.image_motion import blur_along_flow, camera_flow, image_flow, move_body_colour
 from hybrid_vs.sim.kinect_model import KinectErrors
-from hybrid_vs.sim.shadows import LightView, light_view, shade
+from hybrid_vs.sim.shadows import FixedShadowGrid, LightView, light_view, shade
 from hybrid_vs.sim.stereo_model import StereoErrors
 from hybrid_vs.sim.world import SceneSnapshot, SimWorld
 
@@ -300,6 +300,7 @@ class CameraRenderer:
             light_view(_LIGHT_WORLD, np.zeros(3), shadows["half_extent_m"], int(round(shadows["map_px"])))
             if shadows else None)
         self._static_light: Optional[np.ndarray] = None
+        self._shadow_grids: dict[str, FixedShadowGrid] = {}   # a fixed Kinect's background, once
         self._light_maps: dict[tuple[str, float], np.ndarray] = {}
 
     def _world_for(self, spec: CameraSpec) -> SimWorld:
@@ -357,6 +358,19 @@ class CameraRenderer:
             self._light_maps[key] = z
         return self._light_maps[key]
 
+    def _shadow_grid(self, spec: CameraSpec, world_T_optical: np.ndarray) -> Optional[FixedShadowGrid]:
+        """A fixed Kinect's background on the shadow test's grid (its frames are composited over
+        that background); None where the camera draws the whole scene."""
+        if self._inline or spec.kind == "stereo":
+            return None
+        grid = self._shadow_grids.get(spec.name)
+        if grid is None or not np.array_equal(grid.world_T_optical, world_T_optical):
+            bg_z = self._background(spec, world_T_optical)[1]
+            assert self._light is not None
+            grid = FixedShadowGrid.of(bg_z, bg_z < spec.far_m, spec.drawn, world_T_optical, self._light, _LIGHT_WORLD)
+            self._shadow_grids[spec.name] = grid
+        return grid
+
     def render(self, camera: str, world_T_optical: np.ndarray, snapshot: SceneSnapshot | None,
                capture_time: float, motion: tuple = (), camera_velocity: Optional[tuple] = None) -> Frame:
         """Render ``camera`` at its true pose ``world_T_optical`` (with the scene ``snapshot``
@@ -382,7 +396,8 @@ class CameraRenderer:
         lit = None
         if self._light is not None and "shadows" in spec.errors:
             seen_bgr, lit = shade(seen_bgr, z_m, z_m < spec.far_m, spec.drawn, world_T_optical, self._light,
-                                  self._light_depth(spec, capture_time), _LIGHT_WORLD)
+                                  self._light_depth(spec, capture_time), _LIGHT_WORLD,
+                                  self._shadow_grid(spec, world_T_optical))
         seen_bgr = images.add_highlight(seen_bgr, z_m, glossy, spec.drawn, light, lit)
         if spec.kind == "stereo":
             seen_bgr = images.blur_own_motion(seen_bgr, z_m, seg, spec.drawn, world_T_optical, motion,
