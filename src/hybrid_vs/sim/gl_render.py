@@ -63,10 +63,13 @@ void main() {
 }
 """
 
+# the exponent is a constant of the shader, so that the compiler turns the power into products
+# (a power through exp2 and log2 is the dearest step of a fragment under llvmpipe)
 _FRAGMENT_SHADER = """
 #version 330
 uniform vec3 light;               // unit vector toward the light, world
-uniform vec4 shading;             // ambient, diffuse, specular, shininess
+uniform vec4 shading;             // ambient, diffuse, specular (x, y, z)
+const float shininess = %r;
 in vec3 v_normal;
 in float v_z;
 flat in vec4 v_rgba;
@@ -76,14 +79,14 @@ layout(location = 1) out vec2 out_data;   // z (m), minus the body id (the clear
 void main() {
     vec3 n = normalize(v_normal);
     vec3 r = normalize(n * (dot(n, light) * 2.0) - light);
-    float spec = pow(max(r.z, 0.0), shading.w);
+    float spec = pow(max(r.z, 0.0), shininess);
     float diff = max(0.0, dot(n, light));
     float intensity = shading.x + min(diff * shading.y + spec * shading.z, 1.0 - shading.x);
     float grey = floor(255.0 * clamp(intensity, 0.0, 1.0));
     out_color = vec4(floor(grey * v_rgba.bgr) / 255.0, 1.0);   // BGR, as OpenCV
     out_data = vec2(v_z, -v_body);
 }
-"""
+""" % SHININESS
 
 _CONTEXT = None
 
