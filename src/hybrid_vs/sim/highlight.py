@@ -20,12 +20,13 @@ def surface_normals(z_m: np.ndarray, intr: Any, x0: int = 0, y0: int = 0) -> np.
     zb = np.asarray(z_m, dtype=np.float64).copy()
     zb[~np.isfinite(zb)] = 0.0
     h, w = zb.shape
-    us, vs = np.meshgrid(np.arange(x0, x0 + w), np.arange(y0, y0 + h))
-    rx, ry = (us - intr.cx) / intr.fx, (vs - intr.cy) / intr.fy
+    rx = ((np.arange(x0, x0 + w) - intr.cx) / intr.fx)[None, :]
+    ry = ((np.arange(y0, y0 + h) - intr.cy) / intr.fy)[:, None]
     a = intr.fx * cv2.Sobel(zb, cv2.CV_64F, 1, 0, ksize=3) / 8.0
     b = intr.fy * cv2.Sobel(zb, cv2.CV_64F, 0, 1, ksize=3) / 8.0
     # the point z (rx, ry, 1): its tangents give the normal (a, b, -(a rx + b ry + z))
-    n = np.stack([a, b, -(a * rx + b * ry + zb)], axis=-1)
+    n = np.empty((h, w, 3))
+    n[..., 0], n[..., 1], n[..., 2] = a, b, -(a * rx + b * ry + zb)
     n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
     return n
 
@@ -43,8 +44,10 @@ def specular_lobe(z_m: np.ndarray, mask: np.ndarray, intr: Any, light_optical: n
         return None
     box = (slice(y, y + bh), slice(x, x + bw))
     n = surface_normals(z_m[box], intr, x, y)
-    us, vs = np.meshgrid(np.arange(x, x + bw), np.arange(y, y + bh))
-    view = -np.stack([(us - intr.cx) / intr.fx, (vs - intr.cy) / intr.fy, np.ones(us.shape)], axis=-1)
+    view = np.empty((bh, bw, 3))
+    view[..., 0] = -((np.arange(x, x + bw) - intr.cx) / intr.fx)[None, :]
+    view[..., 1] = -((np.arange(y, y + bh) - intr.cy) / intr.fy)[:, None]
+    view[..., 2] = -1.0
     view /= np.linalg.norm(view, axis=-1, keepdims=True)
     light = np.asarray(light_optical, dtype=float)
     half = view + light / np.linalg.norm(light)
