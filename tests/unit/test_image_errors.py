@@ -171,6 +171,40 @@ def test_an_occluder_above_the_floor_shadows_it_to_the_ambient_light():
     assert shade(bgr, z, np.ones(z.shape, bool), intr, world_T_optical, view, nothing, up)[0] is bgr
 
 
+def test_a_fixed_cameras_background_grid_gives_the_same_shadows():
+    # a slanted floor seen from 2 m, lit from above and a little aside; a square hangs 0.5 m over
+    # it in the map, and a box nearer the camera covers part of the image in this frame only
+    light = np.array([0.3, 0.0, 1.0]) / np.linalg.norm([0.3, 0.0, 1.0])
+    view = light_view(light, np.zeros(3), 1.3, 256)
+    intr = PinholeIntrinsics(512, 424, 365.0, 365.0, 255.5, 211.5)
+    world_T_optical = np.eye(4)
+    world_T_optical[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    world_T_optical[2, 3] = 2.0
+    v = np.arange(424, dtype=np.float32)[:, None]
+    background = np.broadcast_to(2.0 + 0.3 * (v - 211.5) / 365.0, (424, 512)).astype(np.float32)
+    background[:, :20] = 8.0                                    # nothing seen at the left
+    z = background.copy()
+    z[150:260, 300:420] = 1.4                                   # the box in front
+    li = view.intrinsics
+    light_depth = np.full((li.height, li.width), 20.0, np.float32)
+    c = int(li.cx)
+    light_depth[c - 8:c + 8, c - 30:c + 30] = 19.5
+    light_depth[c + 20:c + 30, c - 5:c + 5] = 19.0
+    bgr = np.full((424, 512, 3), 180, np.uint8)
+    seen = z < 8.0
+    from hybrid_vs.sim.shadows import FixedShadowGrid
+    grid = FixedShadowGrid.of(background, background < 8.0, intr, world_T_optical, view, light)
+    plain, lit_plain = shade(bgr, z, seen, intr, world_T_optical, view, light_depth, light)
+    cached, lit_cached = shade(bgr, z, seen, intr, world_T_optical, view, light_depth, light, grid)
+    assert lit_plain is not None and (lit_plain < 0.999).mean() > 0.01      # something is in shadow
+    np.testing.assert_array_equal(cached, plain)
+    np.testing.assert_array_equal(lit_cached, lit_plain)
+    moved = world_T_optical.copy()
+    moved[0, 3] = 0.1                                           # another pose: the grid is not used
+    np.testing.assert_array_equal(shade(bgr, z, seen, intr, moved, view, light_depth, light, grid)[0],
+                                  shade(bgr, z, seen, intr, moved, view, light_depth, light)[0])
+
+
 @pytest.mark.slow
 def test_shadows_and_highlights_are_the_same_inline_and_in_the_workers():
     from hybrid_vs.sim.simulation import Simulation
