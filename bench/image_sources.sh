@@ -2,9 +2,10 @@
 # The four image sources (shadows, color_specular, stereo_motion_blur, stereo_half_occlusion) on
 # held-out builds 21-25 (README "The image sources on held-out builds" and "The error budget"):
 # the tracking with every source on, the error budget on build 21, the ball with every source on
-# and paired without the four (each build on its paper-world calibration), the straw and the hand.
+# and paired without the four (each build on its paper-world calibration), the straw, the hand,
+# the bulls-eye and the kinect-only ball; the ball, the straw and the hand through ROS.
 # Writes results/image_sources/; --resume keeps what an interrupted sweep finished.
-# Usage: bash bench/image_sources.sh   (about 100 minutes on 2 cores)
+# Usage: bash bench/image_sources.sh   (about 3 hours on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=results/image_sources
@@ -24,5 +25,9 @@ for b in "${HELD[@]}"; do   # the same trials without the four, on the build's p
 done
 sweep --workers 2 --scenarios straw --modes hybrid --builds "${HELD[@]}" --out $OUT/straw
 sweep --workers 2 --scenarios hand --modes hybrid --builds 21 22 23 --out $OUT/hand
+sweep --workers 1 --scenarios bullseye --modes hybrid --builds "${HELD[@]}" --out $OUT/bullseye
+sweep --workers 1 --scenarios ball --modes kinect_only --builds "${HELD[@]}" --out $OUT/ball_kinect_only
+# through ROS: the ball, the straw and the hand at full length (the in-process runs above are their pairs)
+RUNNERS=ros SCENARIOS="ball straw hand" OUT=$PWD/$OUT/runners bash bench/held_out_runners.sh
 python bench/held_out_tables.py --labels "with the four" "without" \
   --pairs $(for b in "${HELD[@]}"; do echo "$OUT/ball/ball_hybrid_b${b}_s1:$OUT/ball_without/ball_hybrid_b${b}_s1"; done)

@@ -7,7 +7,9 @@ map. :func:`shade` darkens each pixel of a camera's colour image whose surface p
 behind the map's surface: there the light's diffuse part is blocked and only the ambient stays,
 ``ambient / (ambient + diffuse max(n.l, 0))``. The test runs on a grid of a third of a map cell
 as the camera sees it (2 to 8 px) and is interpolated between (shadows under several lamps are
-soft at their edges anyway). Pure numpy/OpenCV; units m, px.
+soft at their edges anyway). A fixed camera's background keeps its light geometry on that
+grid (:class:`FixedShadowGrid`), so its frames recompute only what lies in front of it. Pure
+numpy/OpenCV; units m, px.
 """
 from __future__ import annotations
 
