@@ -21,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from hybrid_vs.sim import scene_mesh
@@ -61,6 +62,7 @@ def time_renderer(sim: Simulation, shots: list, renderer: str, world: str | None
     sensors of ``world`` (default: the simulation's) with the sources ``off`` switched off."""
     specs = camera_specs(with_world(sim.sim_cfg, world, off))
     kinds = {s.name: s.kind for s in specs}
+    cv2.setNumThreads(1)     # one worker, one core, as hybrid_vs.sim.rendering.worker_loop sets it
     r = CameraRenderer(sim.world_spec, specs, SEED, renderer=renderer, gl_threads=1)
     try:
         for s in specs:                      # warm-up: contexts, meshes, the Kinects' backgrounds
