@@ -27,8 +27,6 @@ from hybrid_vs.experiments import follow
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.servo import ServoLoop
-from hybrid_vs.master import EINH
-from hybrid_vs.sim.demonstrator import PathDemonstrator
 from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.simulation import Simulation
 
@@ -45,22 +43,8 @@ def record(build: int, path: str, speed: float, seconds: float, gain: float | No
         if gain is not None:
             servo = loop.continuous.velocity_servo
             servo.params = dataclasses.replace(servo.params, gain_per_s=gain)
-        spec = sim.scenario["paths"][path]
-        demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], float), float(spec["width_m"]),
-                                float(spec["height_m"]), speed, lead_from_s=sim.time,
-                                from_position=sim.demonstrator.position(sim.time),
-                                lead_in_s=float(sim.scenario["lead_in_s"]))
-        sim.demonstrator = demo
-        since, give_up = None, demo.at_start_s + follow.CATCH_TIMEOUT_S
-        while sim.time < give_up:             # held at the start until caught, as the experiment does
-            loop.step()
-            if loop.mode != EINH or sim.time < demo.at_start_s:
-                since = None
-            elif since is None:
-                since = sim.time
-            elif sim.time - since >= follow.CAUGHT_S:
-                break
-        demo.start(sim.time)
+        demo, _caught = follow.carry_and_catch(loop, sim.scenario["paths"][path], speed,
+                                               float(sim.scenario["lead_in_s"]))
         assert demo.start_s is not None
         rows: dict[str, list] = {k: [] for k in ("t", "tip", "ball", "goal_true", "goal_cmd", "predicted", "axis")}
         next_sample, end = demo.start_s + float(sim.scenario["warmup_s"]), demo.start_s + seconds

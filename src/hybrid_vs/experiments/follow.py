@@ -73,14 +73,16 @@ def lag_of(times: np.ndarray, tip: np.ndarray, goal: np.ndarray) -> float:
     return best
 
 
-def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: float, warmup_s: float,
-             lead_in_s: float) -> FollowRun:
+def carry_and_catch(loop: ServoLoop, spec: dict, speed: float, lead_in_s: float) -> tuple[PathDemonstrator, bool]:
+    """Give the simulation a demonstrator for the path ``spec`` at ``speed`` (m/s), carry the
+    ball onto its start over ``lead_in_s`` and hold it there until the servo has caught it (the
+    Master in EinH for ``CAUGHT_S``; at most ``CATCH_TIMEOUT_S``), then start it round the path.
+    Returns (the demonstrator, whether the servo caught the ball)."""
     sim = loop.sim
     demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], dtype=float), float(spec["width_m"]),
                             float(spec["height_m"]), speed, lead_from_s=sim.time,
                             from_position=sim.demonstrator.position(sim.time), lead_in_s=lead_in_s)
     sim.demonstrator = demo
-    # held at the path's start until the servo has caught it
     in_einh_since, give_up = None, demo.at_start_s + CATCH_TIMEOUT_S
     while sim.time < give_up:
         loop.step()
@@ -91,7 +93,13 @@ def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: f
         elif sim.time - in_einh_since >= CAUGHT_S:
             break
     demo.start(sim.time)
-    caught = in_einh_since is not None and sim.time - in_einh_since >= CAUGHT_S
+    return demo, in_einh_since is not None and sim.time - in_einh_since >= CAUGHT_S
+
+
+def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: float, warmup_s: float,
+             lead_in_s: float) -> FollowRun:
+    sim = loop.sim
+    demo, caught = carry_and_catch(loop, spec, speed, lead_in_s)
     assert demo.start_s is not None
     score_from, end = demo.start_s + warmup_s, demo.start_s + duration_s
     switches0, refused0 = loop.handover.switches, len(loop.refused)

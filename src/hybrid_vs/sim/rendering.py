@@ -360,11 +360,12 @@ class CameraRenderer:
 
     def _shadow_grid(self, spec: CameraSpec, world_T_optical: np.ndarray) -> Optional[FixedShadowGrid]:
         """A fixed Kinect's background on the shadow test's grid (its frames are composited over
-        that background); None where the camera draws the whole scene."""
+        that background), made once as the background is; None where the camera draws the whole
+        scene. :func:`shade` uses it only at the pose it was made at."""
         if self._inline or spec.kind == "stereo":
             return None
         grid = self._shadow_grids.get(spec.name)
-        if grid is None or not np.array_equal(grid.world_T_optical, world_T_optical):
+        if grid is None:
             bg_z = self._background(spec, world_T_optical)[1]
             assert self._light is not None
             grid = FixedShadowGrid.of(bg_z, bg_z < spec.far_m, spec.drawn, world_T_optical, self._light, _LIGHT_WORLD)
