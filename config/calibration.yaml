@@ -27,5 +27,7 @@ frames:
     xyz: [-0.08158400936948228, 0.0005525948394446116, -0.020375778371346385]
     quat_xyzw: [-0.09192127390693379, 0.08016268004861361, -0.7102621239449519, 0.6932908043670823]
     residual_m: 0.0015170996815078261
+# the ball's stereo offset measured again for the tracker's sphere model (the same procedure,
+# --kinect-fit rigid --no-stereo-depth-scale, as these frames were fitted); the frames predate it
 center_offsets_m:
-  stereo: {ball: 0.044813705068526506}
+  stereo: {ball: 0.014983615875804792}

@@ -27,5 +27,7 @@ frames:
     xyz: [-0.074510273459646, 0.0017159665802259836, -0.023033215191357658]
     quat_xyzw: [-0.08297005644514527, 0.07712237580143268, -0.7159190475144473, 0.6889325266600775]
     residual_m: 0.0004282583912138971
+# the ball's stereo offset measured again for the tracker's sphere model (the same procedure,
+# --kinect-fit rigid --no-stereo-depth-scale, as these frames were fitted); the frames predate it
 center_offsets_m:
-  stereo: {ball: 0.036592434493892045}
+  stereo: {ball: 0.007826006085935004}

@@ -26,10 +26,10 @@ profiles:
 # How each centre offset was obtained (no value comes from the simulator's truth):
 #   ball, Kinect: physics, 2r/3 (r 0.04 m): the centroid of a sphere's visible cap lies 2r/3 in
 #     front of its centre.
-#   ball, stereo: 2r/3 here; calibration measures the stereo's own offset on the glossy ball
-#     (the ball on the marker's stand, seen from the hand-eye poses: scripts/calibrate), which
-#     takes out its depth bias on the glossy surface, and config/calibration.yaml's
-#     center_offsets_m replaces this value.
+#   ball, stereo: 0 here, the sphere model's centre being the sphere's (physics); calibration
+#     measures the stereo's own offset on the glossy ball (the ball on the marker's stand, seen
+#     from the hand-eye poses: scripts/calibrate), which takes out its depth bias on the glossy
+#     surface, and config/calibration.yaml's center_offsets_m replaces this value.
 #   marker (matte, r 0.05): physics, 2r/3.
 #   cube (0.04 m): geometry, s / (2 sqrt 3) for a cube seen along its diagonal (the Kinects'
 #     corners) and s/2 face-on (the wrist).
@@ -39,11 +39,18 @@ profiles:
 #   mouth, glove, palm: flat or thin, 0.
 #   surface             geometry (hybrid_vs.perception.surface): circle for the bulls-eye, flat and
 #     round (its outer contour cast onto the plane of its points, and the circle through it, which
-#     holds where the pointer hides part of the ring); points, the centre of mass, for the rest.
+#     holds where the pointer hides part of the ring); sphere for the wrist stereo's ball (below);
+#     points, the centre of mass, for the rest.
 #   self_filter         the wrist stereo leaves the tool's pixels out of the target (the mouth only):
 #     the tool's shape (workcell.yaml tools), the hand-eye calibration and half the block matcher's
 #     window (workcell.yaml stereo.correlation_window_px, stereo_image_proc's default); no number
 #     tuned. Chosen on dev builds 3 and 5: the straw's spread disparity had put the mouth 1-3 mm in front.
+#   surface sphere      the wrist stereo's ball (hybrid_vs.perception.surface.sphere_centre): the
+#     direction from the cone of the blob's outer contour, the distance from its points on a
+#     sphere of radius_m (the ball's 0.04 m, as replanner.yaml's goal has it; a test checks they
+#     agree); no number tuned. Chosen on dev build 3's follow circle: the touch tool in front of
+#     the ball hid up to a quarter of its disk, and the highlight and the dark limb left a fifth
+#     of it out of the colour profile, which moved the centre of mass by up to 9 mm across the axis.
 #   rest_average        the wrist stereo averages the ball's estimates while it rests (the ball only):
 #     the target prediction's rest window (velocity_servo.yaml prediction), no number of its own.
 #     Chosen on dev builds 3 and 5: each frame's ~2 mm scatter along the sensor's axis drove the
@@ -55,7 +62,7 @@ profiles:
 #     all of it at the pointer's depth).
 trackers:
   ball:     {min_points: 15, depth_window_m: 0.05, center_offset_m: 0.0267,
-             stereo: {min_depth_fraction: 0.25, rest_average: true}}
+             stereo: {min_depth_fraction: 0.25, rest_average: true, surface: sphere, radius_m: 0.04, center_offset_m: 0.0}}
   bullseye: {min_points: 15, depth_window_m: 0.15, center_offset_m: -0.004, surface: circle,
              stereo: {min_depth_fraction: 0.25}}
   mouth:    {min_points: 8, depth_window_m: 0.08, center_offset_m: 0.0, stereo: {min_depth_fraction: 0.25, self_filter: true}}

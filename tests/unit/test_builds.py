@@ -54,6 +54,32 @@ def test_the_runner_runs_on_a_build_and_says_which(tmp_path, monkeypatch):
     assert json.loads((out / "run.json").read_text())["build"] == 31
 
 
+def test_the_cache_key_follows_the_targets_the_procedure_tracks(monkeypatch):
+    """The stereo's offset on the glossy ball is measured with the ball's tracker model, and the
+    marker is found by its colour: a change to either is another calibration; to a target the
+    procedure does not look at, not."""
+    cfg = builds.build_sim_config(21, paper_sim_config())
+    key = builds.cache_key(cfg)
+    real = builds.load_config
+
+    def edited(change):
+        def load(what):
+            out = real(what)
+            if what == "targets":
+                out = json.loads(json.dumps(out))
+                change(out)
+            return out
+        monkeypatch.setattr(builds, "load_config", load)
+        try:
+            return builds.cache_key(cfg)
+        finally:
+            monkeypatch.setattr(builds, "load_config", real)
+
+    assert edited(lambda t: t["trackers"]["ball"]["stereo"].update(surface="points")) != key
+    assert edited(lambda t: t["profiles"]["marker"].update(open_px=5)) != key
+    assert edited(lambda t: t["trackers"]["mouth"].update(min_points=9)) == key
+
+
 def test_the_cache_key_follows_the_values_not_the_notes_on_where_they_come_from():
     cfg = paper_sim_config()
     noted = with_world(cfg, None)

@@ -1,16 +1,27 @@
-"""A flat target's centre from its plane (hybrid_vs.perception.surface) and in the trackers."""
+"""A flat target's centre from its plane, a sphere's from its contour and points
+(hybrid_vs.perception.surface), and in the trackers."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 import pytest
-from synthetic import disk_depth_m
+from synthetic import disk_depth_m, sphere_depth_m
 
+from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.perception.camera import PinholeIntrinsics
 from hybrid_vs.perception.points import points_from_disparity
 from hybrid_vs.perception.segmentation import load_profiles
-from hybrid_vs.perception.surface import circle_centre, contour_rays, fit_circle, fit_plane, mask_rays, planar_centre
+from hybrid_vs.perception.surface import (
+    circle_centre,
+    contour_rays,
+    fit_circle,
+    fit_cone,
+    fit_plane,
+    mask_rays,
+    planar_centre,
+    sphere_centre,
+)
 from hybrid_vs.perception.trackers import StereoTracker, TrackerParams
 from hybrid_vs.transforms import rot_x, rot_y
 
@@ -128,8 +139,13 @@ def test_the_stereo_tracker_with_the_plane_model_finds_a_tilted_ring():
 
 def test_tracker_params_surface_is_checked():
     assert TrackerParams.from_dict({"surface": "plane"}).surface == "plane"
-    with pytest.raises(Exception, match="surface"):
+    with pytest.raises(ConfigError, match="surface"):
+        TrackerParams.from_dict({"surface": "cone"})
+    with pytest.raises(ConfigError, match="radius_m"):
         TrackerParams.from_dict({"surface": "sphere"})
+    with pytest.raises(ConfigError, match="radius_m"):
+        TrackerParams.from_dict({"surface": "sphere", "radius_m": -0.04})
+    assert TrackerParams.from_dict({"surface": "sphere", "radius_m": 0.04}).radius_m == 0.04
     with pytest.raises(Exception, match="surface"):
         TrackerParams.from_dict({"surface": 3})
 
@@ -191,3 +207,105 @@ def test_a_flat_target_s_offset_is_along_its_normal():
     assert 1000.0 * np.linalg.norm(found.position_optical - face) < 0.6
     along_ray = ring_centre - 0.004 * ring_centre / np.linalg.norm(ring_centre)
     assert 1000.0 * np.linalg.norm(along_ray - face) > 1.0
+
+
+# ----------------------------------------------------------------------------------------------
+# the sphere model
+# ----------------------------------------------------------------------------------------------
+
+BALL_RADIUS_M = 0.04
+
+
+def cone_rays(axis, half_angle, angles):
+    """Unit rays at ``half_angle`` about the unit ``axis``, at ``angles`` round it."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    e1 = np.cross(a, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    return (math.cos(half_angle) * a + math.sin(half_angle)
+            * (np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2))
+
+
+def test_fit_cone_ignores_an_occluder_s_edge_inside_it():
+    axis = np.array([0.08, -0.05, 1.0]) / np.linalg.norm([0.08, -0.05, 1.0])
+    angles = np.linspace(0.0, 2.0 * math.pi, 240, endpoint=False)
+    kept = angles[(angles < 1.2 * math.pi) | (angles > 1.8 * math.pi)]      # a bar hides a quarter
+    outer = cone_rays(axis, 0.12, kept)
+    inner = cone_rays(axis, 0.06, np.linspace(1.2 * math.pi, 1.8 * math.pi, 40))   # the bar's edge
+    found_axis, half_angle, inliers = fit_cone(np.vstack([outer, inner]) * 3.0)     # length does not matter
+    np.testing.assert_allclose(found_axis, axis, atol=1e-9)
+    assert half_angle == pytest.approx(0.12)
+    assert inliers[:len(outer)].all() and not inliers[len(outer):].any()
+    assert fit_cone(outer[:5]) is None
+
+
+def ball_frame(centre, hidden=None):
+    """A sphere of BALL_RADIUS_M at ``centre`` (optical, m) seen by the wrist stereo, quantised:
+    (mask, points, contour rays); ``hidden`` (H, W) bool: pixels left out of its blob."""
+    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
+    if hidden is not None:
+        z = np.where(hidden, np.nan, z)
+    mask, points = stereo_points(z, quantised_disparity(z, np.random.default_rng(3)))
+    return mask, points, contour_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy)
+
+
+def test_sphere_centre_of_a_whole_ball():
+    centre = np.array([0.03, -0.02, 0.33])
+    _, points, rays = ball_frame(centre)
+    found, axis = sphere_centre(points, rays, BALL_RADIUS_M)
+    assert 1000.0 * np.linalg.norm(found - centre) < 1.0
+    np.testing.assert_allclose(axis, centre / np.linalg.norm(centre), atol=2e-3)
+    with pytest.raises(ValueError, match="radius_m"):
+        sphere_centre(points, rays, 0.0)
+    assert sphere_centre(points[:0], rays, BALL_RADIUS_M) is None
+
+
+@pytest.mark.parametrize("what", ["bar", "highlight"])
+def test_the_sphere_model_finds_a_ball_that_is_partly_hidden(what):
+    """A vertical bar (the touch tool) in front of the ball's right side, or a highlight over its
+    upper left that leaves those pixels out of its colour: the centre of mass of what is left
+    moves away (by several mm), the sphere model's centre does not."""
+    centre = np.array([0.01, 0.01, 0.33])
+    u, v = np.mgrid[0:STEREO.height, 0:STEREO.width][::-1]
+    cu, cv = STEREO.fx * centre[:2] / centre[2] + [STEREO.cx, STEREO.cy]
+    radius_px = STEREO.fx * BALL_RADIUS_M / centre[2]
+    if what == "bar":
+        hidden = np.abs(u - (cu + 0.7 * radius_px)) < 0.35 * radius_px
+    else:
+        hidden = np.hypot(u - (cu - 0.45 * radius_px), v - (cv - 0.45 * radius_px)) < 0.4 * radius_px
+    mask, points, rays = ball_frame(centre, hidden)
+    found, _ = sphere_centre(points, rays, BALL_RADIUS_M)
+    assert 1000.0 * np.linalg.norm(found - centre) < 1.5
+    mean = points.mean(axis=0)
+    of_mass = mean + (2.0 * BALL_RADIUS_M / 3.0) * mean / np.linalg.norm(mean)
+    assert 1000.0 * np.linalg.norm(of_mass - centre) > 3.0
+
+
+def test_the_stereo_tracker_with_the_sphere_model():
+    centre = np.array([0.02, 0.01, 0.30])
+    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
+    disparity = quantised_disparity(z, np.random.default_rng(4))
+    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
+    bgr[np.isfinite(z)] = RED_BGR
+    offset = 0.012                                          # a glossy surface read this much nearer
+    tracker = StereoTracker(load_profiles()["ball"], TrackerParams(surface="sphere", radius_m=BALL_RADIUS_M,
+                                                                   center_offset_m=offset))
+    found = tracker.process(bgr, disparity, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,
+                            F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20, np.eye(4))
+    ray = centre / np.linalg.norm(centre)
+    error = found.position_optical - centre
+    assert 1000.0 * (error @ ray) == pytest.approx(1000.0 * offset, abs=1.0)     # the offset is along the ray
+    assert 1000.0 * np.linalg.norm(error - (error @ ray) * ray) < 0.5
+
+
+def test_a_sphere_tracker_s_radius_is_the_goal_s():
+    """config/targets.yaml's sphere radii are config/replanner.yaml's goals' (one ball)."""
+    goals = load_config("replanner")["goals"]
+    spheres = [(name, kind, params.radius_m)
+               for name, spec in load_config("targets")["trackers"].items()
+               for kind, params in (("kinect", TrackerParams.from_dict(spec).for_sensor("kinect")),
+                                    ("stereo", TrackerParams.from_dict(spec).for_sensor("stereo")))
+               if params.surface == "sphere"]
+    assert ("ball", "stereo", goals["ball"]["radius_m"]) in spheres
+    for name, _kind, radius in spheres:
+        assert radius == goals[name]["radius_m"]

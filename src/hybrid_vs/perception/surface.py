@@ -18,6 +18,14 @@ in front of it hides the bottom of the outer red ring from the wrist sensor: the
 contour is cast onto the plane and a circle fitted to it, the contour's stretches inside the
 circle (along an occluder or the image's edge) dropped as outliers (:func:`circle_centre`).
 
+A sphere of known radius (the ball) is found the same way where part of it is hidden or missing
+from its blob (the tool in front of it, a highlight or a dark limb outside the colour profile):
+the rays of its outer contour are tangent to it, so they lie on a cone about the ray to its
+centre, fitted with the contour's stretches inside the cone dropped (:func:`fit_cone`); the
+distance along that ray comes from the points, each of which lies on the sphere
+(:func:`sphere_centre`). The centre of mass of the visible points moves away from whatever hides
+part of the cap.
+
 Points and rays are in the optical frame (x right, y down, z forward; m).
 """
 from __future__ import annotations
@@ -31,12 +39,13 @@ import numpy as np
 from hybrid_vs.perception.points import mask_roi
 
 __all__ = ["SURFACE_MODELS", "PlaneFit", "fit_plane", "mask_rays", "contour_rays", "planar_centre",
-           "fit_circle", "circle_centre"]
+           "fit_circle", "circle_centre", "fit_cone", "sphere_centre"]
 
-SURFACE_MODELS = ("points", "plane", "circle")
+SURFACE_MODELS = ("points", "plane", "circle", "sphere")
 """How a tracker turns a target's points into its centre: ``points``, the (robust) centre of mass
 of the points (the paper's); ``plane``, a flat target's area-weighted centre on its fitted plane;
-``circle``, a flat circular target's centre from its outer contour on that plane."""
+``circle``, a flat circular target's centre from its outer contour on that plane; ``sphere``, a
+sphere's centre from the cone of its outer contour and its points."""
 
 Model = TypeVar("Model")
 _MAD_TO_SIGMA = 1.4826      # a normal distribution's sigma over its median absolute deviation
@@ -44,7 +53,8 @@ CLIP_SIGMAS = 3.0           # points beyond this many sigmas of the plane are ou
 RESIDUAL_FLOOR_M = 0.001    # ... with sigma never taken below this (m): quantised depth can give MAD 0
 MIN_GRAZING_COS = 0.05      # rays meeting the plane at a lower |cos| than this are not cast (grazing)
 CIRCLE_FLOOR_M = 0.0005     # the circle fit's robust sigma is never taken below this (m)
-MIN_CONTOUR_POINTS = 12     # fewest contour points for a circle
+MIN_CONTOUR_POINTS = 12     # fewest contour points for a circle or a cone
+CONE_FLOOR_RAD = 0.001      # the cone fit's robust sigma is never taken below this (rad; ~1 px at f 1000 px)
 
 
 @dataclass(frozen=True)
@@ -224,3 +234,64 @@ def circle_centre(plane: PlaneFit, rays: np.ndarray) -> Optional[np.ndarray]:
     if fit is None:
         return None
     return origin + fit[0] @ basis
+
+
+def _cone(u: np.ndarray) -> tuple[np.ndarray, float]:
+    # unit rays on a cone of unit axis a and half-angle alpha satisfy u . w = 1, w = a / cos(alpha)
+    w = np.linalg.lstsq(u, np.ones(len(u)), rcond=None)[0]
+    norm = float(np.linalg.norm(w))
+    if not norm > 1.0:
+        return w / max(norm, 1e-12), 0.0
+    return w / norm, float(np.arccos(1.0 / norm))
+
+
+def fit_cone(rays: np.ndarray, iterations: int = 8) -> Optional[tuple[np.ndarray, float, np.ndarray]]:
+    """The circular cone with its apex at the camera through (N, 3) rays (any length, pointing
+    forward) of which a minority lie inside it (an occluder's edge): a sphere's silhouette, whose
+    rays are tangent to it, lies on the cone about the ray to its centre. Fitted (algebraically,
+    to unit rays) to the outer half of the rays about their mean direction, then refitted to the
+    rays within :data:`CLIP_SIGMAS` robust sigmas (angles) of it. Returns (axis (3,) unit, half-
+    angle (rad), inliers (N,) bool); None with fewer than :data:`MIN_CONTOUR_POINTS` rays or
+    inliers, or no cone."""
+    r = np.asarray(rays, dtype=np.float64)
+    if r.ndim != 2 or r.shape[1] != 3:
+        raise ValueError(f"fit_cone: expected (N, 3) rays, got shape {r.shape}")
+    if r.shape[0] < MIN_CONTOUR_POINTS:
+        return None
+    u = r / np.linalg.norm(r, axis=1, keepdims=True)
+    mean = u.mean(axis=0)
+    mean /= np.linalg.norm(mean)
+    angle = np.arccos(np.clip(u @ mean, -1.0, 1.0))
+    keep = angle >= np.median(angle)
+    if keep.sum() < MIN_CONTOUR_POINTS:
+        return None
+    (axis, half_angle), keep = _robust_refit(
+        lambda k: _cone(u[k]), lambda m: np.arccos(np.clip(u @ m[0], -1.0, 1.0)) - m[1], keep,
+        CONE_FLOOR_RAD, MIN_CONTOUR_POINTS, iterations)
+    if not half_angle > 0.0 or axis[2] <= 0.0:
+        return None
+    return axis, half_angle, keep
+
+
+def sphere_centre(points: np.ndarray, rays: np.ndarray, radius_m: float) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """The centre (3,) (m, optical frame) of a sphere of ``radius_m`` from its outer contour's
+    rays (N, 3) (:func:`fit_cone`: the direction) and its surface points (M, 3) (m, optical
+    frame: the distance). A point p on the near side of a sphere whose centre lies at distance d
+    along the unit axis a satisfies |p - d a| = r, so d = |p| cos t + sqrt(r^2 - |p|^2 sin^2 t),
+    t the angle between p and a; the distance is the median of the points' d (the points that
+    an occluder's disparity spreads over are a minority). Returns (centre, axis); None where no
+    cone fits or no point is left."""
+    if not radius_m > 0.0:
+        raise ValueError(f"sphere_centre: radius_m must be > 0, got {radius_m}")
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"sphere_centre: expected (M, 3) points, got shape {p.shape}")
+    p = p[np.isfinite(p).all(axis=1)]
+    fit = fit_cone(rays)
+    if fit is None or p.shape[0] == 0:
+        return None
+    axis = fit[0]
+    along = p @ axis
+    across2 = np.maximum((p * p).sum(axis=1) - along * along, 0.0)
+    distance = along + np.sqrt(np.maximum(radius_m * radius_m - across2, 0.0))
+    return float(np.median(distance)) * axis, axis

@@ -43,6 +43,7 @@ from hybrid_vs.perception.surface import (
     fit_plane,
     mask_rays,
     planar_centre,
+    sphere_centre,
 )
 
 __all__ = [
@@ -98,12 +99,17 @@ class TrackerParams:
     cast onto the plane fitted to the points (:mod:`hybrid_vs.perception.surface`), which the
     centre of mass misses toward the nearer side when the target is seen at an angle; ``circle``,
     for a flat circular target, the centre of the circle through the blob's outer contour on that
-    plane, which also holds where part of the target is hidden (the tool in front of it).
+    plane, which also holds where part of the target is hidden (the tool in front of it);
+    ``sphere``, for a sphere of ``radius_m``, the direction to its centre from the cone of its
+    outer contour and the distance from its points, each on the sphere
+    (:func:`~hybrid_vs.perception.surface.sphere_centre`), which also holds where the tool hides
+    part of it or a highlight leaves part of it out of the colour profile; ``center_offset_m``
+    then adds to the distance what a sensor's bias on the surface takes from it (0 by physics).
 
     ``self_filter``: the wrist stereo leaves the tool's own pixels, widened by the spread of its
     disparity, out of the blob (:mod:`hybrid_vs.perception.self_filter`; the StereoTracker is
     given the tool's silhouette). For a flat target that the tool touches (the mouth); not for a
-    sphere, whose centre offset assumes its whole visible cap.
+    sphere's centre of mass (``points``), whose centre offset assumes its whole visible cap.
 
     ``rest_average``: the wrist stereo aims at a target at rest by the mean of its estimates over
     the target prediction's rest window (config/velocity_servo.yaml ``prediction``: the last
@@ -125,7 +131,8 @@ class TrackerParams:
     depth_window_m: float = 0.05    # width of that window (m): the target's depth extent
     center_offset_m: float = 0.0    # visible-surface centroid -> target centre along the ray (m)
     min_depth_fraction: float = 0.0  # fewest blob pixels with a valid depth, as a fraction (0: any)
-    surface: str = "points"         # points (centre of mass), plane or circle (flat targets)
+    surface: str = "points"         # points (centre of mass), plane or circle (flat targets), sphere
+    radius_m: float = 0.0           # the sphere's radius (m), for surface sphere (0: not a sphere)
     self_filter: bool = False       # the wrist stereo: leave out the tool's pixels (perception.self_filter)
     rest_average: bool = False      # the wrist stereo: a target at rest is the mean of its recent estimates
     kinect: Optional["TrackerParams"] = None   # resolved parameters for the Kinects
@@ -143,6 +150,8 @@ class TrackerParams:
         as_float(self.min_depth_fraction, f"{where}.min_depth_fraction", 0.0, 1.0)
         if self.surface not in SURFACE_MODELS:
             raise ConfigError(f"{where}.surface: {self.surface!r} is not one of {', '.join(SURFACE_MODELS)}")
+        if as_float(self.radius_m, f"{where}.radius_m", 0.0, 1.0) == 0.0 and self.surface == "sphere":
+            raise ConfigError(f"{where}.radius_m: surface 'sphere' needs the sphere's radius (m), > 0")
         for kind in SENSOR_KINDS:
             sub = getattr(self, kind)
             if sub is not None and (not isinstance(sub, TrackerParams) or any(getattr(sub, k) is not None
@@ -405,7 +414,11 @@ class _Tracker:
                                                  f"(blob {seg.area_px} px) < min_points {self.params.min_points}")
         # the offset is along the viewing ray, or for a flat target along its plane's normal
         away = centre / float(np.linalg.norm(centre))
-        if rays is not None:
+        if rays is not None and self.params.surface == "sphere":
+            sphere = sphere_centre(used, rays, self.params.radius_m)
+            if sphere is not None:
+                centre, away = sphere
+        elif rays is not None:
             centre, normal = self._planar(used, rays, centre)
             if normal is not None:
                 away = -normal                  # the normal faces the camera
@@ -417,9 +430,9 @@ class _Tracker:
         return Detection(position_world, centre, n_used, seg.area_px, seg.centroid_px)
 
     def _rays(self, mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
-        """The rays (z = 1) that the surface model casts: the outer contour's for ``circle``,
-        every pixel's for ``plane``."""
-        if self.params.surface == "circle":
+        """The rays (z = 1) that the surface model casts: the outer contour's for ``circle`` and
+        ``sphere``, every pixel's for ``plane``."""
+        if self.params.surface in ("circle", "sphere"):
             return contour_rays(mask, fx, fy, cx, cy)
         return mask_rays(mask, fx, fy, cx, cy)
 
