@@ -298,6 +298,22 @@ def test_the_stereo_tracker_with_the_sphere_model():
     assert 1000.0 * np.linalg.norm(error - (error @ ray) * ray) < 0.5
 
 
+def test_the_sphere_model_without_a_contour_falls_back_to_the_cap_s_centroid(monkeypatch):
+    """Where no cone fits (too few contour points), the centre is the visible cap's centroid moved
+    2r/3 along the ray, and the sensor's offset on top, not the centroid with the offset alone."""
+    from hybrid_vs.perception import trackers
+    centre = np.array([0.02, 0.01, 0.30])
+    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
+    disparity = quantised_disparity(z, np.random.default_rng(4))
+    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
+    bgr[np.isfinite(z)] = RED_BGR
+    monkeypatch.setattr(trackers, "sphere_centre", lambda *a: None)
+    tracker = StereoTracker(load_profiles()["ball"], TrackerParams(surface="sphere", radius_m=BALL_RADIUS_M))
+    found = tracker.process(bgr, disparity, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,
+                            F_PX * BASELINE_M / 0.40, F_PX * BASELINE_M / 0.20, np.eye(4))
+    assert 1000.0 * np.linalg.norm(found.position_optical - centre) < 4.0   # 2r/3 is the orthographic value
+
+
 def test_a_sphere_tracker_s_radius_is_the_goal_s():
     """config/targets.yaml's sphere radii are config/replanner.yaml's goals' (one ball)."""
     goals = load_config("replanner")["goals"]

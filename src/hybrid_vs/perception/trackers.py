@@ -418,6 +418,8 @@ class _Tracker:
             sphere = sphere_centre(used, rays, self.params.radius_m)
             if sphere is not None:
                 centre, away = sphere
+            else:   # too few contour points for a cone: the visible cap's centroid lies 2r/3 in front
+                centre = centre + (2.0 * self.params.radius_m / 3.0) * away
         elif rays is not None:
             centre, normal = self._planar(used, rays, centre)
             if normal is not None:
