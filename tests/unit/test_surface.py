@@ -249,6 +249,14 @@ def ball_frame(centre, hidden=None):
     return mask, points, contour_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy)
 
 
+def ball_image(centre):
+    """The wrist stereo's colour image and quantised disparity of a red sphere of BALL_RADIUS_M."""
+    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
+    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
+    bgr[np.isfinite(z)] = RED_BGR
+    return bgr, quantised_disparity(z, np.random.default_rng(4))
+
+
 def test_sphere_centre_of_a_whole_ball():
     centre = np.array([0.03, -0.02, 0.33])
     _, points, rays = ball_frame(centre)
@@ -283,10 +291,7 @@ def test_the_sphere_model_finds_a_ball_that_is_partly_hidden(what):
 
 def test_the_stereo_tracker_with_the_sphere_model():
     centre = np.array([0.02, 0.01, 0.30])
-    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
-    disparity = quantised_disparity(z, np.random.default_rng(4))
-    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
-    bgr[np.isfinite(z)] = RED_BGR
+    bgr, disparity = ball_image(centre)
     offset = 0.012                                          # a glossy surface read this much nearer
     tracker = StereoTracker(load_profiles()["ball"], TrackerParams(surface="sphere", radius_m=BALL_RADIUS_M,
                                                                    center_offset_m=offset))
@@ -303,10 +308,7 @@ def test_the_sphere_model_without_a_contour_falls_back_to_the_cap_s_centroid(mon
     2r/3 along the ray, and the sensor's offset on top, not the centroid with the offset alone."""
     from hybrid_vs.perception import trackers
     centre = np.array([0.02, 0.01, 0.30])
-    z = sphere_depth_m(STEREO, centre, BALL_RADIUS_M)
-    disparity = quantised_disparity(z, np.random.default_rng(4))
-    bgr = np.full((STEREO.height, STEREO.width, 3), GREY_BGR, np.uint8)
-    bgr[np.isfinite(z)] = RED_BGR
+    bgr, disparity = ball_image(centre)
     monkeypatch.setattr(trackers, "sphere_centre", lambda *a: None)
     tracker = StereoTracker(load_profiles()["ball"], TrackerParams(surface="sphere", radius_m=BALL_RADIUS_M))
     found = tracker.process(bgr, disparity, F_PX, BASELINE_M, STEREO.cx, STEREO.cy,

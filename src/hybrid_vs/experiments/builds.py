@@ -62,13 +62,13 @@ def _procedure_params(registration: Optional[str] = None) -> dict:
     return asdict(_procedure(registration))
 
 
-def _targets_read() -> dict:
-    """What of config/targets.yaml the procedure reads: the marker's and the glossy targets'
-    colour profiles, and the glossy targets' tracker parameters (the stereo's offset on them is
-    measured with the tracker's own model)."""
+def _targets_read(marker_profile: str) -> dict:
+    """What of config/targets.yaml the procedure reads: the marker's (``marker_profile``) and the
+    glossy targets' colour profiles, and the glossy targets' tracker parameters (the stereo's
+    offset on them is measured with the tracker's own model)."""
     from hybrid_vs.calibration.procedure import GLOSSY_PROFILES
     targets = load_config("targets")
-    names = (_procedure().profile, *GLOSSY_PROFILES)
+    names = (marker_profile, *GLOSSY_PROFILES)
     return {"profiles": {n: targets.get("profiles", {}).get(n) for n in names},
             "trackers": {n: targets.get("trackers", {}).get(n) for n in GLOSSY_PROFILES}}
 
@@ -83,8 +83,9 @@ def cache_key(sim_cfg: dict, params: Optional[dict] = None) -> str:
     if isinstance(cfg.get("errors"), dict):
         cfg["errors"] = {name: {k: v for k, v in spec.items() if k != "source"} if isinstance(spec, dict) else spec
                          for name, spec in cfg["errors"].items()}
-    text = json.dumps({"sim": cfg, "procedure": params if params is not None else _procedure_params(),
-                       "targets": _targets_read()}, sort_keys=True, default=str)
+    procedure = params if params is not None else _procedure_params()
+    text = json.dumps({"sim": cfg, "procedure": procedure, "targets": _targets_read(procedure["profile"])},
+                      sort_keys=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
 
 
