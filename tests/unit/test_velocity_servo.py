@@ -11,6 +11,8 @@ from hybrid_vs.planning.velocity import (
     JerkLimiter,
     VelocityServo,
     VelocityServoParams,
+    approach_capped,
+    closing_limit,
     damped_least_squares,
     joint_limit_scale,
 )
@@ -126,8 +128,8 @@ def test_from_behind_a_ball_it_goes_round_it_as_the_segments_do(solver, limits, 
     if approach:
         assert inside.max() < 0.0015           # never more than the margin (and a step) into it
         assert vs.goal.error_m(tips[-1], ball) < 0.003
-    else:                                      # straight at the front point: through the ball
-        assert inside.max() > 0.02
+    else:                                      # straight at the front point: onto the ball, and over
+        assert 0.0015 < inside.max() < 0.005   # it (the closing cap stops it cutting through)
 
 
 def test_it_halts_on_stale_joint_states_and_stale_targets(solver, limits):
@@ -200,3 +202,45 @@ def test_no_command_exceeds_the_tcp_cap_when_the_goal_jumps_about(solver, limits
         worst = max(worst, float(np.linalg.norm(solver.pose_and_jacobian(q)[1][:3] @ cmd.qd)))
         q = q + cmd.qd * DT
     assert cap * 0.9 < worst <= cap + 1e-9
+
+
+def test_the_closing_cap_limits_only_the_part_toward_the_ball():
+    tip, centre = np.zeros(3), np.array([0.05, 0.0, 0.0])            # 10 mm off a 40 mm ball
+    normal, cap = closing_limit(tip, centre, 0.04, 3.0)
+    assert np.allclose(normal, [1.0, 0.0, 0.0]) and math.isclose(cap, 0.03)
+    fast = approach_capped(np.array([0.12, 0.05, -0.02]), normal, cap)
+    assert np.allclose(fast, [0.03, 0.05, -0.02])                      # along the surface: untouched
+    away = np.array([-0.2, 0.1, 0.0])
+    assert np.array_equal(approach_capped(away, normal, cap), away)
+    _, inside = closing_limit(np.array([0.015, 0.0, 0.0]), centre, 0.04, 3.0)
+    assert inside == 0.0                                              # inside it: no closing at all
+
+
+def test_what_is_sent_never_closes_on_the_ball_faster_than_the_cap(solver, limits):
+    """The arm runs at the ball at 60 mm/s, 10 mm off its surface, as the ball, carried across
+    the tool axis, comes to rest (the moving gain and the feed-forward still act). The arm lags
+    its command (at this pose 60 mm/s of the tip are over 0.4 rad/s of the base and the wrist,
+    and the jerk limiter moves every joint together), so capping what it is asked is not enough:
+    what is sent closes on the surface no faster than the gain x the gap either, and the tip
+    stops at the ball instead of running on into it."""
+    vs = servo(solver, limits)
+    pose, jac = solver.pose_and_jacobian(HOME)
+    tip = pose[:3, 3]
+    ball = tip + 0.06 * pose[:3, 2]
+    for _ in range(5):                        # on eq. 1's axis a* from the tip, 10 mm off its surface
+        axis = vs.axis_for(tip, ball, pose[:3, 2])
+        ball = tip + (vs.goal.radius_m + 0.01) * axis
+    across = np.cross(axis, [0.0, 0.0, 1.0])
+    across /= np.linalg.norm(across)
+    vs.start(np.linalg.lstsq(jac, np.concatenate([0.06 * axis, np.zeros(3)]), rcond=None)[0])
+    q, deepest = HOME.copy(), -1.0
+    for k in range(int(2.0 / DT)):
+        t = k * DT
+        tip_now = solver.fk(q)[:3, 3]
+        cmd = vs.update(t, q, t, (t, ball), 0.15 * across if t < 0.3 else None)
+        normal, cap = closing_limit(tip_now, ball, vs.goal.radius_m, vs.params.gain_per_s)
+        assert float((solver.pose_and_jacobian(q)[1][:3] @ cmd.qd) @ normal) <= cap + 1e-9
+        q = q + cmd.qd * DT
+        deepest = max(deepest, vs.goal.radius_m - float(np.linalg.norm(solver.fk(q)[:3, 3] - ball)))
+    assert deepest < 0.001
+    assert vs.goal.error_m(solver.fk(q)[:3, 3], ball) < 0.004          # and it still gets there

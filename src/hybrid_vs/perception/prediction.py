@@ -152,6 +152,11 @@ class ConstantVelocityFilter:
             return None
         return self.x[3:].copy()
 
+    @property
+    def last_estimate(self) -> Optional[np.ndarray]:
+        """The last estimate taken (m, world), as measured, not propagated; None before one."""
+        return self._recent[-1][1].copy() if self._recent else None
+
     def rest_position(self) -> Optional[np.ndarray]:
         """For a target at rest (see :meth:`moving_velocity`), the mean (m, world) of the last
         ``rest_window_s`` of estimates; None when it moves, or before the first estimate."""

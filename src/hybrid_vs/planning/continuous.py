@@ -133,13 +133,15 @@ class ContinuousServo:
         step = self._transition(phase, new, qd_measured) if new != phase else ContinuousStep(new)
         if new == SEGMENTED:
             return step
-        target, velocity = None, None
+        target, velocity, seen = None, None, None
         if new == VELOCITY and self._selection is not None and not held:
             source, stamp = self._selection
             predicted = self.predictors[source].predict(now_s)
             target = None if predicted is None else (stamp, predicted)
             velocity = self.predictors[source].moving_velocity()
-        self.command = step.command = self.velocity_servo.update(now_s, q, inputs.q_stamp_s, target, velocity)
+            seen = self.predictors[source].last_estimate
+        self.command = step.command = self.velocity_servo.update(now_s, q, inputs.q_stamp_s, target, velocity,
+                                                                 seen)
         return step
 
     def hand_back(self, why: str) -> Optional[ControllerSwitch]:

@@ -23,6 +23,12 @@ controller, for ``/joint_group_vel_controller/command`` at the joint-state rate:
 4. ruckig limits its acceleration and jerk online (:class:`JerkLimiter`); where its output's
    TCP speed would exceed the cap (each joint follows its own profile), it is scaled back.
 
+Straight at a ball it touches, the tip closes on the ball's surface no faster than ``gain_per_s``
+x its gap to it (:func:`closing_limit`), whatever the moving gain and the feed-forward ask, and
+what is sent is held to that too: the arm lags its command (ruckig moves every joint together, and
+a turn of the tool axis can hold the wrist for a few tenths of a second), and a tip that follows
+a carried ball would otherwise meet it at the carry's speed when it stops, and push it.
+
 Toward a ball from beside or behind it (the ball carried past the tip), the goal point is first
 the segments' way round it (:func:`hybrid_vs.planning.approach.approach_via`, the replanner's
 ``segments.approach_clearance_m`` and ``approach_margin_m``), so the tip never cuts through the
@@ -173,6 +179,24 @@ class JerkLimiter:
         return self.velocity.copy()
 
 
+def closing_limit(tip: np.ndarray, centre: np.ndarray, radius_m: float, gain_per_s: float) -> tuple[np.ndarray, float]:
+    """How fast the tip (m, world) may close on a sphere's surface about ``centre`` (m, world):
+    (the unit direction to the centre, the speed cap m/s), the cap ``gain_per_s`` x the gap to
+    the surface (m; 0 inside it), so the tip closes on the surface as the gain alone closes on a
+    goal at rest, whatever else the twist does (the moving gain across the axis, the feed-forward)."""
+    to_centre = np.asarray(centre, dtype=float) - np.asarray(tip, dtype=float)
+    distance = float(np.linalg.norm(to_centre))
+    normal = to_centre / distance if distance > 0.0 else np.zeros(3)
+    return normal, gain_per_s * max(0.0, distance - radius_m)
+
+
+def approach_capped(linear: np.ndarray, normal: np.ndarray, cap_mps: float) -> np.ndarray:
+    """``linear`` (m/s) with its part along ``normal`` (unit) no faster than ``cap_mps``; the rest
+    (along the surface, or away from it) left alone."""
+    toward = float(linear @ normal)
+    return linear - (toward - cap_mps) * normal if toward > cap_mps else linear
+
+
 @dataclass
 class VelocityCommand:
     """One cycle's command: joint velocities (rad/s), why it halts ('' when it servos), the
@@ -217,10 +241,12 @@ class VelocityServo:
 
     def update(self, now_s: float, q: Optional[np.ndarray], q_stamp_s: float,
                target: Optional[tuple[float, np.ndarray]],
-               target_velocity_mps: Optional[np.ndarray] = None) -> VelocityCommand:
+               target_velocity_mps: Optional[np.ndarray] = None,
+               seen_world: Optional[np.ndarray] = None) -> VelocityCommand:
         """The command at ``now_s`` (s) from the joint positions ``q`` (rad) measured at
         ``q_stamp_s`` and the target (stamp s, position m world, as predicted for ``now_s``;
-        None: none) moving at ``target_velocity_mps`` (m/s, world; None: at rest)."""
+        None: none) moving at ``target_velocity_mps`` (m/s, world; None: at rest), last seen at
+        ``seen_world`` (m, world, as measured; None: the prediction only)."""
         p = self.params
         if q is None:
             return self._halt("no joint states yet")
@@ -236,12 +262,13 @@ class VelocityServo:
         tip, axis_now = pose[:3, 3], pose[:3, 2]
         axis = self.axis_for(tip, np.asarray(target_world, dtype=float), axis_now)
         goal = self.goal.touch_point(target_world, axis)
-        if self.goal.kind == "sphere_surface" and self.goal.touches and self.approach_clearance_m > 0.0:
+        front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
+        if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
             via = approach_via(tip, target_world, self.goal.radius_m, -axis, self.approach_clearance_m,
                                self.approach_margin_m)
             if via is not None:
-                goal = via
+                goal, front = via, False
         error = goal - tip
         distance = float(np.linalg.norm(error))
         # hysteresis: in at the deadband, out at twice it
@@ -260,6 +287,16 @@ class VelocityServo:
             if self.goal.touches:
                 feed = feed - max(0.0, float(feed @ axis)) * axis
             linear = linear + feed
+        closing = None
+        if front:   # (on the way round, the path keeps off the ball, and a straight brake would not)
+            # toward the nearer of where the ball is predicted and where it was last seen: when
+            # a carried ball stops, the prediction runs on past it for a few tenths of a second
+            centres = [np.asarray(target_world, dtype=float)]
+            if seen_world is not None:
+                centres.append(np.asarray(seen_world, dtype=float))
+            closing = min((closing_limit(tip, c, self.goal.radius_m, p.gain_per_s) for c in centres),
+                          key=lambda limit: limit[1])
+            linear = approach_capped(linear, *closing)
         speed = float(np.linalg.norm(linear))
         if speed > speed_max:
             linear *= speed_max / speed
@@ -278,6 +315,13 @@ class VelocityServo:
             qd, scale = qd * (speed_max / tcp), scale * speed_max / tcp
         halt = "" if dls.scale > 0.0 else f"near a singularity (condition number {dls.condition:.0f})"
         command = self.limiter.step(qd)
+        if closing is not None:
+            # the arm lags its command (a turn of the tool axis can hold the wrist for a few tenths
+            # of a second): what is sent never closes on the ball faster than the cap either
+            toward = float((jac[:3] @ command) @ closing[0])
+            if toward > closing[1]:
+                self.limiter.scale(closing[1] / toward)
+                command = self.limiter.velocity.copy()
         # ruckig moves each joint on its own profile: on the way between two commands within the
         # TCP limit, their mix may exceed it; what is sent never does
         tcp = float(np.linalg.norm(jac[:3] @ command))
