@@ -244,3 +244,32 @@ def test_what_is_sent_never_closes_on_the_ball_faster_than_the_cap(solver, limit
         deepest = max(deepest, vs.goal.radius_m - float(np.linalg.norm(solver.fk(q)[:3, 3] - ball)))
     assert deepest < 0.001
     assert vs.goal.error_m(solver.fk(q)[:3, 3], ball) < 0.004          # and it still gets there
+
+
+@pytest.mark.parametrize("told_where_seen", [True, False])
+def test_it_closes_on_where_the_ball_was_last_seen_when_the_prediction_runs_on(solver, limits, told_where_seen):
+    """A carried ball has stopped 10 mm off the tip's surface point, but for 0.3 s the prediction
+    runs on 11 mm deeper (the predictor still sees motion in its window). Capped on the nearer of
+    the two, the tip closes on the ball where it was seen and stops at it; on the prediction
+    alone it runs a few millimetres into the ball."""
+    vs = servo(solver, limits)
+    pose, jac = solver.pose_and_jacobian(HOME)
+    tip = pose[:3, 3]
+    ball = tip + 0.06 * pose[:3, 2]
+    for _ in range(5):
+        axis = vs.axis_for(tip, ball, pose[:3, 2])
+        ball = tip + (vs.goal.radius_m + 0.01) * axis
+    vs.start(np.linalg.lstsq(jac, np.concatenate([0.06 * axis, np.zeros(3)]), rcond=None)[0])
+    q, deepest = HOME.copy(), -1.0
+    for k in range(int(1.5 / DT)):
+        t = k * DT
+        predicted = ball + 0.011 * axis if t < 0.3 else ball
+        cmd = vs.update(t, q, t, (t, predicted), 0.1 * axis if t < 0.3 else None,
+                        ball if told_where_seen else None)
+        q = q + cmd.qd * DT
+        deepest = max(deepest, vs.goal.radius_m - float(np.linalg.norm(solver.fk(q)[:3, 3] - ball)))
+    if told_where_seen:
+        assert deepest < 0.001
+        assert vs.goal.error_m(solver.fk(q)[:3, 3], ball) < 0.004
+    else:
+        assert deepest > 0.002                 # (2.7 mm here)
