@@ -273,3 +273,25 @@ def test_it_closes_on_where_the_ball_was_last_seen_when_the_prediction_runs_on(s
         assert vs.goal.error_m(solver.fk(q)[:3, 3], ball) < 0.004
     else:
         assert deepest > 0.002                 # (2.7 mm here)
+
+
+@pytest.mark.parametrize("goal", ["smiley", "bullseye"])
+def test_a_goal_that_presses_comes_to_rest_on_the_surface_not_at_the_deadbands_edge(solver, limits, goal):
+    """The tip comes to rest on entering the deadband. The straw's mouth (press_m > 0) is aimed
+    half a deadband beyond the seen surface, so the tip rests within half a deadband of it; the
+    bulls-eye (no press) rests at the deadband's edge in front of its point."""
+    vs = servo(solver, limits, goal=goal)
+    pose = solver.fk(HOME)
+    tip = pose[:3, 3]
+    target = tip + 0.03 * pose[:3, 2]
+    for _ in range(5):                                     # 30 mm in front, on eq. 1's axis a*
+        axis = vs.axis_for(tip, target, pose[:3, 2])
+        target = tip + 0.03 * axis
+    q, tips, commands = run(vs, HOME.copy(), target, 3.0)
+    assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)
+    short = float((vs.goal.touch_point(target, axis) - tips[-1]) @ axis)   # in front of the surface (m)
+    half = 0.5 * vs.params.deadband_m
+    if goal == "smiley":
+        assert abs(short) < half + 0.0005
+    else:
+        assert short > 2 * half - 0.0005
