@@ -24,7 +24,9 @@ controller, for ``/joint_group_vel_controller/command`` at the joint-state rate:
    TCP speed would exceed the cap (each joint follows its own profile), it is scaled back.
 
 Straight at a ball it touches, the tip closes on the ball's surface no faster than ``gain_per_s``
-x its gap to it (:func:`closing_limit`), whatever the moving gain and the feed-forward ask, and
+x its gap to it (:func:`closing_limit`; toward the nearer of where the ball is predicted and where
+it was last seen, since a stopped ball's prediction runs on past it for a few tenths of a second),
+whatever the moving gain and the feed-forward ask, and
 what is sent is held to that too: the arm lags its command (ruckig moves every joint together, and
 a turn of the tool axis can hold the wrist for a few tenths of a second), and a tip that follows
 a carried ball would otherwise meet it at the carry's speed when it stops, and push it.
@@ -36,8 +38,8 @@ ball to reach the side that faces the tool.
 
 It halts (decelerates to zero, jerk-limited) on a stale joint state or a stale target, and
 inside ``deadband_m`` of the goal (for a goal that presses on its target, the goal lies half
-that beyond the seen surface, so the tip rests on it). It never stops sending: the UR's velocity controller keeps its
-last command, so a halt is a stream of zeros, not silence.
+that beyond the seen surface, so the tip rests on it). It never stops sending: the UR's velocity
+controller keeps its last command, so a halt is a stream of zeros, not silence.
 
 ROS-free. Units: m, rad, s.
 """
