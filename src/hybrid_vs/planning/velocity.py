@@ -26,10 +26,10 @@ controller, for ``/joint_group_vel_controller/command`` at the joint-state rate:
 Straight at a ball it touches, the tip closes on the ball's surface no faster than ``gain_per_s``
 x its gap to it (:func:`closing_limit`; toward the nearer of where the ball is predicted and where
 it was last seen, since a stopped ball's prediction runs on past it for a few tenths of a second),
-whatever the moving gain and the feed-forward ask, and
-what is sent is held to that too: the arm lags its command (ruckig moves every joint together, and
-a turn of the tool axis can hold the wrist for a few tenths of a second), and a tip that follows
-a carried ball would otherwise meet it at the carry's speed when it stops, and push it.
+whatever the moving gain and the feed-forward ask, and what is sent is held to that too: the arm
+lags its command (ruckig moves every joint together, and a turn of the tool axis can hold the
+wrist for a few tenths of a second), and a tip that follows a carried ball would otherwise meet
+it at the carry's speed when it stops, and push it.
 
 Toward a ball from beside or behind it (the ball carried past the tip), the goal point is first
 the segments' way round it (:func:`hybrid_vs.planning.approach.approach_via`, the replanner's
