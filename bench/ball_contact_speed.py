@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -111,11 +112,9 @@ def main(argv: list[str] | None = None) -> int:
                               "error_mm": round(result.error_mm, 2), **contact(samples, start, end, radius)})
     speeds = [r["closing_mm_s"] for r in out["trials"] if "closing_mm_s" in r]
     out["median_closing_mm_s"] = round(float(np.median(speeds)), 1) if speeds else None
-    text = json.dumps(out, indent=2)
-    print(text)
+    print(json.dumps(out, indent=2))
     if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0
 
 
