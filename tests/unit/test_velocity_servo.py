@@ -30,6 +30,23 @@ def servo(solver, limits, goal="ball", approach=False, **params):
                          *clearance)
 
 
+def on_the_axis(vs, solver, distance_m):
+    """The point ``distance_m`` (m) from HOME's tip along eq. 1's axis a* toward it, and a*."""
+    pose = solver.fk(HOME)
+    tip = pose[:3, 3]
+    target = tip + distance_m * pose[:3, 2]
+    for _ in range(5):
+        axis = vs.axis_for(tip, target, pose[:3, 2])
+        target = tip + distance_m * axis
+    return target, axis
+
+
+def running_at(vs, solver, twist_mps):
+    """Start the servo with the arm at HOME moving its tip at ``twist_mps`` (m/s, world)."""
+    jac = solver.pose_and_jacobian(HOME)[1]
+    vs.start(np.linalg.lstsq(jac, np.concatenate([twist_mps, np.zeros(3)]), rcond=None)[0])
+
+
 def run(vs, q, target, seconds, velocity=None, target_at=None):
     """Integrate the commands on a perfect arm; the tip positions and the commands."""
     tips, commands = [], []
@@ -224,15 +241,10 @@ def test_what_is_sent_never_closes_on_the_ball_faster_than_the_cap(solver, limit
     what is sent closes on the surface no faster than the gain x the gap either, and the tip
     stops at the ball instead of running on into it."""
     vs = servo(solver, limits)
-    pose, jac = solver.pose_and_jacobian(HOME)
-    tip = pose[:3, 3]
-    ball = tip + 0.06 * pose[:3, 2]
-    for _ in range(5):                        # on eq. 1's axis a* from the tip, 10 mm off its surface
-        axis = vs.axis_for(tip, ball, pose[:3, 2])
-        ball = tip + (vs.goal.radius_m + 0.01) * axis
+    ball, axis = on_the_axis(vs, solver, vs.goal.radius_m + 0.01)   # 10 mm off its surface
     across = np.cross(axis, [0.0, 0.0, 1.0])
     across /= np.linalg.norm(across)
-    vs.start(np.linalg.lstsq(jac, np.concatenate([0.06 * axis, np.zeros(3)]), rcond=None)[0])
+    running_at(vs, solver, 0.06 * axis)
     q, deepest = HOME.copy(), -1.0
     for k in range(int(2.0 / DT)):
         t = k * DT
@@ -253,13 +265,8 @@ def test_it_closes_on_where_the_ball_was_last_seen_when_the_prediction_runs_on(s
     the two, the tip closes on the ball where it was seen and stops at it; on the prediction
     alone it runs a few millimetres into the ball."""
     vs = servo(solver, limits)
-    pose, jac = solver.pose_and_jacobian(HOME)
-    tip = pose[:3, 3]
-    ball = tip + 0.06 * pose[:3, 2]
-    for _ in range(5):
-        axis = vs.axis_for(tip, ball, pose[:3, 2])
-        ball = tip + (vs.goal.radius_m + 0.01) * axis
-    vs.start(np.linalg.lstsq(jac, np.concatenate([0.06 * axis, np.zeros(3)]), rcond=None)[0])
+    ball, axis = on_the_axis(vs, solver, vs.goal.radius_m + 0.01)
+    running_at(vs, solver, 0.06 * axis)
     q, deepest = HOME.copy(), -1.0
     for k in range(int(1.5 / DT)):
         t = k * DT
@@ -281,12 +288,7 @@ def test_a_goal_that_presses_comes_to_rest_on_the_surface_not_at_the_deadbands_e
     half a deadband beyond the seen surface, so the tip rests within half a deadband of it; the
     bulls-eye (no press) rests at the deadband's edge in front of its point."""
     vs = servo(solver, limits, goal=goal)
-    pose = solver.fk(HOME)
-    tip = pose[:3, 3]
-    target = tip + 0.03 * pose[:3, 2]
-    for _ in range(5):                                     # 30 mm in front, on eq. 1's axis a*
-        axis = vs.axis_for(tip, target, pose[:3, 2])
-        target = tip + 0.03 * axis
+    target, axis = on_the_axis(vs, solver, 0.03)
     q, tips, commands = run(vs, HOME.copy(), target, 3.0)
     assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)
     short = float((vs.goal.touch_point(target, axis) - tips[-1]) @ axis)   # in front of the surface (m)
