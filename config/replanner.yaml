@@ -51,7 +51,8 @@ goals:
                         # (it was 3 mm in front; 0 is the paper's goal, tried on dev build 7 only); press_m: half
                         # of segments.hold_m, so the tip's resting band [0, hold_m] in front of its goal is centred
                         # on the surface, not wholly in front of it (the straw stopped up to 2 mm short on dev build 3);
-                        # press_m is the segments'; the velocity servo presses by half its deadband_m, by the
-                        # same rule, derived, not tuned (checked on dev build 3 only: it had stopped 2.1-2.7 mm short)
+                        # press_m is the segments'; the velocity servo rests where it enters its deadband_m, and
+                        # puts that edge at the segments' aim, derived, not tuned (half a deadband put it 2.25 mm
+                        # in front of it; dev builds 1 and 3, 24 trials: 16 and 24 of 24)
   ball_standoff: {kind: sphere_surface, radius_m: 0.07, tolerance_m: 0.01, touches: false}   # the follow experiment: 3 cm off the 4 cm ball
   hand: {kind: point, offset_m: [0.0, 0.0, 0.10], axis: down, tolerance_m: 0.02, touches: false}

@@ -283,17 +283,18 @@ def test_it_closes_on_where_the_ball_was_last_seen_when_the_prediction_runs_on(s
 
 
 @pytest.mark.parametrize("goal", ["smiley", "bullseye"])
-def test_a_goal_that_presses_comes_to_rest_on_the_surface_not_at_the_deadbands_edge(solver, limits, goal):
-    """The tip comes to rest on entering the deadband. The straw's mouth (press_m > 0) is aimed
-    half a deadband beyond the seen surface, so the tip rests within half a deadband of it; the
-    bulls-eye (no press) rests at the deadband's edge in front of its point."""
+def test_a_goal_that_presses_comes_to_rest_where_the_segments_aim_not_at_the_deadbands_edge(solver, limits, goal):
+    """The tip comes along the axis and rests on entering the deadband. For the straw's mouth
+    (press_m > 0) the band's near edge is put at the segments' aim, press_m beyond the seen
+    surface, so the tip rests there, as a segment would bring it; the bulls-eye (no press) rests
+    at the deadband's edge in front of its point."""
     vs = servo(solver, limits, goal=goal)
     target, axis = on_the_axis(vs, solver, 0.03)
     q, tips, commands = run(vs, HOME.copy(), target, 3.0)
     assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)
     short = float((vs.goal.touch_point(target, axis) - tips[-1]) @ axis)   # in front of the surface (m)
-    half = 0.5 * vs.params.deadband_m
     if goal == "smiley":
-        assert abs(short) < half + 0.0005
+        assert vs.goal.press_m > 0.0
+        assert abs(short + vs.goal.press_m) < 0.0005       # press_m beyond the surface, as the segments aim
     else:
-        assert short > 2 * half - 0.0005
+        assert short > vs.params.deadband_m - 0.0005

@@ -63,8 +63,8 @@ class ScenarioGoal:
     ``press_m``: the segmented replanner aims a ``point`` goal this far beyond the seen surface
     along the tool axis a* (m, :meth:`segment_point`): it holds anywhere within
     ``segments.hold_m`` in front of its aim, and half of that centres the band where the tip
-    comes to rest on the surface (the straw's mouth). The velocity servo presses such a goal by
-    half its own deadband, by the same rule (:mod:`hybrid_vs.planning.velocity`); the trial
+    comes to rest on the surface (the straw's mouth). The velocity servo, which rests where
+    it enters its deadband, puts the band's near edge at that aim (:mod:`hybrid_vs.planning.velocity`); the trial
     monitor takes :meth:`touch_point` itself."""
 
     kind: str = "point"

@@ -37,8 +37,9 @@ the segments' way round it (:func:`hybrid_vs.planning.approach.approach_via`, th
 ball to reach the side that faces the tool.
 
 It halts (decelerates to zero, jerk-limited) on a stale joint state or a stale target, and
-inside ``deadband_m`` of the goal (for a goal that presses on its target, the goal lies half
-that beyond the seen surface, so the tip rests on it). It never stops sending: the UR's velocity
+inside ``deadband_m`` of the goal (for a goal that presses on its target, the goal lies
+``deadband_m`` beyond the segments' aim, ``press_m`` past the seen surface: the tip, coming along
+the axis, rests at the band's near edge, where the segments bring it). It never stops sending: the UR's velocity
 controller keeps its last command, so a halt is a stream of zeros, not silence.
 
 ROS-free. Units: m, rad, s.
@@ -266,10 +267,10 @@ class VelocityServo:
         axis = self.axis_for(tip, np.asarray(target_world, dtype=float), axis_now)
         goal = self.goal.touch_point(target_world, axis)
         if self.goal.press_m > 0.0:
-            # a goal that presses on its target (the straw's mouth): the tip comes to rest on
-            # entering the deadband, anywhere up to deadband_m in front of its aim; half of that
-            # beyond the seen surface centres the band on the surface, as press_m does the segments'
-            goal = goal + 0.5 * p.deadband_m * axis
+            # a goal that presses on its target (the straw's mouth): the tip comes along the axis
+            # and rests where it enters the deadband, deadband_m in front of its aim; that edge is
+            # put where the segments aim (press_m beyond the seen surface), so both rest alike
+            goal = self.goal.segment_point(target_world, axis) + p.deadband_m * axis
         front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
         if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
