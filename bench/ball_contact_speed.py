@@ -12,22 +12,12 @@ not what the tip does there. Reads the truth: for development builds only.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
+from dev_trials import dev_build_args, emit, run_dev_trials
 
 from hybrid_vs.config import load_config
-from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
-from hybrid_vs.experiments.pipeline import PerceptionPipeline
-from hybrid_vs.experiments.servo import ServoLoop
-from hybrid_vs.experiments.servoing import InProcessTrials, TrialRules
-from hybrid_vs.experiments.trials import run_trial_sequence
-from hybrid_vs.sim.errors import with_world
-from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.sim.staging import make_stage
 
 CONTACT_M = 0.0005      # within this of the surface: contact
 
@@ -35,13 +25,10 @@ CONTACT_M = 0.0005      # within this of the surface: contact
 def trace(build: int, trials: int) -> tuple[list, list, list]:
     """(the trials' results, each trial's servoing (start s, end s), per step (t, tip m, ball m,
     the predictor sees motion, push m))."""
-    sim_cfg = build_sim_config(build, with_world(load_config("sim"), None, ()))
-    calibration, _ = calibration_for_build(build, sim_cfg)
-    sim = Simulation("ball", 0.25, seed=1, sim_cfg=sim_cfg, render_workers=0)
     samples: list = []
     spans: list = []
-    try:
-        loop = ServoLoop(sim, "hybrid", pipeline=PerceptionPipeline(sim, calibration), controller="hybrid")
+
+    def hook(sim, loop, backend) -> None:
         step = loop.step
 
         def recorded():
@@ -53,7 +40,6 @@ def trace(build: int, trials: int) -> tuple[list, list, list]:
             return out
 
         loop.step = recorded
-        backend = InProcessTrials(loop, make_stage(sim), TrialRules.of(sim.scenario))
         servo = backend.servo
 
         def timed(trial: int):
@@ -63,10 +49,8 @@ def trace(build: int, trials: int) -> tuple[list, list, list]:
             return result
 
         backend.servo = timed
-        backend.stage.start_at(0)
-        results = run_trial_sequence(backend, trials, (), None)
-    finally:
-        sim.close()
+
+    results = run_dev_trials(build, "ball", "hybrid", trials, hook)
     return results, spans, samples
 
 
@@ -97,13 +81,7 @@ def contact(samples: list, start_s: float, end_s: float, radius_m: float) -> dic
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build", type=int, required=True)
-    parser.add_argument("--trials", type=int, default=12)
-    parser.add_argument("--json", default=None)
-    args = parser.parse_args(argv)
-    if not 1 <= args.build <= 20:
-        parser.error("only the development builds 1-20: this check reads the truth")
+    args = dev_build_args(__doc__.splitlines()[0], 12, argv)
     results, spans, samples = trace(args.build, args.trials)
     radius = float(load_config("replanner")["goals"]["ball"]["radius_m"])
     out: dict = {"build": args.build, "trials": []}
@@ -112,9 +90,7 @@ def main(argv: list[str] | None = None) -> int:
                               "error_mm": round(result.error_mm, 2), **contact(samples, start, end, radius)})
     speeds = [r["closing_mm_s"] for r in out["trials"] if "closing_mm_s" in r]
     out["median_closing_mm_s"] = round(float(np.median(speeds)), 1) if speeds else None
-    print(json.dumps(out, indent=2))
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    emit(out, args.json)
     return 0
 
 

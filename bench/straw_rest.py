@@ -18,34 +18,20 @@ development builds only.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
+from dev_trials import dev_build_args, emit, run_dev_trials
 
-from hybrid_vs.config import load_config
-from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
-from hybrid_vs.experiments.pipeline import PerceptionPipeline
-from hybrid_vs.experiments.servo import ServoLoop
-from hybrid_vs.experiments.servoing import InProcessTrials, TrialRules
-from hybrid_vs.experiments.trials import run_trial_sequence
 from hybrid_vs.sim import props
-from hybrid_vs.sim.errors import with_world
-from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.sim.staging import make_stage
 
 
 def rests(build: int, controller: str, trials: int) -> list[dict]:
     """Per trial: its outcome and where its tip ended, split as the module says."""
-    sim_cfg = build_sim_config(build, with_world(load_config("sim"), None, ()))
-    calibration, _ = calibration_for_build(build, sim_cfg)
-    sim = Simulation("straw", 0.25, seed=1, sim_cfg=sim_cfg, render_workers=0)
     out: list[dict] = []
-    try:
-        loop = ServoLoop(sim, "hybrid", pipeline=PerceptionPipeline(sim, calibration), controller=controller)
+
+    def hook(sim, loop, backend) -> None:
         seen: dict[str, Optional[np.ndarray]] = {"einh": None}
         on_estimate = loop._on_estimate
 
@@ -55,8 +41,6 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
             on_estimate(est)
 
         loop._on_estimate = recorded
-        stage = make_stage(sim)
-        backend = InProcessTrials(loop, stage, TrialRules.of(sim.scenario))
         servo = backend.servo
 
         def ended(trial: int):
@@ -68,7 +52,7 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
             surface = world_T_box[:3, :3] @ (centre + [props.SMILEY_MOUTH_THICK_M / 2, 0.0, 0.0]) + world_T_box[:3, 3]
             tip = sim.true_tip_position()
             believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3] if loop.inputs.q is not None else tip
-            row = {"trial": trial, "short_mm": round(1e3 * stage.mouth_contact()[0], 2),
+            row = {"trial": trial, "short_mm": round(1e3 * backend.stage.mouth_contact()[0], 2),
                    "tip_in_front_mm": round(1e3 * float((tip - believed) @ normal), 2)}
             if seen["einh"] is not None:
                 row["seen_in_front_mm"] = round(1e3 * float((seen["einh"] - surface) @ normal), 2)
@@ -77,32 +61,23 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
             return result
 
         backend.servo = ended
-        backend.stage.start_at(0)
-        results = run_trial_sequence(backend, trials, (), None)
-    finally:
-        sim.close()
+
+    results = run_dev_trials(build, "straw", controller, trials, hook)
     for row, result in zip(out, results):
         row.update(success=bool(result.success), note=result.note)
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build", type=int, required=True)
-    parser.add_argument("--controller", choices=("hybrid", "segmented"), default="hybrid")
-    parser.add_argument("--trials", type=int, default=24)
-    parser.add_argument("--json", default=None)
-    args = parser.parse_args(argv)
-    if not 1 <= args.build <= 20:
-        parser.error("only the development builds 1-20: this check reads the truth")
+    args = dev_build_args(__doc__.splitlines()[0], 24, argv,
+                          lambda parser: parser.add_argument("--controller", choices=("hybrid", "segmented"),
+                                                             default="hybrid"))
     rows = rests(args.build, args.controller, args.trials)
     out: dict = {"build": args.build, "controller": args.controller, "trials": rows}
     for key in ("short_mm", "seen_in_front_mm", "rest_in_front_mm", "tip_in_front_mm"):
         values = [r[key] for r in rows if key in r]
         out[f"median_{key}"] = round(float(np.median(values)), 2) if values else None
-    print(json.dumps(out, indent=2))
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    emit(out, args.json)
     return 0
 
 
