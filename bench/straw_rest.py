@@ -48,12 +48,13 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
             result = servo(trial)
             world_T_box = sim.world.prop_pose(sim.target)
             normal = world_T_box[:3, 0]                      # the face's outward normal (box x)
-            centre = np.asarray(props.SMILEY_MOUTH_IN_BOX, dtype=float)
-            surface = world_T_box[:3, :3] @ (centre + [props.SMILEY_MOUTH_THICK_M / 2, 0.0, 0.0]) + world_T_box[:3, 3]
-            tip = sim.true_tip_position()
-            believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3] if loop.inputs.q is not None else tip
-            row = {"trial": trial, "short_mm": round(1e3 * backend.stage.mouth_contact()[0], 2),
-                   "tip_in_front_mm": round(1e3 * float((tip - believed) @ normal), 2)}
+            surface = backend.stage.truth() + 0.5 * props.SMILEY_MOUTH_THICK_M * normal   # onto its face
+            row = {"trial": trial, "short_mm": round(1e3 * backend.stage.mouth_contact()[0], 2)}
+            if loop.inputs.q is None:
+                out.append(row)
+                return result
+            believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3]
+            row["tip_in_front_mm"] = round(1e3 * float((sim.true_tip_position() - believed) @ normal), 2)
             if seen["einh"] is not None:
                 row["seen_in_front_mm"] = round(1e3 * float((seen["einh"] - surface) @ normal), 2)
                 row["rest_in_front_mm"] = round(1e3 * float((believed - seen["einh"]) @ normal), 2)

@@ -270,7 +270,7 @@ class VelocityServo:
             # a goal that presses on its target (the straw's mouth): the tip comes along the axis
             # and rests where it enters the deadband, deadband_m in front of its aim; that edge is
             # put where the segments aim (press_m beyond the seen surface), so both rest alike
-            goal = self.goal.segment_point(target_world, axis) + p.deadband_m * axis
+            goal = goal + (self.goal.press_m + p.deadband_m) * axis   # the segments' aim, plus the band
         front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
         if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
