@@ -7,7 +7,11 @@
      sim:=true: the pybullet bridge stands in for the cell and places the targets itself.
      sim:=false: next to the real drivers (real.launch's, with ur_robot_driver in driver_ns behind
      the safety node started here); the operator places the marker where the log says and
-     confirms each step with `rosservice call /calibrate_cell/confirm`. -->
+     confirms each step with `rosservice call /calibrate_cell/confirm`.
+     tcp_tool:=TOOL: that tool is mounted, and after the calibration (or, with tcp_only:=true,
+     on calibration_file without calibrating again) the marker is held against its tip and the
+     tip as the stereo sees it is written to tcp_output (hybrid_vs.calibration.tcp; for
+     workcell.launch's tcp_file). -->
 <launch>
   <arg name="sim" default="true" doc="true: the simulated cell; false: the real drivers' topics"/>
   <arg name="output" default="$(find hybrid_vs)/config/calibration.yaml" doc="the calibration YAML to write"/>
@@ -28,16 +32,22 @@
   <arg name="world" default="" doc="sim:=true: paper | ideal; empty: config/sim.yaml's"/>
   <arg name="build" default="-1" doc="sim:=true: the cell as built (mount_error.seed); -1: config/sim.yaml's"/>
   <arg name="ready_timeout" default="120" doc="wall s for every input to arrive"/>
+  <arg name="tcp_tool" default="" doc="measure this tool's tip with the stereo (touch, pointer, straw, gripper; mounted for the calibration); empty: none"/>
+  <arg name="tcp_output" default="" doc="the tip's YAML (empty: next to output, OUTPUT_tcp_TOOL.yaml)"/>
+  <arg name="tcp_only" default="false" doc="true: measure the tip only, on calibration_file (the cell is not calibrated again)"/>
+  <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="tcp_only:=true: the calibration the tip is measured on"/>
   <arg name="end_with_calibration" default="true" doc="end the launch when the calibration ends (false: keep the cell running)"/>
 
   <arg name="_check_sim" value="$(eval str(sim).lower() if str(sim).lower() in ('true', 'false') else int('invalid value for arg sim: ' + str(sim)))"/>
   <arg name="_check_poses" value="$(eval poses if str(poses).isdigit() and 3 &lt;= int(poses) &lt;= 12 else int('invalid value for arg poses (3 to 12): ' + str(poses)))"/>
 
   <param name="/use_sim_time" value="$(arg sim)"/>
-  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario idle --kinematics '$(arg kinematics_file)'"/>
+  <param if="$(eval tcp_tool == '')" name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario idle --kinematics '$(arg kinematics_file)'"/>
+  <param unless="$(eval tcp_tool == '')" name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --tool '$(arg tcp_tool)' --kinematics '$(arg kinematics_file)'"/>
 
   <node if="$(arg sim)" name="pybullet_bridge" pkg="hybrid_vs" type="pybullet_bridge" output="screen" required="true">
     <param name="scenario" value="idle"/>
+    <param name="tool" value="$(arg tcp_tool)"/>
     <param name="calibration" value="true"/>
     <param name="real_time_factor" value="0.0"/>
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
@@ -65,5 +75,9 @@
     <rosparam param="targets" subst_value="true">$(arg targets)</rosparam>
     <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <param name="ready_timeout" value="$(arg ready_timeout)"/>
+    <param name="tcp_tool" value="$(arg tcp_tool)"/>
+    <param name="tcp_output" value="$(arg tcp_output)"/>
+    <param name="tcp_only" value="$(arg tcp_only)"/>
+    <param name="calibration_file" value="$(arg calibration_file)"/>
   </node>
 </launch>

@@ -22,13 +22,14 @@
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the demonstrator's waypoints; empty: the scenario's own"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration as ur_calibration writes it (calibration_correction.launch target_filename): tf and the planner follow it; empty: the nominal kinematics"/>
+  <arg name="tcp_file" default="" doc="the mounted tool's tip as the wrist stereo measured it (hybrid_vs.calibration.tcp; for a simulated build: python -m hybrid_vs.experiments.builds --build N --tcp TOOL): robot_description's tip (tf, the planner) and the bridge's model take it; empty: the tool's design tip"/>
   <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command, as the package's contract names it: a refused segment is noticed a second later) or action (follow_joint_trajectory: a refused segment is re-planned after a short back-off)"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace of the UR driver's controllers, behind the safety node"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach, switching the driver's controllers); empty: config/velocity_servo.yaml's"/>
   <arg name="_check_controller" value="$(eval controller if controller in ('', 'segmented', 'hybrid') else int('invalid value for arg controller: ' + controller))"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
 
-  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario) --kinematics '$(arg kinematics_file)'"/>
+  <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario) --kinematics '$(arg kinematics_file)' --tcp '$(arg tcp_file)'"/>
 
   <node if="$(arg sim)" name="pybullet_bridge" pkg="hybrid_vs" type="pybullet_bridge" output="screen" required="true"
        >
@@ -43,6 +44,7 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
     <param name="kinematics_file" value="$(arg kinematics_file)"/>
+    <param name="tcp_file" value="$(arg tcp_file)"/>
     <param name="staged" value="$(arg staged)"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>

@@ -20,6 +20,7 @@
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) replacing the scenario's waypoints"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's format; for a simulated build: python -m hybrid_vs.experiments.builds --build N --factory-kinematics FILE): tf, the planner and the build's calibration follow it; empty: the nominal kinematics"/>
+  <arg name="tcp_file" default="" doc="the mounted tool's tip as the wrist stereo measured it (hybrid_vs.calibration.tcp; for a simulated build: python -m hybrid_vs.experiments.builds --build N --tcp TOOL): robot_description's tip (tf, the planner) and the bridge's model take it; empty: the tool's design tip"/>
   <arg name="command_interface" default="topic" doc="how the replanner sends its segments: topic (the trajectory controller's command) or action (follow_joint_trajectory)"/>
   <arg name="record" default="false" doc="record the experiment topics, /tf and /joint_states to a bag in results_dir"/>
   <arg name="rviz" default="false" doc="open rviz"/>
@@ -46,6 +47,7 @@
     <arg name="controller" value="$(arg controller)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
+    <arg name="tcp_file" value="$(arg tcp_file)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
     <arg name="servo" value="$(eval not scenario.startswith('tracking_'))"/>

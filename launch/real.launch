@@ -10,6 +10,7 @@
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s (ISO 10218 reduced speed; start lower for a first motion)"/>
   <arg name="robot_ip" default="" doc="the UR10's IP address (required with drivers:=true)"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration calibration_correction.launch target_filename): given to the driver and to the planner's model"/>
+  <arg name="tcp_file" default="" doc="the mounted tool's tip as the wrist stereo measured it (hybrid_vs.calibration.tcp, on this cell's calibration): robot_description's tip (tf, the planner) takes it; empty: the tool's design tip"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="the sensors' extrinsics (kinect{i}_ir_optical_frame in world, stereo_optical_frame in tool0)"/>
   <arg name="kinect1_serial" default="" doc="kinect2_bridge's sensor serial for kinect1 (empty: the default device)"/>
   <arg name="kinect2_serial" default="" doc="kinect2_bridge's sensor serial for kinect2"/>
@@ -70,6 +71,7 @@
     <arg name="tcp_speed_limit" value="$(arg tcp_speed_limit)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
+    <arg name="tcp_file" value="$(arg tcp_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="controller" value="$(arg controller)"/>

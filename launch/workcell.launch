@@ -20,6 +20,7 @@
   <arg name="seed" default="7" doc="the simulator's seed (hidden mount errors, noise)"/>
   <arg name="calibration_file" default="$(find hybrid_vs)/config/calibration.yaml" doc="sensor extrinsics published on /tf_static"/>
   <arg name="kinematics_file" default="" doc="the arm's factory calibration (ur_calibration's kinematics file); empty: nominal"/>
+  <arg name="tcp_file" default="" doc="the mounted tool's tip as the wrist stereo measured it (hybrid_vs.calibration.tcp; for a simulated build: python -m hybrid_vs.experiments.builds --build N --tcp TOOL): robot_description's tip (tf, the planner) and the bridge's model take it; empty: the tool's design tip"/>
   <arg name="driver_ns" default="/ur_driver" doc="sim:=false: the namespace ur_robot_driver runs in, behind the safety node"/>
   <arg name="command_interface" default="topic" doc="the replanner's segments: topic (the trajectory controller's command) or action (follow_joint_trajectory)"/>
   <arg name="refinement" default="false" doc="refine the Kinects' frames online from the stereo while in EinH (control.launch)"/>
@@ -67,6 +68,7 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="calibration_file" value="$(arg calibration_file)"/>
     <arg name="kinematics_file" value="$(arg kinematics_file)"/>
+    <arg name="tcp_file" value="$(arg tcp_file)"/>
     <arg name="driver_ns" value="$(arg driver_ns)"/>
     <arg name="command_interface" value="$(arg command_interface)"/>
     <arg name="controller" value="$(arg controller)"/>

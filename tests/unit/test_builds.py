@@ -137,3 +137,28 @@ def test_the_nodes_find_a_builds_calibration_on_the_given_factory_kinematics(tmp
     bad.write_text("kinematics: {shoulder: {x: 0}}\n")
     with pytest.raises(ConfigError, match="bad.yaml"):
         io.resolve_calibration(build=31, world="paper", kinematics_file=bad)
+
+
+def test_a_tools_tip_is_measured_once_per_build_and_tool_and_the_runner_takes_it(tmp_path, monkeypatch):
+    from hybrid_vs.calibration.tcp import TcpResult
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    builds.calibration_for_build(31, calibrate=lambda cfg: load_calibration())
+    calls = []
+
+    def fake(cfg, tool, calibration, kinematics=None):
+        calls.append((cfg["mount_error"]["seed"], tool))
+        return TcpResult(tool, (0.01, -0.014, 0.32), (0.001, -0.002, 0.297), (0.0, 0.0, 0.3), 12, 0.0002)
+    monkeypatch.setattr(builds, "_tcp_in_sim", fake)
+    tcp, path = builds.tcp_for_build(31, "pointer")
+    again, same = builds.tcp_for_build(31, "pointer")
+    assert calls == [(31, "pointer")] and same == path and again == tcp and path.name.endswith("-tcp-pointer.yaml")
+    builds.tcp_for_build(31, "straw")
+    assert calls == [(31, "pointer"), (31, "straw")]
+    out = tmp_path / "out"
+    assert cli.main(["--scenario", "tracking_einh", "--trials", "1", "--seed", "1", "--build", "31",
+                     "--stereo-tcp", "--out", str(out), "--workers", "0"]) == 0
+    assert json.loads((out / "summary.json").read_text())["tcp"] == "stereo"
+    assert json.loads((out / "run.json").read_text())["tcp"] == "stereo"
+    assert calls == [(31, "pointer"), (31, "straw")]        # the cached tip, not a new measurement
+    with pytest.raises(SystemExit):
+        cli.main(["--scenario", "straw", "--trials", "1", "--stereo-tcp", "--out", str(out)])

@@ -22,12 +22,15 @@ import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
-from typing import Callable, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Optional, Sequence
 
 from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.sim.errors import with_world
+
+if TYPE_CHECKING:
+    from hybrid_vs.calibration.tcp import TcpResult
 
 Calibrate = Callable[[dict], Calibration]   # sim config -> the calibration its cell gives
 
@@ -137,6 +140,46 @@ def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate:
     return load_calibration(path), path
 
 
+def _tcp_in_sim(sim_cfg: dict, tool: str, calibration: Calibration,
+                kinematics: Optional[Mapping] = None) -> "TcpResult":
+    from hybrid_vs.calibration.tcp import TcpParams, measure_tcp
+    from hybrid_vs.perception.segmentation import load_profiles
+    from hybrid_vs.sim.calibration_cell import SimCell, prepare_cell
+    from hybrid_vs.sim.simulation import Simulation
+    params = _procedure()
+    sim = Simulation("idle", tcp_speed_limit=default_tcp_speed_limit(), sim_cfg=sim_cfg, render_workers=0,
+                     kinematics=kinematics, tool=tool)
+    try:
+        prepare_cell(sim, params)
+        return measure_tcp(SimCell(sim), tool, calibration, load_profiles()[params.profile], params.marker_radius_m,
+                           TcpParams(), params)
+    finally:
+        sim.close()
+
+
+def tcp_for_build(build: int, tool: str, sim_cfg: Optional[dict] = None, directory: Optional[Path] = None,
+                  kinematics: Optional[Mapping] = None) -> tuple["TcpResult", Path]:
+    """(``tool``'s tip as the wrist stereo measures it on ``build``, the file it is in): the
+    TCP step (hybrid_vs.calibration.tcp) on the build's calibration (:func:`calibration_for_build`,
+    the arm's model ``kinematics`` as there), cached per build, tool and configuration."""
+    from hybrid_vs.calibration.tcp import TcpParams, load_tcp, save_tcp
+    cfg = build_sim_config(build, sim_cfg)
+    calibration, cal_path = calibration_for_build(build, cfg, directory=directory, kinematics=kinematics)
+    params = {**_procedure_params(), "tcp": asdict(TcpParams()), "tool": tool}
+    if kinematics is not None:
+        params["factory_kinematics"] = {k: list(v) for k, v in sorted(kinematics.items())}
+    path = (directory or cache_dir()) / f"build{build}-{cache_key(cfg, params)}-tcp-{tool}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w", encoding="utf-8") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            save_tcp(_tcp_in_sim(cfg, tool, calibration, kinematics), path,
+                     header=f"# The {tool} tool's tip as the wrist stereo measures it on build {build}, on the\n"
+                            f"# calibration {cal_path.name}; by hybrid_vs.calibration.tcp, cached by "
+                            "hybrid_vs.experiments.builds.\n")
+    return load_tcp(path), path
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hybrid_vs.experiments.builds",
                                      description="Calibrate a build (cached) and print where its calibration is.")
@@ -148,6 +191,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--factory-kinematics", default=None, metavar="FILE",
                         help="write the simulated arm's factory calibration to FILE (ur_calibration's format, for "
                              "kinematics_file:=) and calibrate the build on that model of the arm")
+    parser.add_argument("--tcp", default=None, metavar="TOOL",
+                        help="also measure TOOL's tip with the wrist stereo (hybrid_vs.calibration.tcp) and print "
+                             "where that file is")
     args = parser.parse_args(argv)
     kinematics = None
     if args.factory_kinematics:
@@ -157,9 +203,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         save_factory_kinematics(args.factory_kinematics, kinematics)
     try:
         _, path = calibration_for_build(args.build, registration=args.kinect_fit, kinematics=kinematics)
+        print(path)
+        if args.tcp is not None:
+            if args.kinect_fit is not None:
+                parser.error("--tcp goes with the default --kinect-fit only")
+            print(tcp_for_build(args.build, args.tcp, kinematics=kinematics)[1])
     except ConfigError as err:
         parser.error(str(err))
-    print(path)
     return 0
 
 

@@ -16,7 +16,7 @@ from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
 from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments import refine
-from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
+from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build, tcp_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
 from hybrid_vs.experiments.follow import run_follow, summarise_follow
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
@@ -90,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the planner's model of the arm takes the simulated arm's factory calibration (what "
                              "ur_calibration extracts from a UR, as kinematics_file:= takes it through ROS) in place "
                              "of the nominal kinematics; the build is calibrated on it too (cached apart)")
+    parser.add_argument("--stereo-tcp", action="store_true",
+                        help="the planner's tool tip as the wrist stereo measures it on the build (the marker held "
+                             "on the tip, hybrid_vs.calibration.tcp; cached per build and tool) in place of the "
+                             "URDF's design tip; needs --build")
     return parser
 
 
@@ -124,6 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--factory-kinematics does not go with --refine yet")
     if args.factory_kinematics and args.build is None and args.calibration is None:
         parser.error("--factory-kinematics needs --build (calibrated on it) or a --calibration made on it")
+    if args.stereo_tcp and (args.build is None or args.calibration is not None):
+        parser.error("--stereo-tcp needs --build (the tip is measured on the build's own calibration)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     controller = load_continuous_config(args.controller).controller
@@ -135,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         run.update(speed_mps=args.speed, path=args.path)
     if args.factory_kinematics:
         run["kinematics"] = "factory"
+    if args.stereo_tcp:
+        run["tcp"] = "stereo"
     if args.world is not None or args.off:
         run["world"] = args.world or str(load_config("sim").get("world", "paper"))
         run["errors_off"] = sorted(args.off)
@@ -162,9 +170,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             calibration, calibration_file = load_calibration(args.calibration), Path(args.calibration)
         except ConfigError as err:
             parser.error(f"--calibration: {err}")
+    tcp = None
+    if args.stereo_tcp:
+        tool = str(load_config("scenarios")["scenarios"][args.scenario]["tool"])
+        tcp = tcp_for_build(args.build, tool, sim_cfg, kinematics=kinematics)[0].tool0_p_tip_m
     sim = Simulation(args.scenario, args.tcp_speed_limit, seed=args.seed, sim_cfg=sim_cfg, waypoints=waypoints,
                      render_workers=args.workers, extra_props=fault.props if fault is not None else (),
-                     kinematics=kinematics)
+                     kinematics=kinematics, tcp=tcp)
     try:
         with tqdm(total=args.trials, initial=len(done), desc=f"{args.scenario} trials", unit="trial") as bar:
             def progress(so_far):
@@ -195,6 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
         extra["controller"] = controller
         extra["kinematics"] = "factory" if kinematics is not None else "nominal"
+        extra["tcp"] = "stereo" if tcp is not None else "design"
         extra["world"] = str(sim_cfg.get("world", "paper"))
         extra["errors_on"] = sorted(active_errors(sim_cfg))
         extra["refused_commands"] = sim.refusals   # commands the arm refused (dropped, as the driver does)

@@ -89,10 +89,12 @@ def task_dir(out: Path, scenario: str, mode: str, build: int, seed: int, control
 
 def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int, build: Optional[int],
                   world: Optional[str] = None, off: Sequence[str] = (), controller: Optional[str] = None,
-                  speed_mps: Optional[float] = None, factory_kinematics: bool = False) -> Optional[dict]:
+                  speed_mps: Optional[float] = None, factory_kinematics: bool = False,
+                  stereo_tcp: bool = False) -> Optional[dict]:
     """The summary.json of a task an earlier sweep finished in ``folder``, if its run.json asked
     for this experiment (scenario, mode, seed, trials, build, world and sources off, controller,
-    follow's speed and the arm's model, as hybrid_vs.experiments.cli records them); else None."""
+    follow's speed, the arm's model and the tool's tip, as hybrid_vs.experiments.cli records
+    them); else None."""
     try:
         run = json.loads((folder / "run.json").read_text(encoding="utf-8"))
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
@@ -108,6 +110,8 @@ def finished_task(folder: Path, scenario: str, mode: str, seed: int, trials: int
     if any(run.get(k) != v for k, v in wanted.items()) or ("world" not in wanted and "world" in run):
         return None
     if run.get("kinematics") != ("factory" if factory_kinematics else None):
+        return None
+    if run.get("tcp") != ("stereo" if stereo_tcp else None):
         return None
     return summary
 
@@ -174,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--factory-kinematics", action="store_true",
                         help="every task on the simulated arm's factory calibration (the experiments' "
                              "--factory-kinematics; each build calibrated on it, cached apart)")
+    parser.add_argument("--stereo-tcp", action="store_true",
+                        help="every task with the tool's tip as the wrist stereo measures it on its build (the "
+                             "experiments' --stereo-tcp); needs --builds")
     parser.add_argument("--resume", action="store_true",
                         help="keep the tasks that an interrupted sweep finished in --out (their run.json "
                              "asks for the same experiment) and run the rest")
@@ -194,6 +201,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         parser.error("--speeds: positive speeds (m/s) for --scenarios follow")
     if (args.trials is not None and args.trials < 1) or (args.workers is not None and args.workers < 1):
         parser.error("--trials and --workers must be at least 1")
+    if args.stereo_tcp and (args.builds is None or args.calibration is not None):
+        parser.error("--stereo-tcp needs --builds (each tip measured on its build's own calibration)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")          # nothing leaves the machine
@@ -232,8 +241,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 task_argv += ["--build", str(build)]
             if args.factory_kinematics:
                 task_argv += ["--factory-kinematics"]
+            if args.stereo_tcp:
+                task_argv += ["--stereo-tcp"]
             done = (finished_task(folder, scenario, mode, seed, trials, build, args.world, args.off, controller, speed,
-                                  args.factory_kinematics) if args.resume else None)
+                                  args.factory_kinematics, args.stereo_tcp) if args.resume else None)
             ref = ray.put(done) if done is not None else experiment.remote(task_argv)
             refs.append(ref)
             meta[ref] = {"scenario": scenario, "mode": mode, "seed": seed, "out": str(folder)}

@@ -121,6 +121,10 @@ class OperatorTargets:
     def remove(self, name: str) -> None:
         self.confirm(f"take the {name} out of every camera's view")
 
+    def hold_on_tip(self, name: str, offset_m: float) -> None:
+        self.confirm(f"hold the {name} against the tool's tip, on the tool's axis (its centre {1e3 * offset_m:.0f} mm "
+                     "past the tip), still")
+
 
 class BridgeTargets:
     """The simulator's targets, placed by the bridge (``sim/calibration_target``, hybrid_vs/
@@ -131,9 +135,10 @@ class BridgeTargets:
         rospy.wait_for_service("sim/calibration_target", wait_s)
         self.proxy = rospy.ServiceProxy("sim/calibration_target", CalibrationTarget)
 
-    def _call(self, action: int, name: str, position: Sequence[float] = (0.0, 0.0, 0.0)) -> bool:
+    def _call(self, action: int, name: str, position: Sequence[float] = (0.0, 0.0, 0.0), offset_m: float = 0.0) -> bool:
         try:
-            reply = self.proxy(action=action, name=name, position=Point(*(float(v) for v in position)))
+            reply = self.proxy(action=action, name=name, position=Point(*(float(v) for v in position)),
+                               offset_m=float(offset_m))
         except rospy.ServiceException as err:
             raise CalibrationError(f"sim/calibration_target failed: {err}") from None
         if action == CalibrationTargetRequest.QUERY:
@@ -155,6 +160,9 @@ class BridgeTargets:
 
     def remove(self, name: str) -> None:
         self._call(CalibrationTargetRequest.REMOVE, name)
+
+    def hold_on_tip(self, name: str, offset_m: float) -> None:
+        self._call(CalibrationTargetRequest.ON_TIP, name, offset_m=offset_m)
 
 
 class RosCell:
@@ -355,3 +363,6 @@ class RosCell:
 
     def remove_target(self, name: str) -> None:
         self.targets.remove(name)
+
+    def hold_on_tip(self, name: str, offset_m: float) -> None:
+        self.targets.hold_on_tip(name, offset_m)

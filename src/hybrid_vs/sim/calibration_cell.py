@@ -115,6 +115,17 @@ class SimCell:
     def remove_target(self, name: str) -> None:
         self.sim.world.park(name)
 
+    def hold_on_tip(self, name: str, offset_m: float) -> None:
+        hold_on_tip(self.sim, name, offset_m)
+
+
+def hold_on_tip(sim: Simulation, name: str, offset_m: float) -> None:
+    """Place the target ``name`` as the operator holds it on the tool's tip: its centre
+    ``offset_m`` (m) past the tip along the tool's axis (the tool as built: the simulator's own tip
+    frame)."""
+    world_T_tip = sim.world.link_pose("tip")
+    sim.world.place(name, world_T_tip[:3, 3] + float(offset_m) * world_T_tip[:3, 2])
+
 
 def prepare_cell(sim: Simulation, params: CalibrationParams) -> None:
     """Bring the calibration targets into the cell and clear it: the marker (kept in

@@ -16,6 +16,7 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from hybrid_vs.arm.trajectory import ArmLimits, Trajectory
+from hybrid_vs.calibration.tcp import apply_tcp
 from hybrid_vs.config import ConfigError, as_float, as_vector, load_config, reject_unknown
 from hybrid_vs.description import KINECT_NAMES, workcell_urdf
 from hybrid_vs.factory_kinematics import apply_factory_kinematics
@@ -157,11 +158,15 @@ class Simulation:
                  sim_cfg: Optional[dict] = None, waypoints: Optional[Sequence[Sequence[float]]] = None,
                  render_workers: Optional[int] = None, enable_cameras: bool = True, gui: bool = False,
                  ur_model: Optional[URModel] = None, extra_props: Sequence[str] = (),
-                 kinematics: Optional[Mapping[str, Sequence[float]]] = None) -> None:
+                 kinematics: Optional[Mapping[str, Sequence[float]]] = None,
+                 tool: Optional[str] = None, tcp: Optional[Sequence[float]] = None) -> None:
         """``extra_props``: props beyond the scenario's (parked until used, e.g. a fault's occluder).
         ``kinematics``: the arm's joint origins from its factory calibration
         (:func:`factory_kinematics`, or a ur_calibration file's), which the planner's model then
-        uses in place of the nominal ones (None: the nominal model)."""
+        uses in place of the nominal ones (None: the nominal model). ``tool``: the tool mounted
+        (None: the scenario's). ``tcp``: that tool's tip in tool0 (m) as calibration measured it
+        (hybrid_vs.calibration.tcp), which the planner's model takes in place of the design tip
+        (None: the design tip); the tool as built stays the design one."""
         self.sim_cfg = validate_sim_config(dict(sim_cfg if sim_cfg is not None else load_config("sim")))
         cell = load_config("workcell")
         scen_all = load_config("scenarios")
@@ -172,7 +177,7 @@ class Simulation:
         self.seed = int(self.sim_cfg["seed"] if seed is None else seed)
         self.ur = ur_model or load_ur_model()
         self.dt = float(self.sim_cfg["physics_dt"])
-        self.tool = self.scenario["tool"]
+        self.tool = tool if tool is not None else self.scenario["tool"]
         self.target = self.scenario["target"]
         self.errors = active_errors(self.sim_cfg)
         build_seed = int(self.sim_cfg["mount_error"]["seed"])
@@ -180,11 +185,12 @@ class Simulation:
         # as built (with its hidden deviations)
         self.kinematics = None if kinematics is None else {k: tuple(float(x) for x in v)
                                                            for k, v in kinematics.items()}
+        self.tcp = None if tcp is None else np.asarray(tcp, dtype=float).reshape(3).copy()
         self.urdf = UrdfModel.from_string(self.model_urdf(self.tool))
         self.tip_solver = self.model_solver("tip")
         arm_deviation = None
         # the arm as built: the nominal one unless it has deviations (whatever the planner was given)
-        self._true_tip_solver = (self.tip_solver if self.kinematics is None else
+        self._true_tip_solver = (self.tip_solver if self.kinematics is None and self.tcp is None else
                                  IKSolver(UrdfModel.from_string(workcell_urdf(self.tool)), "world", "tip"))
         if "arm_kinematics" in self.errors:
             arm_deviation = draw_joint_deviations(build_seed, self.ur.joint_names, self.errors["arm_kinematics"])
@@ -268,9 +274,11 @@ class Simulation:
 
     def model_urdf(self, tool: str) -> str:
         """The workcell URDF with ``tool`` as the planner knows it: nominal, or with the factory
-        calibration's joint origins (``kinematics``)."""
+        calibration's joint origins (``kinematics``), and the mounted tool's tip where calibration
+        measured it (``tcp``)."""
         xml = workcell_urdf(tool)
-        return xml if self.kinematics is None else apply_factory_kinematics(xml, self.kinematics)
+        xml = xml if self.kinematics is None else apply_factory_kinematics(xml, self.kinematics)
+        return apply_tcp(xml, self.tcp) if tool == self.tool else xml
 
     def model_solver(self, link: str, tool: Optional[str] = None) -> IKSolver:
         """IK/FK from world to ``link`` on the planner's model of the arm (see :meth:`model_urdf`)."""
