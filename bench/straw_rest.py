@@ -13,8 +13,16 @@ the mouth's surface):
   joints), in front of that estimate (control: where the servo chose to stop);
 - ``tip_in_front_mm``: the true tip in front of where the servo knows it (the arm's kinematics).
 
-The three add up to ``short_mm`` where the face is square to the tool axis. Reads the truth: for
-development builds only.
+The three add up to ``short_mm`` where the face is square to the tool axis. The same two points
+in the sensor's frame, where the arm's kinematics cancel (x, y across the image, z along the axis;
+mm, the estimate minus the truth):
+
+- ``tip_optical_mm``: the tip as the servo knows it, through the calibrated hand-eye, against the
+  true tip in the sensor's true frame;
+- ``mouth_optical_mm``: the mouth's last estimate, through the same, against the true surface
+  (both frames at the joints the trial ends at; the last estimate comes within 0.1 s of the rest).
+
+Reads the truth: for development builds only.
 """
 from __future__ import annotations
 
@@ -25,6 +33,7 @@ import numpy as np
 from dev_trials import dev_build_args, emit, run_dev_trials
 
 from hybrid_vs.sim import props
+from hybrid_vs.transforms import invert
 
 
 def rests(build: int, controller: str, trials: int) -> list[dict]:
@@ -55,9 +64,20 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
                 return result
             believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3]
             row["tip_in_front_mm"] = round(1e3 * float((sim.true_tip_position() - believed) @ normal), 2)
+            optical = loop.pipeline.tool0.fk(loop.inputs.q) @ loop.pipeline.tool0_T_stereo   # as the servo has it
+            true_optical = sim.world.stereo_pose()
+
+            def in_optical(world_T_optical, p):
+                return invert(world_T_optical)[:3, :3] @ p + invert(world_T_optical)[:3, 3]
+
+            def error_mm(p_believed, p_true):
+                return [round(1e3 * float(v), 2)
+                        for v in in_optical(optical, p_believed) - in_optical(true_optical, p_true)]
+            row["tip_optical_mm"] = error_mm(believed, sim.true_tip_position())
             if seen["einh"] is not None:
                 row["seen_in_front_mm"] = round(1e3 * float((seen["einh"] - surface) @ normal), 2)
                 row["rest_in_front_mm"] = round(1e3 * float((believed - seen["einh"]) @ normal), 2)
+                row["mouth_optical_mm"] = error_mm(seen["einh"], surface)
             out.append(row)
             return result
 
