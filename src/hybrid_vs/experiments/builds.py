@@ -191,9 +191,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--factory-kinematics", default=None, metavar="FILE",
                         help="write the simulated arm's factory calibration to FILE (ur_calibration's format, for "
                              "kinematics_file:=) and calibrate the build on that model of the arm")
-    parser.add_argument("--tcp", default=None, metavar="TOOL",
+    from hybrid_vs.description import TOOLS
+    parser.add_argument("--tcp", default=None, choices=TOOLS, metavar="TOOL",
                         help="also measure TOOL's tip with the wrist stereo (hybrid_vs.calibration.tcp) and print "
-                             "where that file is")
+                             f"where that file is ({', '.join(TOOLS)})")
     args = parser.parse_args(argv)
     kinematics = None
     if args.factory_kinematics:
