@@ -31,7 +31,7 @@ from typing import Optional, Protocol
 import numpy as np
 import yaml
 
-from hybrid_vs.calibration.cell import CalibrationError, Cell
+from hybrid_vs.calibration.cell import CalibrationError, Cell, DisparityGeometry
 from hybrid_vs.calibration.io import Calibration
 from hybrid_vs.calibration.procedure import (
     STEREO,
@@ -137,17 +137,21 @@ def load_tcp(path: Path | str) -> TcpResult:
     return TcpResult.from_dict(data, f"tcp file {path}")
 
 
-def _scaled(model, scale: float):
+@dataclass(frozen=True)
+class _ScaledGeometry:
+    """A DisparityGeometry (hybrid_vs.calibration.cell) with its baseline scaled."""
+
+    f_px: float
+    baseline_m: float
+    min_disparity: float
+    max_disparity: float
+
+
+def _scaled(model: DisparityGeometry, scale: float) -> _ScaledGeometry:
     """The DisparityImage geometry with its baseline times the calibrated depth scale (points
     are proportional to it), as the stereo tracker applies it."""
-    @dataclass(frozen=True)
-    class Scaled:
-        f_px: float
-        baseline_m: float
-        min_disparity: float
-        max_disparity: float
-    return Scaled(float(model.f_px), float(model.baseline_m) * scale, float(model.min_disparity),
-                  float(model.max_disparity))
+    return _ScaledGeometry(float(model.f_px), float(model.baseline_m) * scale, float(model.min_disparity),
+                           float(model.max_disparity))
 
 
 def measure_tcp(cell: TipCell, tool: str, calibration: Calibration, profile: LabProfile,

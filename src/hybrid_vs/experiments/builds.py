@@ -22,7 +22,7 @@ import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Optional, Sequence, TypeVar
 
 from hybrid_vs.arm.trajectory import default_tcp_speed_limit
 from hybrid_vs.calibration.io import Calibration, load_calibration, save_calibration, shipped_calibration_file
@@ -128,16 +128,25 @@ def calibration_for_build(build: int, sim_cfg: Optional[dict] = None, calibrate:
         params = {**params, "factory_kinematics": {k: list(v) for k, v in sorted(kinematics.items())}}
     key = cache_key(cfg) if registration is None and kinematics is None else cache_key(cfg, params)
     path = (directory or cache_dir()) / f"build{build}-{key}.yaml"
+    header = (f"# Calibration of build {build} (mount_error.seed), measured in the simulated cell\n"
+              "# by hybrid_vs.calibration.procedure; cached by hybrid_vs.experiments.builds.\n")
+    return _cached(path, lambda: calibrate(cfg), lambda c, p: save_calibration(c, p, header=header),
+                   load_calibration), path
+
+
+_T = TypeVar("_T")
+
+
+def _cached(path: Path, make: Callable[[], _T], save: Callable[[_T, Path], None],
+            load: Callable[[Path], _T]) -> _T:
+    """``load(path)``, after ``save(make(), path)`` if ``path`` does not exist yet. One process
+    makes a file; others that want it meanwhile wait on ``path``'s lock for it."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    # one process calibrates a build; others that want it meanwhile wait for its file
     with open(path.with_suffix(".lock"), "w", encoding="utf-8") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not path.exists():
-            save_calibration(calibrate(cfg), path,
-                             header=f"# Calibration of build {build} (mount_error.seed), measured in the "
-                                    "simulated cell\n"
-                                    "# by hybrid_vs.calibration.procedure; cached by hybrid_vs.experiments.builds.\n")
-    return load_calibration(path), path
+            save(make(), path)
+    return load(path)
 
 
 def _tcp_in_sim(sim_cfg: dict, tool: str, calibration: Calibration,
@@ -169,15 +178,10 @@ def tcp_for_build(build: int, tool: str, sim_cfg: Optional[dict] = None, directo
     if kinematics is not None:
         params["factory_kinematics"] = {k: list(v) for k, v in sorted(kinematics.items())}
     path = (directory or cache_dir()) / f"build{build}-{cache_key(cfg, params)}-tcp-{tool}.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_suffix(".lock"), "w", encoding="utf-8") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not path.exists():
-            save_tcp(_tcp_in_sim(cfg, tool, calibration, kinematics), path,
-                     header=f"# The {tool} tool's tip as the wrist stereo measures it on build {build}, on the\n"
-                            f"# calibration {cal_path.name}; by hybrid_vs.calibration.tcp, cached by "
-                            "hybrid_vs.experiments.builds.\n")
-    return load_tcp(path), path
+    header = (f"# The {tool} tool's tip as the wrist stereo measures it on build {build}, on the\n"
+              f"# calibration {cal_path.name}; by hybrid_vs.calibration.tcp, cached by hybrid_vs.experiments.builds.\n")
+    return _cached(path, lambda: _tcp_in_sim(cfg, tool, calibration, kinematics),
+                   lambda t, p: save_tcp(t, p, header=header), load_tcp), path
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
