@@ -15,6 +15,7 @@ from hybrid_vs.perception.segmentation import load_profiles
 from hybrid_vs.perception.surface import (
     circle_centre,
     contour_rays,
+    depth_step,
     fit_circle,
     fit_cone,
     fit_plane,
@@ -112,6 +113,32 @@ def test_the_planar_centre_is_below_the_plane_step_on_quantised_disparity():
     planar = planar_centre(fit, mask_rays(mask, F_PX, F_PX, STEREO.cx, STEREO.cy))
     assert 1000.0 * np.linalg.norm(planar - centre) < 1.0
     assert 1000.0 * np.linalg.norm(points.mean(axis=0) - centre) > 3.0
+
+
+def test_a_face_on_target_keeps_the_patches_snapped_to_the_next_plane():
+    """Face on, a block matcher snaps most of the disk to one plane and whole patches to the
+    next; those patches carry the depth between the two planes, so the fit keeps them (the
+    plain 3-sigma clip of a near-zero spread dropped them and took the majority's plane)."""
+    centre, z = tilted_disk(0.0, centre=(0.0, 0.0, 0.20 + 14.3 * PLANE_STEP_M))
+    mask = np.isfinite(z)
+    blocks = np.random.default_rng(5).random((STEREO.height // 15 + 1, STEREO.width // 15 + 1)) < 0.12
+    on = np.kron(blocks, np.ones((15, 15), bool))[:STEREO.height, :STEREO.width]   # 15 px patches, one plane on
+    zq = np.where(mask, 0.20 + np.where(on, 15.0, 14.0) * PLANE_STEP_M, np.inf)
+    disparity = np.where(mask, F_PX * BASELINE_M / np.where(mask, zq, 1.0), 0.0).astype(np.float32)
+    _, points = stereo_points(z, disparity)
+    snapped = np.isclose(points[:, 2], 0.20 + 15.0 * PLANE_STEP_M)
+    assert 0.05 < snapped.mean() < 0.2
+    fit = fit_plane(points)
+    assert fit.inliers[snapped].all()
+    expected_m = float(points[:, 2].mean())                 # between the planes, as the patches say
+    assert abs(fit.offset_m / fit.normal[2] - expected_m) < 0.0005
+    assert depth_step(points[:, 2]) == pytest.approx(PLANE_STEP_M, rel=1e-4)
+
+
+def test_depth_step_is_a_quantiser_s_step_and_zero_for_a_fine_sensor():
+    assert depth_step(np.array([0.3, 0.3, 0.31, 0.33])) == pytest.approx(0.01)
+    assert depth_step(np.linspace(0.3, 0.31, 1000)) < 1e-4
+    assert depth_step(np.array([0.3, 0.3])) == 0.0
 
 
 def test_planar_centre_leaves_out_rays_that_miss_the_plane():

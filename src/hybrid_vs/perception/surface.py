@@ -38,7 +38,7 @@ import numpy as np
 
 from hybrid_vs.perception.points import mask_roi
 
-__all__ = ["SURFACE_MODELS", "PlaneFit", "fit_plane", "mask_rays", "contour_rays", "planar_centre",
+__all__ = ["SURFACE_MODELS", "PlaneFit", "depth_step", "fit_plane", "mask_rays", "contour_rays", "planar_centre",
            "fit_circle", "circle_centre", "fit_cone", "sphere_centre"]
 
 SURFACE_MODELS = ("points", "plane", "circle", "sphere")
@@ -51,6 +51,7 @@ Model = TypeVar("Model")
 _MAD_TO_SIGMA = 1.4826      # a normal distribution's sigma over its median absolute deviation
 CLIP_SIGMAS = 3.0           # points beyond this many sigmas of the plane are outliers
 RESIDUAL_FLOOR_M = 0.001    # ... with sigma never taken below this (m): quantised depth can give MAD 0
+QUANTISED_KEEP_STEPS = 1.5  # ... nor a point within this many depth steps: rounding (1/2) and the next plane (1)
 MIN_GRAZING_COS = 0.05      # rays meeting the plane at a lower |cos| than this are not cast (grazing)
 CIRCLE_FLOOR_M = 0.0005     # the circle fit's robust sigma is never taken below this (m)
 MIN_CONTOUR_POINTS = 12     # fewest contour points for a circle or a cone
@@ -78,17 +79,18 @@ def _tls_plane(p: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _robust_refit(fit: Callable[[np.ndarray], Model], residuals: Callable[[Model], np.ndarray], keep: np.ndarray,
-                  floor_m: float, need: int, iterations: int) -> tuple[Model, np.ndarray]:
+                  floor_m: float, need: int, iterations: int, min_clip_m: float = 0.0) -> tuple[Model, np.ndarray]:
     """``fit(keep)`` to the kept points, then refitted up to ``iterations`` times to the points
     whose |``residuals(model)``| (m, non-finite: out) lie within :data:`CLIP_SIGMAS` robust sigmas
-    (from the kept points' median, never below ``floor_m``); it stops when the inliers no longer
-    change or fewer than ``need`` would remain. Returns (the model, its inliers (N,) bool)."""
+    (from the kept points' median, never below ``floor_m``), and never within less than
+    ``min_clip_m``; it stops when the inliers no longer change or fewer than ``need`` would
+    remain. Returns (the model, its inliers (N,) bool)."""
     model = fit(keep)
     for _ in range(max(0, int(iterations))):
         distance = np.abs(residuals(model))
         distance[~np.isfinite(distance)] = np.inf
         sigma = max(_MAD_TO_SIGMA * float(np.median(distance[keep])), floor_m)
-        new_keep = distance <= CLIP_SIGMAS * sigma
+        new_keep = distance <= max(CLIP_SIGMAS * sigma, min_clip_m)
         if new_keep.sum() < need:
             break
         changed = not np.array_equal(new_keep, keep)
@@ -99,9 +101,21 @@ def _robust_refit(fit: Callable[[np.ndarray], Model], residuals: Callable[[Model
     return model, keep
 
 
+def depth_step(z_m: np.ndarray) -> float:
+    """The smallest gap (m) between the distinct depths ``z_m`` (N,) holds: a quantising sensor's
+    step (the wrist stereo's planes), about 0 for a sensor that resolves finer; 0 for fewer than
+    two distinct depths."""
+    levels = np.unique(np.asarray(z_m, dtype=np.float64))
+    levels = levels[np.isfinite(levels)]
+    return float(np.diff(levels).min()) if levels.size >= 2 else 0.0
+
+
 def fit_plane(points: np.ndarray, min_points: int = 3, iterations: int = 3) -> Optional[PlaneFit]:
-    """The total least squares plane of (N, 3) points (m), refitted ``iterations`` times without
-    the points beyond :data:`CLIP_SIGMAS` robust sigmas of it; None if fewer than
+    """The total least squares plane of (N, 3) points (m, optical frame), refitted ``iterations``
+    times without the points beyond :data:`CLIP_SIGMAS` robust sigmas of it, but never without
+    those within :data:`QUANTISED_KEEP_STEPS` of the points' own depth step (:func:`depth_step`):
+    a target seen nearly face on lies mostly on one of a quantising sensor's planes, and the
+    patches snapped to the next plane carry the depth between them; None if fewer than
     ``max(3, min_points)`` points (or inliers) or if they are collinear."""
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
@@ -111,7 +125,8 @@ def fit_plane(points: np.ndarray, min_points: int = 3, iterations: int = 3) -> O
     if keep.sum() < need:
         return None
     (normal, offset), keep = _robust_refit(lambda k: _tls_plane(p[k]), lambda m: p @ m[0] - m[1], keep,
-                                           RESIDUAL_FLOOR_M, need, iterations)
+                                           RESIDUAL_FLOOR_M, need, iterations,
+                                           QUANTISED_KEEP_STEPS * depth_step(p[keep, 2]))
     sv = np.linalg.svd(p[keep] - p[keep].mean(axis=0), compute_uv=False)
     if sv[1] <= 1e-9 * max(sv[0], 1e-12):
         return None   # collinear: no plane
