@@ -137,9 +137,10 @@ def load_tcp(path: Path | str) -> TcpResult:
     return TcpResult.from_dict(data, f"tcp file {path}")
 
 
-@dataclass(frozen=True)
+@dataclass
 class _ScaledGeometry:
-    """A DisparityGeometry (hybrid_vs.calibration.cell) with its baseline scaled."""
+    """A DisparityGeometry (hybrid_vs.calibration.cell, whose fields are plain attributes) with
+    its baseline scaled."""
 
     f_px: float
     baseline_m: float
