@@ -20,7 +20,10 @@ Each is scored on one frame and on the mean of five frames between which the tar
 ``paper`` (the paper world's block matching, config/sim.yaml ``stereo_block_matching`` and
 ``stereo_edge_fattening``), ``ideal`` (independent noise per pixel before rounding, the ideal
 world's) and ``no_noise`` (a pure quantiser). The error is the centre's distance from the disk's
-true centre (mm). This reads the truth: it is a bench, not part of the package.
+true centre (mm). The ball (radius 4 cm, 0.26-0.36 m) is scored the same way, one frame at a time:
+the paper's centre of mass moved 2r/3 along its ray (``cap``) against the tracker's ``surface:
+sphere`` (the cone of the outer contour and the points' distance). This reads the truth: it is a
+bench, not part of the package.
 
     python bench/plane_steps.py [--trials 40] [--seed 1] [--json FILE]
 """
@@ -36,7 +39,7 @@ import numpy as np
 
 from hybrid_vs.config import load_config
 from hybrid_vs.perception.points import points_from_disparity
-from hybrid_vs.perception.surface import PlaneFit, fit_plane, mask_rays, planar_centre
+from hybrid_vs.perception.surface import PlaneFit, contour_rays, fit_plane, mask_rays, planar_centre, sphere_centre
 from hybrid_vs.sim.errors import active_errors, with_world
 from hybrid_vs.sim.stereo_model import StereoDisparityModel, StereoErrors, StereoParams
 
@@ -126,6 +129,33 @@ def errors_of_frame(model: StereoDisparityModel, z0_m: float, tilt_rad: float,
     return out
 
 
+BALL_RADIUS_M = 0.04
+BALL_DEPTHS_M = (0.26, 0.36)
+
+
+def ball_errors(model: StereoDisparityModel, z0_m: float, x_m: float) -> tuple[float, float]:
+    """(the cap's centroid moved 2r/3 along its ray, the sphere model's centre) minus the truth,
+    as distances (m), for a ball of :data:`BALL_RADIUS_M` centred at (x_m, 0, z0_m)."""
+    f, cx, cy = model.f_px, WIDTH / 2.0, HEIGHT / 2.0
+    centre = np.array([x_m, 0.0, z0_m])
+    uu, vv = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
+    rays = np.stack([(uu - cx) / f, (vv - cy) / f, np.ones(uu.shape)], axis=-1)
+    a = (rays * rays).sum(axis=-1)
+    b = rays @ centre
+    disc = b * b - a * (centre @ centre - BALL_RADIUS_M ** 2)
+    hit = disc > 0.0
+    t = np.where(hit, (b - np.sqrt(np.where(hit, disc, 0.0))) / a, np.inf)
+    disparity = model.apply(np.where(hit, t, np.inf).astype(np.float32))
+    points = points_from_disparity(disparity, hit, model.f_px, model.baseline_m, cx, cy,
+                                   model.min_disparity, model.max_disparity)
+    if points.shape[0] == 0:
+        return math.nan, math.nan
+    mean = points.mean(axis=0)
+    cap = mean + (2.0 * BALL_RADIUS_M / 3.0) * mean / np.linalg.norm(mean)
+    fit = sphere_centre(points, contour_rays(hit, f, f, cx, cy), BALL_RADIUS_M)
+    return float(np.linalg.norm(cap - centre)), math.nan if fit is None else float(np.linalg.norm(fit[0] - centre))
+
+
 def run(trials: int, seed: int) -> dict:
     results = {}
     for name, (params, errors) in noise_models().items():
@@ -148,8 +178,18 @@ def run(trials: int, seed: int) -> dict:
                 row[f"{method}_{FRAMES}frames_median_mm"] = round(1e3 * float(np.nanmedian(fused[method])), 3)
             results[f"{name}, tilt {tilt} rad"] = row
             print(f"{name}, tilt {tilt} rad: {json.dumps(row)}", file=sys.stderr, flush=True)
+        rng = np.random.default_rng(seed)
+        errors_mm = np.array([ball_errors(model, rng.uniform(*BALL_DEPTHS_M), rng.uniform(-0.05, 0.05))
+                              for _ in range(trials)]) * 1e3
+        row = {f"{method}_1frame_median_mm": round(float(np.nanmedian(errors_mm[:, i])), 3)
+               for i, method in enumerate(("cap", "sphere"))}
+        row.update({f"{method}_1frame_p90_mm": round(float(np.nanpercentile(errors_mm[:, i], 90)), 3)
+                    for i, method in enumerate(("cap", "sphere"))})
+        results[f"{name}, ball"] = row
+        print(f"{name}, ball: {json.dumps(row)}", file=sys.stderr, flush=True)
     return {"trials": trials, "seed": seed, "disk_radius_m": DISK_RADIUS_M, "depths_m": list(DEPTHS_M),
-            "frames_fused": FRAMES, "motion_m": MOTION_M, "results": results}
+            "frames_fused": FRAMES, "motion_m": MOTION_M, "ball_radius_m": BALL_RADIUS_M,
+            "ball_depths_m": list(BALL_DEPTHS_M), "results": results}
 
 
 def main() -> int:
