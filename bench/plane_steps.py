@@ -54,16 +54,19 @@ METHODS = ("centroid", "points", "boundaries")
 LINE_SPREAD_M = 0.01       # boundary points whose spread across their line is under this lie on one line
 
 
+def pixel_rays(f_px: float) -> np.ndarray:
+    """(H, W, 3) the ray (z = 1) through every pixel's centre (:func:`mask_rays` of the whole image)."""
+    return mask_rays(np.ones((HEIGHT, WIDTH), bool), f_px, f_px, WIDTH / 2.0, HEIGHT / 2.0).reshape(HEIGHT, WIDTH, 3)
+
+
 def render_disk(params: StereoParams, z0_m: float, tilt_rad: float, azimuth_rad: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(the perfect depth image (m, inf off the disk), the disk's mask, its centre (m)) for a disk
     on the optical axis at ``z0_m`` whose normal is ``tilt_rad`` off the axis toward ``azimuth_rad``."""
-    f, cx, cy = params.f_px, WIDTH / 2.0, HEIGHT / 2.0
     centre = np.array([0.0, 0.0, z0_m])
     normal = np.array([math.sin(tilt_rad) * math.cos(azimuth_rad), math.sin(tilt_rad) * math.sin(azimuth_rad),
                        -math.cos(tilt_rad)])
-    uu, vv = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
-    rays = np.stack([(uu - cx) / f, (vv - cy) / f, np.ones(uu.shape)], axis=-1)
+    rays = pixel_rays(params.f_px)
     depth = (normal @ centre) / (rays @ normal)
     inside = np.linalg.norm(rays * depth[..., None] - centre, axis=-1) <= DISK_RADIUS_M
     return np.where(inside, depth, np.inf).astype(np.float32), inside, centre
@@ -138,8 +141,7 @@ def ball_errors(model: StereoDisparityModel, z0_m: float, x_m: float) -> tuple[f
     as distances (m), for a ball of :data:`BALL_RADIUS_M` centred at (x_m, 0, z0_m)."""
     f, cx, cy = model.f_px, WIDTH / 2.0, HEIGHT / 2.0
     centre = np.array([x_m, 0.0, z0_m])
-    uu, vv = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
-    rays = np.stack([(uu - cx) / f, (vv - cy) / f, np.ones(uu.shape)], axis=-1)
+    rays = pixel_rays(f)
     a = (rays * rays).sum(axis=-1)
     b = rays @ centre
     disc = b * b - a * (centre @ centre - BALL_RADIUS_M ** 2)
