@@ -33,7 +33,7 @@ from hybrid_vs.perception.points import (
     points_from_disparity,
     target_points,
 )
-from hybrid_vs.perception.prediction import ConstantVelocityFilter, prediction_params
+from hybrid_vs.perception.prediction import TargetFilter, prediction_params
 from hybrid_vs.perception.segmentation import LabProfile, Segmentation, segment
 from hybrid_vs.perception.self_filter import SelfFilter
 from hybrid_vs.perception.surface import (
@@ -499,7 +499,7 @@ class StereoTracker(_Tracker):
         super().__init__(profile, params)
         self.depth_scale = as_float(depth_scale, "StereoTracker.depth_scale", 0.5, 2.0)
         self.self_filter = self_filter if self.params.self_filter else None
-        self.rest = ConstantVelocityFilter(prediction_params()) if self.params.rest_average else None
+        self.rest = TargetFilter(prediction_params()) if self.params.rest_average else None
 
     def process(self, bgr: np.ndarray, disparity: np.ndarray, f_px: float, baseline_m: float,
                 cx: float, cy: float, min_disparity: float, max_disparity: float,

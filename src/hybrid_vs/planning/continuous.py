@@ -22,7 +22,7 @@ import numpy as np
 from hybrid_vs.arm.trajectory import ArmLimits
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.master import EINH
-from hybrid_vs.perception.prediction import ConstantVelocityFilter
+from hybrid_vs.perception.prediction import TargetFilter
 from hybrid_vs.planning.handover import ARM_CONTROLLER, SEGMENTED, VELOCITY, ContinuousConfig, Handover
 from hybrid_vs.planning.hold import ServoInputs
 from hybrid_vs.planning.replanner import ScenarioGoal
@@ -67,7 +67,7 @@ class ContinuousServo:
         self.handover = Handover(config.controller, config.handover)
         self.velocity_servo = VelocityServo(solver, limits, goal, axis_for, config.servo, dt_s,
                                             float(approach_m[0]), float(approach_m[1]))
-        self.predictors = {source: ConstantVelocityFilter(config.prediction) for source in SOURCES}
+        self.predictors = {source: TargetFilter(config.prediction) for source in SOURCES}
         self.command: Optional[VelocityCommand] = None   # the last one returned
         self.mode = ""
         self._selection: Optional[tuple[str, float]] = None   # (source, stamp s) of the Master's target
@@ -138,7 +138,7 @@ class ContinuousServo:
             source, stamp = self._selection
             predicted = self.predictors[source].predict(now_s)
             target = None if predicted is None else (stamp, predicted)
-            velocity = self.predictors[source].moving_velocity()
+            velocity = self.predictors[source].moving_velocity(now_s)
             seen = self.predictors[source].last_estimate
         self.command = step.command = self.velocity_servo.update(now_s, q, inputs.q_stamp_s, target, velocity,
                                                                  seen)
