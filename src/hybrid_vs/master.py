@@ -3,7 +3,10 @@ paper's "Proposed Approach"):
 
 - it starts in EtoH;
 - it switches to EinH when the stereo tracker sees the target and the target is inside the EinH
-  view frustum by more than the hysteresis margin (5 cm);
+  view frustum by more than the hysteresis margin (5 cm), or inside it at all without a break
+  for ``inside_dwell_s`` (the hysteresis keeps a target at the frustum's edge from toggling the
+  mode; a servo whose goal itself lies within the margin, 3 cm off a ball near the stereo's
+  near face, would otherwise rest there in EtoH for good);
 - it switches back to EtoH at once (no hysteresis) when the target leaves the frustum or the
   stereo tracker loses it (occlusion, or a detection older than ``einh_max_age_s``);
 - in kinect_only mode it stays in EtoH;
@@ -37,6 +40,7 @@ class MasterParams:
     etoh_max_age_s: float = 0.6
     no_target_timeout_s: float = 2.0
     camera_agree_m: float = 0.08
+    inside_dwell_s: float = 0.0      # 0: the margin only (the paper's rule)
 
     @classmethod
     def from_dict(cls, spec: Mapping, where: str = "master") -> "MasterParams":
@@ -44,7 +48,8 @@ class MasterParams:
         return cls(**checked_fields(spec, {"mode": choice_of(MODES), "hysteresis_m": seconds_or_metres,
                                            "einh_max_age_s": seconds_or_metres, "etoh_max_age_s": seconds_or_metres,
                                            "no_target_timeout_s": seconds_or_metres,
-                                           "camera_agree_m": seconds_or_metres}, where))
+                                           "camera_agree_m": seconds_or_metres,
+                                           "inside_dwell_s": seconds_or_metres}, where))
 
 
 @dataclass
@@ -79,6 +84,7 @@ class MasterStateMachine:
         self._etoh: Optional[Sighting] = None
         self._einh: Optional[Sighting] = None
         self._started_s: Optional[float] = None
+        self._inside_since_s: Optional[float] = None   # the stereo's target inside the frustum since (s)
 
     def etoh(self, sighting: Sighting) -> None:
         """A fused EtoH estimate."""
@@ -99,11 +105,20 @@ class MasterStateMachine:
         einh_fresh = self._fresh(self._einh, now_s, p.einh_max_age_s)
         distance = self._einh.frustum_distance_m if einh_fresh and self._einh is not None else None
         previous = self.mode
+        if distance is None or distance <= 0.0:
+            self._inside_since_s = None
+        elif self._inside_since_s is None:
+            self._inside_since_s = now_s
+        dwelt = p.inside_dwell_s > 0.0 and self._inside_since_s is not None \
+            and now_s - self._inside_since_s >= p.inside_dwell_s
         if p.mode == "kinect_only":
             self.mode, reason = ETOH, "kinect_only mode"
         elif self.mode == ETOH:
             if distance is not None and distance > p.hysteresis_m:
                 self.mode, reason = EINH, f"target {distance:.3f} m inside the EinH frustum"
+            elif distance is not None and dwelt:
+                self.mode, reason = EINH, (f"target {distance:.3f} m inside the EinH frustum for "
+                                           f"{p.inside_dwell_s:.1f} s")
             else:
                 reason = "stereo does not see the target" if distance is None else \
                     f"target {distance:.3f} m inside the frustum, margin {p.hysteresis_m:.3f} m"

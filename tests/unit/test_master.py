@@ -32,6 +32,35 @@ def test_crossing_the_boundary_within_the_margin_does_not_oscillate():
     assert m.switches == 0
 
 
+def test_inside_without_a_break_for_the_dwell_switches_within_the_margin():
+    m = MasterStateMachine(MasterParams(inside_dwell_s=1.0))
+    m.etoh(Sighting(0.0, P))
+    modes, t = [], 0.0
+    for k in range(8):                          # inside by 3 cm, then a break (outside) at 0.7 s
+        t = 0.1 * k
+        m.einh(Sighting(t, P, frustum_distance_m=-0.01 if k == 7 else 0.03))
+        modes.append(m.decide(t).mode)
+    assert modes == [ETOH] * 8
+    for k in range(8, 30):                      # the clock starts again at 0.8 s
+        t = 0.1 * k
+        m.einh(Sighting(t, P, frustum_distance_m=0.03))
+        d = m.decide(t)
+        if d.mode == EINH:
+            break
+    assert d.mode == EINH and t == pytest.approx(1.8) and "for 1.0 s" in d.reason
+    # a stereo detection gone stale is a break too
+    m2 = MasterStateMachine(MasterParams(inside_dwell_s=1.0, einh_max_age_s=0.3))
+    m2.einh(Sighting(0.0, P, frustum_distance_m=0.03))
+    assert m2.decide(0.0).mode == ETOH
+    assert m2.decide(0.5).mode == ETOH          # 0.5 s old: lost
+    m2.einh(Sighting(0.6, P, frustum_distance_m=0.03))
+    assert m2.decide(1.2).mode == ETOH          # inside since 0.6 s only
+    assert m2.decide(1.6).mode == ETOH          # stale again (1.0 s old)
+    # and the shipped Master uses it
+    from hybrid_vs.config import load_config
+    assert MasterParams.from_dict(load_config("master")["switching"]).inside_dwell_s > 0.0
+
+
 def test_in_einh_it_stays_inside_and_leaves_at_once_when_outside():
     m = MasterStateMachine()
     m.einh(Sighting(0.0, P, frustum_distance_m=0.07))
