@@ -11,7 +11,9 @@ commanded goal against the true one) and the servo's (the tip against the comman
 is split along the ball's motion, along the tool axis and the rest. The predicted target's error
 is also shown smoothed over windows of 0.1-1 s: what a window leaves is a bias, not noise.
 ``--gain-per-s`` sets the velocity servo's gain along the tool axis for this run (the follow's
-goal does not touch the ball). Reads the truth: for development builds only.
+goal does not touch the ball). ``--truth-prediction`` hands the servo the true ball and its
+velocity in place of each source's predictor (what the servo alone leaves), ``--model`` the
+predictor's motion model. Reads the truth: for development builds only.
 """
 from __future__ import annotations
 
@@ -27,13 +29,44 @@ from hybrid_vs.experiments import follow
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.servo import ServoLoop
+from hybrid_vs.perception.prediction import MODELS, PredictorParams, TargetFilter
 from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.simulation import Simulation
 
 SAMPLE_S = 0.02
 
 
-def record(build: int, path: str, speed: float, seconds: float, gain: float | None) -> dict:
+class TruthPredictor:
+    """In place of a source's predictor: the true ball now, and its velocity over the last step."""
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        self._last: tuple[float, np.ndarray] | None = None
+        self._velocity = np.zeros(3)
+
+    def _ball(self) -> np.ndarray:
+        return self.sim.world.prop_pose(self.sim.target)[:3, 3].copy()
+
+    def update(self, stamp_s: float, position_world: np.ndarray) -> str:
+        return "fused"
+
+    def predict(self, t_s: float) -> np.ndarray:
+        return self._ball()
+
+    def moving_velocity(self, t_s: float | None = None) -> np.ndarray | None:
+        now, ball = self.sim.time, self._ball()
+        if self._last is not None and now > self._last[0]:
+            self._velocity = (ball - self._last[1]) / (now - self._last[0])
+        self._last = (now, ball)
+        return self._velocity.copy() if float(np.linalg.norm(self._velocity)) > 0.0 else None
+
+    @property
+    def last_estimate(self) -> np.ndarray:
+        return self._ball()
+
+
+def record(build: int, path: str, speed: float, seconds: float, gain: float | None,
+           truth_prediction: bool = False, model: str | None = None) -> dict:
     """The samples of one run: arrays (m, world) t, tip, ball, goal_true, goal_cmd, predicted, axis."""
     sim_cfg = build_sim_config(build, with_world(load_config("sim"), None, ()))
     calibration, _ = calibration_for_build(build, sim_cfg)
@@ -43,6 +76,12 @@ def record(build: int, path: str, speed: float, seconds: float, gain: float | No
         if gain is not None:
             servo = loop.continuous.velocity_servo
             servo.params = dataclasses.replace(servo.params, gain_per_s=gain)
+        if truth_prediction:
+            loop.continuous.predictors = {source: TruthPredictor(sim) for source in loop.continuous.predictors}
+        elif model is not None:
+            loop.continuous.predictors = {
+                source: TargetFilter(dataclasses.replace(predictor.params, model=model))
+                for source, predictor in loop.continuous.predictors.items()}
         demo, _caught = follow.carry_and_catch(loop, sim.scenario["paths"][path], speed,
                                                float(sim.scenario["lead_in_s"]))
         assert demo.start_s is not None
@@ -82,6 +121,11 @@ def split(error: np.ndarray, motion: np.ndarray, axis: np.ndarray) -> dict:
             "rest_rms_mm": rms(np.linalg.norm(rest, axis=1))}
 
 
+def loop_model() -> str:
+    """The predictor's model in config/velocity_servo.yaml."""
+    return PredictorParams.from_dict(load_config("velocity_servo").get("prediction", {})).model
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", type=int, required=True)
@@ -89,18 +133,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=0.15)
     parser.add_argument("--seconds", type=float, default=25.0, help="after the catch, warm-up included")
     parser.add_argument("--gain-per-s", type=float, default=None)
+    parser.add_argument("--truth-prediction", action="store_true",
+                        help="the servo gets the true ball and its velocity (what the servo alone leaves)")
+    parser.add_argument("--model", choices=MODELS, default=None, help="the predictor's motion model for this run")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if 21 <= args.build <= 25:
         parser.error("builds 21-25 are held out: this check reads the truth")
-    r = record(args.build, args.path, args.speed, args.seconds, args.gain_per_s)
+    r = record(args.build, args.path, args.speed, args.seconds, args.gain_per_s, args.truth_prediction, args.model)
     if len(r["t"]) < 10:
         print("the velocity servo never had the arm", file=sys.stderr)
         return 1
     velocity = np.gradient(r["ball"], r["t"], axis=0)
     motion = velocity / np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), 1e-9)
     out = {"build": args.build, "path": args.path, "speed_mps": args.speed, "samples": int(len(r["t"])),
-           "gain_per_s": args.gain_per_s,
+           "gain_per_s": args.gain_per_s, "truth_prediction": args.truth_prediction,
+           "model": None if args.truth_prediction else args.model or loop_model(),
            "total": split(r["tip"] - r["goal_true"], motion, r["axis"]),
            "prediction": split(r["goal_cmd"] - r["goal_true"], motion, r["axis"]),
            "servo": split(r["tip"] - r["goal_cmd"], motion, r["axis"]),
