@@ -37,6 +37,7 @@ catkin_install_python(PROGRAMS
   scripts/safety
   scripts/stereo_tracker
   scripts/tracking_runner
+  scripts/follow_runner
   scripts/workcell_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

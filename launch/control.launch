@@ -28,6 +28,8 @@
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach, switching the driver's controllers); empty: config/velocity_servo.yaml's"/>
   <arg name="_check_controller" value="$(eval controller if controller in ('', 'segmented', 'hybrid') else int('invalid value for arg controller: ' + controller))"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage (the sim/trial action; experiment.launch sets it)"/>
+  <arg name="follow_speed" default="0" doc="the follow's stage: one speed, m/s (0: the scenario's speeds_mps)"/>
+  <arg name="follow_duration" default="0" doc="the follow's stage: each path's length, s (0: the scenario's duration_s)"/>
 
   <param name="robot_description" command="$(find hybrid_vs)/scripts/workcell_description --scenario $(arg scenario) --kinematics '$(arg kinematics_file)' --tcp '$(arg tcp_file)'"/>
 
@@ -46,6 +48,8 @@
     <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="tcp_file" value="$(arg tcp_file)"/>
     <param name="staged" value="$(arg staged)"/>
+    <param name="follow_speed" value="$(arg follow_speed)" type="double"/>
+    <param name="follow_duration" value="$(arg follow_duration)" type="double"/>
     <rosparam if="$(eval waypoints != '')" param="waypoints" subst_value="true">$(arg waypoints)</rosparam>
   </node>
 

@@ -3,9 +3,9 @@
      and the experiment runner, which is required, so the launch ends with the experiment.
      Writes results_dir/summary.json and results_dir/trials.csv. The servoing experiments run
      experiment_runner; the tracking experiments run tracking_runner, with no Master and no
-     replanner (the bridge's stage moves the arm). -->
+     replanner (the bridge's stage moves the arm); the follow experiment runs follow_runner. -->
 <launch>
-  <arg name="scenario" default="ball" doc="the experiment: ball | bullseye | straw | hand (servoing) | tracking_etoh | tracking_einh | tracking_etoh_corners (tracking)"/>
+  <arg name="scenario" default="ball" doc="the experiment: ball | bullseye | straw | hand (servoing) | follow (the ball carried round a circle and a figure eight) | tracking_etoh | tracking_einh | tracking_etoh_corners (tracking)"/>
   <arg name="mode" default="hybrid" doc="hybrid | kinect_only"/>
   <arg name="trials" default="22" doc="trials (servoing actions, or the tracking experiments' legs, viewpoints or holds; the scenario says how they cycle through waypoints, locations and start poses)"/>
   <arg name="seed" default="7" doc="the simulator's seed"/>
@@ -26,9 +26,11 @@
   <arg name="rviz" default="false" doc="open rviz"/>
   <arg name="wall_timeout" default="3600" doc="s of wall time after which the runner gives up"/>
   <arg name="resume" default="false" doc="keep the finished trials of an interrupted run in results_dir (same scenario, mode, seed) and run the rest"/>
+  <arg name="speed" default="0" doc="follow: one speed, m/s (0: the scenario's speeds_mps)"/>
+  <arg name="follow_duration" default="0" doc="follow: each path's scored length, s (0: the scenario's duration_s, 60)"/>
   <arg name="runner_required" default="true" doc="the launch ends with the runner (false for rostest, whose test node ends it)"/>
 
-  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'tracking_etoh_corners') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw, hand, tracking_etoh, tracking_einh or tracking_etoh_corners): ' + scenario))"/>
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'follow', 'tracking_etoh', 'tracking_einh', 'tracking_etoh_corners') else int('invalid value for arg scenario (experiment.launch runs ball, bullseye, straw, hand, follow, tracking_etoh, tracking_einh or tracking_etoh_corners): ' + scenario))"/>
 
   <include file="$(find hybrid_vs)/launch/workcell.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -50,10 +52,12 @@
     <arg name="tcp_file" value="$(arg tcp_file)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="staged" value="true"/>
+    <arg name="follow_speed" value="$(arg speed)"/>
+    <arg name="follow_duration" value="$(arg follow_duration)"/>
     <arg name="servo" value="$(eval not scenario.startswith('tracking_'))"/>
   </include>
 
-  <node unless="$(eval scenario.startswith('tracking_'))" name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">
+  <node unless="$(eval scenario.startswith('tracking_') or scenario == 'follow')" name="experiment_runner" pkg="hybrid_vs" type="experiment_runner" output="screen" required="$(arg runner_required)">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="trials" value="$(arg trials)"/>
@@ -63,6 +67,17 @@
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="controller" value="$(arg controller)"/>
+  </node>
+  <node if="$(eval scenario == 'follow')" name="follow_runner" pkg="hybrid_vs" type="follow_runner" output="screen" required="$(arg runner_required)">
+    <param name="mode" value="$(arg mode)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="build" value="$(arg build)"/>
+    <param name="controller" value="$(arg controller)"/>
+    <param name="speed" value="$(arg speed)" type="double"/>
+    <param name="duration" value="$(arg follow_duration)" type="double"/>
+    <param name="tcp_speed_limit" value="$(arg tcp_speed_limit)" type="double"/>
+    <param name="results_dir" value="$(arg results_dir)"/>
+    <param name="wall_timeout" value="$(arg wall_timeout)"/>
   </node>
   <node if="$(eval scenario.startswith('tracking_'))" name="tracking_runner" pkg="hybrid_vs" type="tracking_runner" output="screen" required="$(arg runner_required)">
     <param name="scenario" value="$(arg scenario)"/>

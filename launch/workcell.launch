@@ -2,7 +2,7 @@
 <!-- The whole workcell: the simulator (sim:=true) or the real drivers' topics (sim:=false), the
      robot model on tf, the calibrated sensor frames, and optionally rviz and a recording. -->
 <launch>
-  <arg name="scenario" default="ball" doc="ball | bullseye | straw | hand | tracking_etoh | tracking_einh | tracking_etoh_corners | idle"/>
+  <arg name="scenario" default="ball" doc="ball | bullseye | straw | hand | follow | tracking_etoh | tracking_einh | tracking_etoh_corners | idle"/>
   <arg name="mode" default="hybrid" doc="hybrid (EtoH + EinH) | kinect_only (the Master stays in EtoH)"/>
   <arg name="tcp_speed_limit" default="0.25" doc="TCP speed limit, m/s (ISO 10218 reduced speed: a person shares the cell)"/>
   <arg name="sim" default="true" doc="true: the pybullet bridge stands in for the UR10 and the sensors; false: the real drivers' topics"/>
@@ -29,10 +29,12 @@
   <arg name="waypoints" default="" doc="YAML list of [x, y, z] (m, world) for the demonstrator; empty: the scenario's own"/>
   <arg name="controller" default="" doc="segmented (the paper's method throughout) or hybrid (the velocity servo for the final approach); empty: config/velocity_servo.yaml's"/>
   <arg name="staged" default="false" doc="true: the bridge runs the experiment stage for experiment_runner (experiment.launch sets it)"/>
+  <arg name="follow_speed" default="0" doc="the follow's stage: one speed, m/s (0: the scenario's speeds_mps; experiment.launch sets it)"/>
+  <arg name="follow_duration" default="0" doc="the follow's stage: each path's length, s (0: the scenario's duration_s)"/>
   <arg name="servo" default="true" doc="start the Master and the replanner (false: the arm moves only when told, as in the tracking experiments)"/>
 
   <!-- Invalid values end the launch with an error naming the arg and the value. -->
-  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'tracking_etoh', 'tracking_einh', 'tracking_etoh_corners', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
+  <arg name="_check_scenario" value="$(eval scenario if scenario in ('ball', 'bullseye', 'straw', 'hand', 'follow', 'tracking_etoh', 'tracking_einh', 'tracking_etoh_corners', 'idle') else int('invalid value for arg scenario: ' + scenario))"/>
   <arg name="_check_mode" value="$(eval mode if mode in ('hybrid', 'kinect_only') else int('invalid value for arg mode: ' + mode))"/>
   <arg name="_check_tcp_speed_limit" value="$(eval tcp_speed_limit if 0.0 &lt; float(tcp_speed_limit) &lt;= 1.0 else int('invalid value for arg tcp_speed_limit (0 to 1 m/s): ' + str(tcp_speed_limit)))"/>
   <arg name="_check_world" value="$(eval world if world in ('', 'paper', 'ideal') else int('invalid value for arg world: ' + world))"/>
@@ -76,6 +78,8 @@
     <arg name="mode" value="$(arg mode)"/>
     <arg name="waypoints" value="$(arg waypoints)"/>
     <arg name="staged" value="$(arg staged)"/>
+    <arg name="follow_speed" value="$(arg follow_speed)"/>
+    <arg name="follow_duration" value="$(arg follow_duration)"/>
     <arg name="servo" value="$(arg servo)"/>
     <arg name="refinement" value="$(arg refinement)"/>
     <arg name="refined_output" value="$(arg refined_output)"/>

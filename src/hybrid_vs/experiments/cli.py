@@ -79,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="follow: this speed only (default: the scenario's speeds_mps)")
     parser.add_argument("--path", default=None, metavar="NAME",
                         help="follow: this path only (circle or figure_eight; default: both)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="follow: each path's scored length, warm-up included (default: the scenario's "
+                             "duration_s; experiment.launch's follow_duration)")
     parser.add_argument("--refine", action="store_true",
                         help="tracking_etoh(_corners): measure the tracking, then servo on the moving ball for 3 "
                              "simulated minutes while the Kinects' poses are refined online from the stereo "
@@ -111,8 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (is_tracking(args.scenario) or args.scenario in STAGES or args.scenario == "follow"):
         parser.error(f"--scenario {args.scenario}: only {', '.join(STAGES)}, follow and the tracking scenarios "
                      "(tracking_etoh, tracking_einh) run in-process so far")
-    if (args.speed is not None or args.path is not None) and args.scenario != "follow":
-        parser.error("--speed and --path belong to --scenario follow")
+    if (args.speed is not None or args.path is not None or args.duration is not None) and args.scenario != "follow":
+        parser.error("--speed, --path and --duration belong to --scenario follow")
+    if args.duration is not None and not 0.0 < args.duration <= 3600.0:
+        parser.error(f"--duration {args.duration}: must be in (0, 3600] s")
     if args.resume and args.scenario not in STAGES:
         parser.error(f"--resume: only the servoing experiments ({', '.join(STAGES)}) resume")
     if args.fault != "none" and args.scenario not in STAGES:
@@ -139,6 +144,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         run["build"] = args.build
     if args.scenario == "follow":
         run.update(speed_mps=args.speed, path=args.path)
+        if args.duration is not None:
+            run["duration_s"] = args.duration
     if args.factory_kinematics:
         run["kinematics"] = "factory"
     if args.stereo_tcp:
@@ -190,7 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         bar.update(1)
                     runs = run_follow(sim, args.mode, controller, calibration,
                                       None if args.speed is None else [args.speed],
-                                      None if args.path is None else [args.path], progress=keep_runs)
+                                      None if args.path is None else [args.path], progress=keep_runs,
+                                      duration_s=args.duration)
                 except ValueError as err:
                     parser.error(str(err))
                 results = []

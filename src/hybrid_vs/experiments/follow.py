@@ -15,6 +15,10 @@ goal, 3 cm off the ball's surface on the tool axis a*) at the ball's true positi
 
 The summary pools the runs of one speed (``speeds``: each speed's figures) and, when one speed
 ran, carries its figures at the top level.
+
+Both runners go through the same runs (:func:`hybrid_vs.sim.staging.follow_plan`), catch the ball by the same rule
+(:class:`Catch`) and score alike (:func:`score_run`): this loop in-process, scripts/follow_runner
+through ROS (the bridge's :class:`hybrid_vs.sim.staging.FollowStage` carries the ball).
 """
 from __future__ import annotations
 
@@ -28,8 +32,11 @@ from hybrid_vs.calibration.io import Calibration
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.servo import ServoLoop
 from hybrid_vs.master import EINH
+from hybrid_vs.planning.eq1 import GoalParams
+from hybrid_vs.planning.replanner import ScenarioGoal, goal_axis
 from hybrid_vs.sim.demonstrator import PathDemonstrator
 from hybrid_vs.sim.simulation import Simulation
+from hybrid_vs.sim.staging import follow_plan
 
 SAMPLE_HZ = 50.0     # score samples per second (sim)
 CAUGHT_S = 1.0       # the servo has caught the ball at rest once in EinH this long (s)
@@ -52,7 +59,7 @@ class FollowRun:
     einh_fraction: float
     velocity_fraction: float
     switches: int
-    refused: int
+    refused: Optional[int]         # None: not counted (through ROS)
     caught: bool = True            # the servo had caught the ball at rest before it moved
     errors_mm: Optional[list] = None
     max_tip_speed_mps: float = 0.0  # the true tip's fastest between two samples (m/s)
@@ -73,6 +80,48 @@ def lag_of(times: np.ndarray, tip: np.ndarray, goal: np.ndarray) -> float:
     return best
 
 
+class Catch:
+    """Whether the servo has caught the ball held at the path's start: the Master in EinH for
+    ``CAUGHT_S`` once the ball is there (from ``at_start_s``), given up ``CATCH_TIMEOUT_S`` after."""
+
+    def __init__(self, at_start_s: float) -> None:
+        self.at_start_s = float(at_start_s)
+        self.give_up_s = self.at_start_s + CATCH_TIMEOUT_S
+        self._in_einh_since: Optional[float] = None
+        self.caught = False
+
+    def update(self, now_s: float, mode: str) -> bool:
+        """The Master's ``mode`` at ``now_s`` (s); whether the wait is over (caught or given up)."""
+        if mode != EINH or now_s < self.at_start_s:
+            self._in_einh_since = None
+        elif self._in_einh_since is None:
+            self._in_einh_since = now_s
+        elif now_s - self._in_einh_since >= CAUGHT_S:
+            self.caught = True
+        return self.caught or now_s >= self.give_up_s
+
+
+def goal_point(goal: ScenarioGoal, eq1: GoalParams, tip: np.ndarray, ball: np.ndarray,
+               axis_now: np.ndarray) -> np.ndarray:
+    """The scored goal point (m, world): the scenario's goal at the ball (m, world) on eq. 1's
+    tool axis from the tip (m, world; ``axis_now``, the tool's axis, where the ball is under it)."""
+    return goal.touch_point(ball, goal_axis(goal, eq1, tip, ball, axis_now))
+
+
+def score_run(path: str, speed_mps: float, times: np.ndarray, tips: np.ndarray, goals: np.ndarray,
+              einh: np.ndarray, velocity: np.ndarray, switches: int, refused: Optional[int], caught: bool) -> FollowRun:
+    """The run's figures from its samples: times (s), the true tip and the goal point of the true
+    ball (N, 3; m, world), and per sample whether the Master was in EinH and the velocity servo
+    had the arm."""
+    t, tip_a, goal_a = np.asarray(times, dtype=float), np.asarray(tips, dtype=float), np.asarray(goals, dtype=float)
+    err = 1000.0 * np.linalg.norm(tip_a - goal_a, axis=1)
+    n = len(err)
+    speeds = np.linalg.norm(np.diff(tip_a, axis=0), axis=1) / np.diff(t) if n > 1 else np.zeros(1)
+    return FollowRun(path, speed_mps, float(np.sqrt(np.mean(err ** 2))), float(np.percentile(err, 95)),
+                     lag_of(t, tip_a, goal_a), n, float(np.mean(einh)), float(np.mean(velocity)),
+                     switches, refused, caught, err.round(2).tolist(), float(np.max(speeds)))
+
+
 def carry_and_catch(loop: ServoLoop, spec: dict, speed: float, lead_in_s: float) -> tuple[PathDemonstrator, bool]:
     """Give the simulation a demonstrator for the path ``spec`` at ``speed`` (m/s), carry the
     ball onto its start over ``lead_in_s`` and hold it there until the servo has caught it (the
@@ -83,17 +132,13 @@ def carry_and_catch(loop: ServoLoop, spec: dict, speed: float, lead_in_s: float)
                             float(spec["height_m"]), speed, lead_from_s=sim.time,
                             from_position=sim.demonstrator.position(sim.time), lead_in_s=lead_in_s)
     sim.demonstrator = demo
-    in_einh_since, give_up = None, demo.at_start_s + CATCH_TIMEOUT_S
-    while sim.time < give_up:
+    catch = Catch(demo.at_start_s)
+    while True:
         loop.step()
-        if loop.mode != EINH or sim.time < demo.at_start_s:
-            in_einh_since = None
-        elif in_einh_since is None:
-            in_einh_since = sim.time
-        elif sim.time - in_einh_since >= CAUGHT_S:
+        if catch.update(sim.time, loop.mode):
             break
     demo.start(sim.time)
-    return demo, in_einh_since is not None and sim.time - in_einh_since >= CAUGHT_S
+    return demo, catch.caught
 
 
 def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: float, warmup_s: float,
@@ -103,8 +148,7 @@ def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: f
     assert demo.start_s is not None
     score_from, end = demo.start_s + warmup_s, demo.start_s + duration_s
     switches0, refused0 = loop.handover.switches, len(loop.refused)
-    times, tips, goals = [], [], []
-    einh = velocity = 0
+    times, tips, goals, einh_flags, velocity_flags = [], [], [], [], []
     next_sample = score_from
     while sim.time < end - 1e-9:
         loop.step()
@@ -114,20 +158,14 @@ def _run_one(loop: ServoLoop, path: str, spec: dict, speed: float, duration_s: f
         tip = sim.true_tip_position()
         ball = sim.world.prop_pose(sim.target)[:3, 3]
         axis_now = sim.tip_solver.fk(sim.controller.q)[:3, 2]
-        axis = loop.scheduler.planner.axis_for(tip, ball, axis_now)
         times.append(sim.time)
         tips.append(tip)
-        goals.append(loop.config.goal.touch_point(ball, axis))
-        einh += int(loop.mode == EINH)
-        velocity += int(loop.handover.phase != "segmented")
-    t, tip_a, goal_a = np.asarray(times), np.asarray(tips), np.asarray(goals)
-    err = 1000.0 * np.linalg.norm(tip_a - goal_a, axis=1)
-    n = len(err)
-    speeds = np.linalg.norm(np.diff(tip_a, axis=0), axis=1) / np.diff(t) if n > 1 else np.zeros(1)
-    return FollowRun(path, speed, float(np.sqrt(np.mean(err ** 2))), float(np.percentile(err, 95)),
-                     lag_of(t, tip_a, goal_a), n, einh / n, velocity / n,
-                     loop.handover.switches - switches0, len(loop.refused) - refused0, caught,
-                     err.round(2).tolist(), float(np.max(speeds)))
+        goals.append(goal_point(loop.config.goal, loop.config.eq1, tip, ball, axis_now))
+        einh_flags.append(loop.mode == EINH)
+        velocity_flags.append(loop.handover.phase != "segmented")
+    return score_run(path, speed, np.asarray(times), np.asarray(tips), np.asarray(goals), np.asarray(einh_flags),
+                     np.asarray(velocity_flags), loop.handover.switches - switches0, len(loop.refused) - refused0,
+                     caught)
 
 
 def run_one_path(loop: ServoLoop, path: str, speed_mps: float, duration_s: float) -> FollowRun:
@@ -141,33 +179,29 @@ def run_one_path(loop: ServoLoop, path: str, speed_mps: float, duration_s: float
 def run_follow(sim: Simulation, mode: str = "hybrid", controller: Optional[str] = None,
                calibration: Optional[Calibration] = None, speeds: Optional[Sequence[float]] = None,
                paths: Optional[Sequence[str]] = None,
-               progress: Optional[Callable[[list], None]] = None) -> list[FollowRun]:
+               progress: Optional[Callable[[list], None]] = None,
+               duration_s: Optional[float] = None) -> list[FollowRun]:
     """Each of ``paths`` (default: the scenario's) at each of ``speeds`` (m/s; default the
-    scenario's ``speeds_mps``), one after the other; their results."""
+    scenario's ``speeds_mps``), one after the other, each scored for ``duration_s`` (s, warm-up
+    included; default the scenario's); their results."""
     scen = sim.scenario
-    speeds = [float(s) for s in (scen["speeds_mps"] if speeds is None else speeds)]
-    paths = list(scen["paths"] if paths is None else paths)
-    for name in paths:
-        if name not in scen["paths"]:
-            raise ValueError(f"path {name!r} is not one of {', '.join(scen['paths'])}")
-    for speed in speeds:
-        if not 0.0 < speed <= sim.limits.tcp_speed_limit:
-            raise ValueError(f"speed {speed} m/s: must be in (0, tcp_speed_limit {sim.limits.tcp_speed_limit}]")
+    plan = follow_plan(scen, sim.limits.tcp_speed_limit, speeds, paths)
     loop = ServoLoop(sim, mode, pipeline=PerceptionPipeline(sim, calibration) if calibration is not None else None,
                      controller=controller)
     runs: list[FollowRun] = []
-    for speed in speeds:
-        for name in paths:
-            runs.append(_run_one(loop, name, scen["paths"][name], speed, float(scen["duration_s"]),
-                                 float(scen["warmup_s"]), float(scen["lead_in_s"])))
-            if progress:
-                progress(runs)
+    duration = float(scen["duration_s"]) if duration_s is None else float(duration_s)
+    for name, speed in plan:
+        runs.append(_run_one(loop, name, scen["paths"][name], speed, duration,
+                             min(float(scen["warmup_s"]), duration), float(scen["lead_in_s"])))
+        if progress:
+            progress(runs)
     return runs
 
 
-def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed: int, extra: dict) -> dict:
-    """summary.json of a follow run: each run, each speed pooled over its paths, and the
-    figures at the top level when one speed ran."""
+def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed: int, extra: dict,
+                     runner: str = "inprocess") -> dict:
+    """summary.json of a follow run (``runner``: inprocess or ros): each run, each speed pooled
+    over its paths, and the figures at the top level when one speed ran."""
     by_speed: dict[float, list[FollowRun]] = {}
     for run in runs:
         by_speed.setdefault(run.speed_mps, []).append(run)
@@ -178,7 +212,7 @@ def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed
                        "p95_mm": float(np.percentile(err, 95)),
                        "lag_s": float(np.median([r.lag_s for r in group])), "paths": [r.path for r in group],
                        "max_tip_speed_mps": float(max(r.max_tip_speed_mps for r in group))})
-    summary = {"scenario": "follow", "runner": "inprocess", "controller": controller, "mode": mode, "seed": seed,
+    summary = {"scenario": "follow", "runner": runner, "controller": controller, "mode": mode, "seed": seed,
                "speeds": speeds,
                "runs": [{k: v for k, v in asdict(r).items() if k != "errors_mm"} for r in runs], **extra}
     if len(speeds) == 1:

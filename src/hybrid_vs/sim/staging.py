@@ -23,6 +23,9 @@ Set-ups:
 - hand: the servo paused, the gripper picks the cube from its stand (above, down, close, up),
   then the demonstrator carries the hand to location k. After the trial the cube is
   released and left ``rest_s`` to come to rest.
+- follow: BEGIN carries the ball onto the run's path start and holds it there (the runner waits
+  for the servo to catch it), END carries it round the path for the scenario's ``duration_s``
+  (see :class:`FollowStage`). The servo runs throughout.
 - tracking_etoh, tracking_einh, tracking_etoh_corners: BEGIN brings the target into the trial's
   view (the tip to the path's start, the sensor to a viewpoint, the demonstrator's next hold),
   END makes the measured leg (see :class:`TrackingStage`).
@@ -30,7 +33,7 @@ Set-ups:
 from __future__ import annotations
 
 from collections import deque
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -40,7 +43,7 @@ from hybrid_vs.config import ConfigError
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.planning.replanner import goal_pose
 from hybrid_vs.sim import props as props_mod
-from hybrid_vs.sim.demonstrator import GatedDemonstrator
+from hybrid_vs.sim.demonstrator import GatedDemonstrator, PathDemonstrator
 from hybrid_vs.sim.simulation import Simulation
 from hybrid_vs.transforms import invert, look_at_rotation, make_transform, rot_y, rot_z
 
@@ -231,6 +234,67 @@ class BallStage(CarriedTargetStage):
         if self.sim.push_m > self.pushed_m:
             return False, f"pushed the ball {1000 * self.sim.push_m:.1f} mm"
         return True, ""
+
+
+def follow_plan(scenario: dict, tcp_speed_limit: float, speeds: Optional[Sequence[float]] = None,
+                paths: Optional[Sequence[str]] = None) -> list[tuple[str, float]]:
+    """The runs (path name, speed m/s) in order: each of ``paths`` (default: the scenario's) at
+    each of ``speeds`` (default: its ``speeds_mps``). ValueError naming a path the scenario lacks
+    or a speed outside (0, ``tcp_speed_limit``]."""
+    speeds = [float(s) for s in (scenario["speeds_mps"] if speeds is None else speeds)]
+    paths = list(scenario["paths"] if paths is None else paths)
+    for name in paths:
+        if name not in scenario["paths"]:
+            raise ValueError(f"path {name!r} is not one of {', '.join(scenario['paths'])}")
+    for speed in speeds:
+        if not 0.0 < speed <= tcp_speed_limit:
+            raise ValueError(f"speed {speed} m/s: must be in (0, tcp_speed_limit {tcp_speed_limit}]")
+    return [(name, speed) for speed in speeds for name in paths]
+
+
+class FollowStage(Stage):
+    """follow, through ROS (the in-process runner drives the demonstrator itself,
+    :mod:`hybrid_vs.experiments.follow`): trial k is run k of :func:`follow_plan` on the
+    scenario as given (the bridge may have set one speed or a shorter ``duration_s``). BEGIN
+    carries the ball from where it is onto the path's start over ``lead_in_s`` and holds it
+    there; END starts it round the path and is done after ``duration_s``. :attr:`started_s`
+    says when it left the start."""
+
+    def __init__(self, sim: Simulation) -> None:
+        super().__init__(sim)
+        self.plan = follow_plan(sim.scenario, sim.limits.tcp_speed_limit)
+        self.duration_s = float(sim.scenario["duration_s"])
+        self.lead_in_s = float(sim.scenario["lead_in_s"])
+        self.demo: Optional[PathDemonstrator] = None
+        self.started_s: Optional[float] = None
+
+    def begin(self, trial: int) -> None:
+        sim = self.sim
+
+        def start():
+            name, speed = self.plan[trial % len(self.plan)]
+            spec = sim.scenario["paths"][name]
+            self.demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], dtype=float),
+                                         float(spec["width_m"]), float(spec["height_m"]), speed,
+                                         lead_from_s=sim.time, from_position=sim.demonstrator.position(sim.time),
+                                         lead_in_s=self.lead_in_s)
+            sim.demonstrator = self.demo
+            self.started_s = None
+            at_start = self.demo.at_start_s
+            return lambda: sim.time >= at_start - 1e-9
+        self._queue.append(start)
+
+    def end(self, trial: int) -> None:
+        sim = self.sim
+
+        def start():
+            if self.demo is None:
+                return None
+            self.demo.start(sim.time)
+            self.started_s = until = sim.time
+            until += self.duration_s
+            return lambda: sim.time >= until - 1e-9
+        self._queue.append(start)
 
 
 class StaticStage(Stage):
@@ -527,6 +591,7 @@ def viewpoint_pose(world_T_target: np.ndarray, distance_m: float, azimuth_rad: f
 
 
 STAGES: dict[str, type] = {"ball": BallStage, "bullseye": StaticStage, "straw": StrawStage, "hand": HandStage}
+FOLLOW_STAGES: dict[str, type] = {"follow": FollowStage}
 TRACKING_STAGES: dict[str, type] = {"tracking_etoh": PathTrackingStage, "tracking_einh": ViewpointStage,
                                     "tracking_etoh_corners": CornerTrackingStage}
 
@@ -542,4 +607,6 @@ def make_stage(sim: Simulation) -> Stage:
     """The stage for the simulation's scenario: a servoing experiment's or a tracking one's."""
     if sim.scenario_name in TRACKING_STAGES:
         return TRACKING_STAGES[sim.scenario_name](sim)
+    if sim.scenario_name in FOLLOW_STAGES:
+        return FOLLOW_STAGES[sim.scenario_name](sim)
     return stage_class(sim.scenario_name)(sim)
