@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import rospy
 import rostest
+import waits  # tests/rostest/waits.py
 import yaml
 
 from hybrid_vs.experiments import analysis, cli
@@ -31,13 +32,8 @@ class ExperimentTest(unittest.TestCase):
         deadline = time.monotonic() + rospy.get_param("~wall_timeout")
         started = time.time()
         summary_path = out / "summary.json"
-
-        def fresh(path):  # written by this run, not left by an earlier one
-            return path.exists() and path.stat().st_mtime >= started
-
-        while not fresh(summary_path) and time.monotonic() < deadline and not rospy.is_shutdown():
-            time.sleep(0.5)
-        self.assertTrue(fresh(summary_path), f"no new {summary_path} within the timeout")
+        waits.wait_for_new_file(summary_path, started, rospy.get_param("~wall_timeout"))
+        self.assertTrue(waits.is_new(summary_path, started), f"no new {summary_path} within the timeout")
         ros = json.loads(summary_path.read_text())
         self.assertTrue(SUMMARY_KEYS <= set(ros), f"summary lacks {SUMMARY_KEYS - set(ros)}")
         self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", scenario, trials))

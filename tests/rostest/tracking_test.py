@@ -10,9 +10,9 @@ import time
 import unittest
 from pathlib import Path
 
-import rosnode
 import rospy
 import rostest
+import waits  # tests/rostest/waits.py
 
 from hybrid_vs.experiments import cli
 
@@ -26,18 +26,10 @@ class TrackingTest(unittest.TestCase):
         out = Path(rospy.get_param("~results_dir"))
         scenario = rospy.get_param("~scenario")
         trials, seed = int(rospy.get_param("~trials")), int(rospy.get_param("~seed"))
-        deadline = time.monotonic() + rospy.get_param("~wall_timeout")
         started = time.time()
         summary_path = out / "summary.json"
-
-        def fresh(path):  # written by this run, not left by an earlier one
-            return path.exists() and path.stat().st_mtime >= started
-
-        nodes = set()
-        while not fresh(summary_path) and time.monotonic() < deadline and not rospy.is_shutdown():
-            nodes |= set(rosnode.get_node_names())
-            time.sleep(0.5)
-        self.assertTrue(fresh(summary_path), f"no new {summary_path} within the timeout")
+        nodes = waits.wait_for_new_file(summary_path, started, rospy.get_param("~wall_timeout"))
+        self.assertTrue(waits.is_new(summary_path, started), f"no new {summary_path} within the timeout")
         self.assertIn("/tracking_runner", nodes)
         self.assertFalse({"/master", "/replanner", "/experiment_runner"} & nodes, sorted(nodes))
         ros = json.loads(summary_path.read_text())

@@ -14,7 +14,7 @@ TRUTH = re.compile(r"\b(kinect_pose|stereo_pose|_?mount_error|build_seed|prop_po
 # The simulator, the experiments (scoring and fault injection), the bag's scoring, and the
 # nodes that stand for the simulator and the scoring in the graph.
 ALLOWED = ("src/hybrid_vs/sim/", "src/hybrid_vs/experiments/",
-           "scripts/pybullet_bridge", "scripts/experiment_runner", "scripts/tracking_runner")
+           "scripts/pybullet_bridge", "scripts/experiment_runner", "scripts/tracking_runner", "scripts/follow_runner")
 
 
 def sources() -> list[Path]:

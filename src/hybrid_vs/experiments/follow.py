@@ -36,7 +36,7 @@ from hybrid_vs.planning.eq1 import GoalParams
 from hybrid_vs.planning.replanner import ScenarioGoal, goal_axis
 from hybrid_vs.sim.demonstrator import PathDemonstrator
 from hybrid_vs.sim.simulation import Simulation
-from hybrid_vs.sim.staging import follow_plan
+from hybrid_vs.sim.staging import follow_plan, path_demonstrator
 
 SAMPLE_HZ = 50.0     # score samples per second (sim)
 CAUGHT_S = 1.0       # the servo has caught the ball at rest once in EinH this long (s)
@@ -128,10 +128,7 @@ def carry_and_catch(loop: ServoLoop, spec: dict, speed: float, lead_in_s: float)
     Master in EinH for ``CAUGHT_S``; at most ``CATCH_TIMEOUT_S``), then start it round the path.
     Returns (the demonstrator, whether the servo caught the ball)."""
     sim = loop.sim
-    demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], dtype=float), float(spec["width_m"]),
-                            float(spec["height_m"]), speed, lead_from_s=sim.time,
-                            from_position=sim.demonstrator.position(sim.time), lead_in_s=lead_in_s)
-    sim.demonstrator = demo
+    demo = path_demonstrator(sim, spec, speed, lead_in_s)
     catch = Catch(demo.at_start_s)
     while True:
         loop.step()

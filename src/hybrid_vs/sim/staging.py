@@ -252,6 +252,17 @@ def follow_plan(scenario: dict, tcp_speed_limit: float, speeds: Optional[Sequenc
     return [(name, speed) for speed in speeds for name in paths]
 
 
+def path_demonstrator(sim: Simulation, spec: dict, speed_mps: float, lead_in_s: float) -> PathDemonstrator:
+    """A demonstrator that carries the ball from where it is onto the start of the path ``spec``
+    (a scenario's ``paths`` entry) over ``lead_in_s`` (s), holds it there until started, then
+    goes round it at ``speed_mps`` (m/s); given to ``sim``."""
+    demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], dtype=float), float(spec["width_m"]),
+                            float(spec["height_m"]), speed_mps, lead_from_s=sim.time,
+                            from_position=sim.demonstrator.position(sim.time), lead_in_s=lead_in_s)
+    sim.demonstrator = demo
+    return demo
+
+
 class FollowStage(Stage):
     """follow, through ROS (the in-process runner drives the demonstrator itself,
     :mod:`hybrid_vs.experiments.follow`): trial k is run k of :func:`follow_plan` on the
@@ -273,12 +284,7 @@ class FollowStage(Stage):
 
         def start():
             name, speed = self.plan[trial % len(self.plan)]
-            spec = sim.scenario["paths"][name]
-            self.demo = PathDemonstrator(str(spec["kind"]), np.asarray(spec["centre"], dtype=float),
-                                         float(spec["width_m"]), float(spec["height_m"]), speed,
-                                         lead_from_s=sim.time, from_position=sim.demonstrator.position(sim.time),
-                                         lead_in_s=self.lead_in_s)
-            sim.demonstrator = self.demo
+            self.demo = path_demonstrator(sim, sim.scenario["paths"][name], speed, self.lead_in_s)
             self.started_s = None
             at_start = self.demo.at_start_s
             return lambda: sim.time >= at_start - 1e-9
@@ -291,8 +297,8 @@ class FollowStage(Stage):
             if self.demo is None:
                 return None
             self.demo.start(sim.time)
-            self.started_s = until = sim.time
-            until += self.duration_s
+            self.started_s = sim.time
+            until = sim.time + self.duration_s
             return lambda: sim.time >= until - 1e-9
         self._queue.append(start)
 
