@@ -22,7 +22,7 @@ servo:
 prediction:
   model: constant_acceleration  # or constant_velocity (the issue's); dev builds 3 and 1, follow at 15 cm/s: 12.3 -> 7.8 mm (build 3), the eight 14.5 -> 10.5 mm (build 1)
   jerk_std_mps3: 1.0            # the white jerk of constant_acceleration; 0.5, 1, 3, 6 tried on dev build 3's figure eight (1 and 3 alike, 1 the better on the circle)
-  accel_std_mps2: 1.0           # a hand's motion: changes of speed of ~1 m/s^2 (0.3 and 0.5 lag on the follow circle, dev build 3)
+  accel_std_mps2: 1.0           # a hand's motion: changes of speed of ~1 m/s^2 (constant_velocity's white acceleration; constant_acceleration's starting spread); 0.3 and 0.5 lag on the follow circle, dev build 3
   measurement_std_m: 0.004      # an EinH estimate's scatter, about; EtoH's is larger
   gate_sigma: 6.0               # farther from the prediction: an outlier, left out ...
   max_rejections: 3             # ... unless this many in a row were (the target moved: start again)
