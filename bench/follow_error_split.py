@@ -29,7 +29,7 @@ from hybrid_vs.experiments import follow
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
 from hybrid_vs.experiments.pipeline import PerceptionPipeline
 from hybrid_vs.experiments.servo import ServoLoop
-from hybrid_vs.perception.prediction import MODELS, PredictorParams, TargetFilter
+from hybrid_vs.perception.prediction import MODELS, TargetFilter, prediction_params
 from hybrid_vs.sim.errors import with_world
 from hybrid_vs.sim.simulation import Simulation
 
@@ -121,11 +121,6 @@ def split(error: np.ndarray, motion: np.ndarray, axis: np.ndarray) -> dict:
             "rest_rms_mm": rms(np.linalg.norm(rest, axis=1))}
 
 
-def loop_model() -> str:
-    """The predictor's model in config/velocity_servo.yaml."""
-    return PredictorParams.from_dict(load_config("velocity_servo").get("prediction", {})).model
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", type=int, required=True)
@@ -148,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     motion = velocity / np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), 1e-9)
     out = {"build": args.build, "path": args.path, "speed_mps": args.speed, "samples": int(len(r["t"])),
            "gain_per_s": args.gain_per_s, "truth_prediction": args.truth_prediction,
-           "model": None if args.truth_prediction else args.model or loop_model(),
+           "model": None if args.truth_prediction else args.model or prediction_params().model,
            "total": split(r["tip"] - r["goal_true"], motion, r["axis"]),
            "prediction": split(r["goal_cmd"] - r["goal_true"], motion, r["axis"]),
            "servo": split(r["tip"] - r["goal_cmd"], motion, r["axis"]),

@@ -119,12 +119,12 @@ def test_the_stage_carries_the_ball_onto_the_start_and_round_the_path():
         assert isinstance(stage, FollowStage) and stage.plan == [("circle", 0.1), ("figure_eight", 0.1)]
         stage.begin(0)
         stage.run_until_idle(sim.step)
-        assert stage.demo is not None and sim.time >= stage.demo.at_start_s - 1e-6 and stage.started_s is None
+        assert stage.demo is not None and sim.time >= stage.demo.at_start_s - 1e-6 and stage.demo.start_s is None
         start = sim.world.prop_pose(sim.target)[:3, 3].copy()
         np.testing.assert_allclose(start, stage.demo.position(sim.time), atol=1e-3)
         stage.end(0)
         stage.run_until_idle(sim.step)
-        assert sim.time == pytest.approx(stage.started_s + 2.0, abs=0.01)
+        assert sim.time == pytest.approx(stage.demo.start_s + 2.0, abs=0.01)
         moved = np.linalg.norm(sim.world.prop_pose(sim.target)[:3, 3] - start)
         assert 0.15 < moved < 0.21                                      # 0.2 m of arc round the circle
         stage.begin(1)                                                   # the figure eight, from where it is

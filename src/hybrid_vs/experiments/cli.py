@@ -18,7 +18,7 @@ from hybrid_vs.config import ConfigError, load_config, load_yaml
 from hybrid_vs.experiments import refine
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build, tcp_for_build
 from hybrid_vs.experiments.faults import FAULTS, make_fault
-from hybrid_vs.experiments.follow import run_follow, summarise_follow
+from hybrid_vs.experiments.follow import run_follow, run_records, summarise_follow
 from hybrid_vs.experiments.report import figures_table, plot_bars, plot_distances, plot_paths
 from hybrid_vs.experiments.results import resume_trials, summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
@@ -192,8 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.scenario == "follow":
                 try:
                     def keep_runs(so_far):   # every finished run is kept
-                        write_summary(out / "runs.json", {"runs": [{k: v for k, v in asdict(r).items()
-                                                                    if k != "errors_mm"} for r in so_far]})
+                        write_summary(out / "runs.json", {"runs": run_records(so_far)})
                         bar.update(1)
                     runs = run_follow(sim, args.mode, controller, calibration,
                                       None if args.speed is None else [args.speed],

@@ -195,6 +195,11 @@ def run_follow(sim: Simulation, mode: str = "hybrid", controller: Optional[str] 
     return runs
 
 
+def run_records(runs: Sequence[FollowRun]) -> list[dict]:
+    """The runs as runs.json and summary.json carry them: every field but the samples' errors."""
+    return [{k: v for k, v in asdict(r).items() if k != "errors_mm"} for r in runs]
+
+
 def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed: int, extra: dict,
                      runner: str = "inprocess") -> dict:
     """summary.json of a follow run (``runner``: inprocess or ros): each run, each speed pooled
@@ -211,7 +216,7 @@ def summarise_follow(runs: Sequence[FollowRun], controller: str, mode: str, seed
                        "max_tip_speed_mps": float(max(r.max_tip_speed_mps for r in group))})
     summary = {"scenario": "follow", "runner": runner, "controller": controller, "mode": mode, "seed": seed,
                "speeds": speeds,
-               "runs": [{k: v for k, v in asdict(r).items() if k != "errors_mm"} for r in runs], **extra}
+               "runs": run_records(runs), **extra}
     if len(speeds) == 1:
         summary.update({k: speeds[0][k] for k in ("speed_mps", "rms_mm", "p95_mm", "lag_s")})
     return summary

@@ -268,8 +268,8 @@ class FollowStage(Stage):
     :mod:`hybrid_vs.experiments.follow`): trial k is run k of :func:`follow_plan` on the
     scenario as given (the bridge may have set one speed or a shorter ``duration_s``). BEGIN
     carries the ball from where it is onto the path's start over ``lead_in_s`` and holds it
-    there; END starts it round the path and is done after ``duration_s``. :attr:`started_s`
-    says when it left the start."""
+    there; END starts it round the path (its :attr:`demo`'s ``start_s``) and is done after
+    ``duration_s``."""
 
     def __init__(self, sim: Simulation) -> None:
         super().__init__(sim)
@@ -277,7 +277,6 @@ class FollowStage(Stage):
         self.duration_s = float(sim.scenario["duration_s"])
         self.lead_in_s = float(sim.scenario["lead_in_s"])
         self.demo: Optional[PathDemonstrator] = None
-        self.started_s: Optional[float] = None
 
     def begin(self, trial: int) -> None:
         sim = self.sim
@@ -285,7 +284,6 @@ class FollowStage(Stage):
         def start():
             name, speed = self.plan[trial % len(self.plan)]
             self.demo = path_demonstrator(sim, sim.scenario["paths"][name], speed, self.lead_in_s)
-            self.started_s = None
             at_start = self.demo.at_start_s
             return lambda: sim.time >= at_start - 1e-9
         self._queue.append(start)
@@ -297,7 +295,6 @@ class FollowStage(Stage):
             if self.demo is None:
                 return None
             self.demo.start(sim.time)
-            self.started_s = sim.time
             until = sim.time + self.duration_s
             return lambda: sim.time >= until - 1e-9
         self._queue.append(start)
