@@ -79,6 +79,7 @@ class VelocityServoParams:
     condition_halt: float = 80.0           # ... and where it halts
     joint_limit_margin_rad: float = 0.1    # a joint this close to a limit slows toward it
     deadband_m: float = 0.001              # closer to the goal than this: zero velocity
+    ball_rest_m: float = 0.001             # a ball it touches: the band's near edge this far in front of its surface
     joint_state_timeout_s: float = 0.05    # an older joint state halts
     target_timeout_s: float = 0.4          # a target estimate stamped longer ago halts
 
@@ -93,12 +94,14 @@ class VelocityServoParams:
             "jerk": vector_of(N_JOINTS, 1e-3),
             "singular_value_threshold": pos(1e-6, 10.0), "damping_max": pos(0.0, 10.0),
             "condition_slowdown": pos(1.0, 1e6), "condition_halt": pos(1.0, 1e6),
-            "joint_limit_margin_rad": pos(1e-4, 1.0), "deadband_m": pos(0.0, 0.1),
+            "joint_limit_margin_rad": pos(1e-4, 1.0), "deadband_m": pos(0.0, 0.1), "ball_rest_m": pos(0.0, 0.1),
             "joint_state_timeout_s": pos(1e-3, 10.0), "target_timeout_s": pos(1e-3, 10.0)}, where)
         params = cls(**fields)
         if params.condition_halt <= params.condition_slowdown:
             raise ConfigError(f"{where}.condition_halt: {params.condition_halt} must exceed "
                               f"condition_slowdown {params.condition_slowdown}")
+        if params.ball_rest_m > params.deadband_m:
+            raise ConfigError(f"{where}.ball_rest_m: {params.ball_rest_m} must not exceed deadband_m {params.deadband_m}")
         return params
 
 
@@ -272,6 +275,9 @@ class VelocityServo:
             # put where the segments aim (press_m beyond the seen surface), so both rest alike
             goal = goal + (self.goal.press_m + p.deadband_m) * axis   # the segments' aim, plus the band
         front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
+        if front:
+            # likewise a ball: the band's near edge ball_rest_m in front of the seen surface
+            goal = goal + (p.deadband_m - p.ball_rest_m) * axis
         if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
             via = approach_via(tip, target_world, self.goal.radius_m, -axis, self.approach_clearance_m,
