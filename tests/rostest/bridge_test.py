@@ -74,6 +74,12 @@ class BridgeTest(unittest.TestCase):
         cls.tf_buffer = tf2_ros.Buffer()
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         wait_for(lambda: cls.joint_state is not None, what="/joint_states")
+        # every subscription connected before the rates are measured (under load a connection
+        # can take longer than the 4 s of sim time the rate test counts over)
+        def every_topic():
+            with cls.lock:
+                return all(cls.stamps[topic] for topic in RATES)
+        wait_for(every_topic, what="a first message on every topic")
 
     @classmethod
     def _on_msg(cls, msg, topic):

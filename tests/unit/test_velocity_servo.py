@@ -69,6 +69,8 @@ def test_the_config_is_checked():
         VelocityServoParams.from_dict({**spec, "condition_halt": 10.0, "condition_slowdown": 20.0})
     with pytest.raises(ConfigError, match="bogus"):
         VelocityServoParams.from_dict({**spec, "bogus": 1})
+    with pytest.raises(ConfigError, match="ball_rest_m"):
+        VelocityServoParams.from_dict({**spec, "ball_rest_m": spec["deadband_m"] + 0.001})
 
 
 def test_dls_inverts_a_well_conditioned_jacobian_and_damps_a_singular_one(solver):
@@ -298,3 +300,16 @@ def test_a_goal_that_presses_comes_to_rest_where_the_segments_aim_not_at_the_dea
         assert abs(short + vs.goal.press_m) < 0.0005       # press_m beyond the surface, as the segments aim
     else:
         assert short > vs.params.deadband_m - 0.0005
+
+
+@pytest.mark.parametrize("rest_m", [0.0025, 0.001])
+def test_at_a_ball_the_tip_rests_ball_rest_m_in_front_of_its_surface(solver, limits, rest_m):
+    """Coming along the axis, the tip rests where it enters the deadband; for a ball it touches
+    that edge lies ``ball_rest_m`` in front of the seen surface (the halt carries it on a few
+    tenths of a millimetre)."""
+    vs = servo(solver, limits, deadband_m=0.0025, ball_rest_m=rest_m)
+    ball, axis = on_the_axis(vs, solver, 0.08)
+    q, tips, commands = run(vs, HOME.copy(), ball, 3.0)
+    assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)
+    short = float(np.linalg.norm(tips[-1] - ball)) - vs.goal.radius_m   # outside the surface (m)
+    assert -0.0006 < short - rest_m < 0.0001
