@@ -243,8 +243,21 @@ class VelocityServo:
         self.limiter.reset(qd_measured)
         self.in_deadband = False
 
-    def _halt(self, why: str, goal: Optional[np.ndarray] = None, distance: float = math.nan) -> VelocityCommand:
-        return VelocityCommand(self.limiter.step(np.zeros(N_JOINTS)), why, goal, distance)
+    def _halt(self, why: str) -> VelocityCommand:
+        return VelocityCommand(self.limiter.step(np.zeros(N_JOINTS)), why)
+
+    def _capped(self, command: np.ndarray, jac: np.ndarray, closing: Optional[tuple]) -> np.ndarray:
+        """The limiter's ``command`` (rad/s), scaled back (the limiter's state with it) where the
+        tip would close on the ball faster than ``closing``'s cap (see :func:`closing_limit`;
+        None: no cap). The arm lags its command (a turn of the tool axis can hold the wrist for a
+        few tenths of a second): what is sent never closes on the ball faster than the cap either."""
+        if closing is None:
+            return command
+        toward = float((jac[:3] @ command) @ closing[0])
+        if toward <= closing[1]:
+            return command
+        self.limiter.scale(closing[1] / toward)
+        return self.limiter.velocity.copy()
 
     def update(self, now_s: float, q: Optional[np.ndarray], q_stamp_s: float,
                target: Optional[tuple[float, np.ndarray]],
@@ -275,22 +288,32 @@ class VelocityServo:
             # put where the segments aim (press_m beyond the seen surface), so both rest alike
             goal = goal + (self.goal.press_m + p.deadband_m) * axis   # the segments' aim, plus the band
         front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
-        if front:
-            # likewise a ball: the band's near edge ball_rest_m in front of the seen surface
-            goal = goal + (p.deadband_m - p.ball_rest_m) * axis
         if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
             via = approach_via(tip, target_world, self.goal.radius_m, -axis, self.approach_clearance_m,
                                self.approach_margin_m)
             if via is not None:
                 goal, front = via, False
+        closing = None
+        if front:
+            # likewise a ball met head on: the band's near edge ball_rest_m in front of the seen surface
+            goal = goal + (p.deadband_m - p.ball_rest_m) * axis
+            # (on the way round, the path keeps off the ball, and a straight brake would not)
+            # toward the nearer of where the ball is predicted and where it was last seen: when
+            # a carried ball stops, the prediction runs on past it for a few tenths of a second
+            centres = [np.asarray(target_world, dtype=float)]
+            if seen_world is not None:
+                centres.append(np.asarray(seen_world, dtype=float))
+            closing = min((closing_limit(tip, c, self.goal.radius_m, p.gain_per_s) for c in centres),
+                          key=lambda limit: limit[1])
         error = goal - tip
         distance = float(np.linalg.norm(error))
         # hysteresis: in at the deadband, out at twice it
         moving = target_velocity_mps is not None and float(np.linalg.norm(target_velocity_mps)) > 0.0
         self.in_deadband = not moving and distance < p.deadband_m * (2.0 if self.in_deadband else 1.0)
-        if self.in_deadband:
-            return self._halt("", goal, distance)
+        if self.in_deadband:   # halting, the tip still never closes on the ball faster than the cap
+            return VelocityCommand(self._capped(self.limiter.step(np.zeros(N_JOINTS)), jac, closing), "",
+                                   goal, distance)
         speed_max = p.speed_fraction * self.limits.tcp_speed_limit
         along = float(error @ axis) * axis
         across_gain = p.moving_gain_per_s if moving else p.gain_per_s
@@ -302,15 +325,7 @@ class VelocityServo:
             if self.goal.touches:
                 feed = feed - max(0.0, float(feed @ axis)) * axis
             linear = linear + feed
-        closing = None
-        if front:   # (on the way round, the path keeps off the ball, and a straight brake would not)
-            # toward the nearer of where the ball is predicted and where it was last seen: when
-            # a carried ball stops, the prediction runs on past it for a few tenths of a second
-            centres = [np.asarray(target_world, dtype=float)]
-            if seen_world is not None:
-                centres.append(np.asarray(seen_world, dtype=float))
-            closing = min((closing_limit(tip, c, self.goal.radius_m, p.gain_per_s) for c in centres),
-                          key=lambda limit: limit[1])
+        if closing is not None:
             linear = approach_capped(linear, *closing)
         speed = float(np.linalg.norm(linear))
         if speed > speed_max:
@@ -329,14 +344,7 @@ class VelocityServo:
         if tcp > speed_max:
             qd, scale = qd * (speed_max / tcp), scale * speed_max / tcp
         halt = "" if dls.scale > 0.0 else f"near a singularity (condition number {dls.condition:.0f})"
-        command = self.limiter.step(qd)
-        if closing is not None:
-            # the arm lags its command (a turn of the tool axis can hold the wrist for a few tenths
-            # of a second): what is sent never closes on the ball faster than the cap either
-            toward = float((jac[:3] @ command) @ closing[0])
-            if toward > closing[1]:
-                self.limiter.scale(closing[1] / toward)
-                command = self.limiter.velocity.copy()
+        command = self._capped(self.limiter.step(qd), jac, closing)
         # ruckig moves each joint on its own profile: on the way between two commands within the
         # TCP limit, their mix may exceed it; what is sent never does
         tcp = float(np.linalg.norm(jac[:3] @ command))
