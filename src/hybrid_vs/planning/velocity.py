@@ -101,7 +101,8 @@ class VelocityServoParams:
             raise ConfigError(f"{where}.condition_halt: {params.condition_halt} must exceed "
                               f"condition_slowdown {params.condition_slowdown}")
         if params.ball_rest_m > params.deadband_m:
-            raise ConfigError(f"{where}.ball_rest_m: {params.ball_rest_m} must not exceed deadband_m {params.deadband_m}")
+            raise ConfigError(f"{where}.ball_rest_m: {params.ball_rest_m} must not exceed "
+                              f"deadband_m {params.deadband_m}")
         return params
 
 
