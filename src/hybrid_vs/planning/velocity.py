@@ -39,7 +39,9 @@ ball to reach the side that faces the tool.
 It halts (decelerates to zero, jerk-limited) on a stale joint state or a stale target, and
 inside ``deadband_m`` of the goal (for a goal that presses on its target, the goal lies
 ``deadband_m`` beyond the segments' aim, ``press_m`` past the seen surface: the tip, coming along
-the axis, rests at the band's near edge, where the segments bring it). It never stops sending: the UR's velocity
+the axis, rests at the band's near edge, where the segments bring it; for a ball met head on, the
+band's near edge lies ``ball_rest_m`` in front of its seen surface, and the halt too keeps to the
+closing cap). It never stops sending: the UR's velocity
 controller keeps its last command, so a halt is a stream of zeros, not silence.
 
 ROS-free. Units: m, rad, s.
@@ -296,12 +298,12 @@ class VelocityServo:
             if via is not None:
                 goal, front = via, False
         closing = None
-        if front:
-            # likewise a ball met head on: the band's near edge ball_rest_m in front of the seen surface
+        if front:   # (on the way round, the path keeps off the ball, and a straight brake would not)
+            # a ball met head on: the band's near edge ball_rest_m in front of its seen surface,
+            # where the tip comes to rest; and the closing cap, toward the nearer of where the
+            # ball is predicted and where it was last seen: when a carried ball stops, the
+            # prediction runs on past it for a few tenths of a second
             goal = goal + (p.deadband_m - p.ball_rest_m) * axis
-            # (on the way round, the path keeps off the ball, and a straight brake would not)
-            # toward the nearer of where the ball is predicted and where it was last seen: when
-            # a carried ball stops, the prediction runs on past it for a few tenths of a second
             centres = [np.asarray(target_world, dtype=float)]
             if seen_world is not None:
                 centres.append(np.asarray(seen_world, dtype=float))
