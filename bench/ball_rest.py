@@ -26,7 +26,7 @@ import sys
 from typing import Optional
 
 import numpy as np
-from dev_trials import dev_build_args, emit, run_dev_trials
+from dev_trials import dev_build_args, emit, run_dev_rests
 
 from hybrid_vs.config import load_config
 
@@ -35,46 +35,24 @@ RADIUS_M = float(load_config("replanner")["goals"]["ball"]["radius_m"])
 
 def rests(build: int, controller: str, trials: int) -> list[dict]:
     """Per trial: its outcome and where its tip ended, split as the module says."""
-    out: list[dict] = []
 
-    def hook(sim, loop, backend) -> None:
-        seen: dict[str, Optional[np.ndarray]] = {"einh": None}
-        on_estimate = loop._on_estimate
+    def row_for(sim, loop, backend, trial: int, seen: Optional[np.ndarray]) -> dict:
+        ball = backend.stage.truth()
+        true_tip = sim.true_tip_position()
+        row = {"trial": trial, "short_mm": round(1e3 * (float(np.linalg.norm(true_tip - ball)) - RADIUS_M), 2),
+               "push_mm": round(1e3 * sim.push_m, 2),
+               "in_deadband": bool(loop.continuous.velocity_servo.in_deadband)}
+        if loop.inputs.q is None:
+            return row
+        pose = sim.tip_solver.fk(loop.inputs.q)
+        believed, axis = pose[:3, 3], pose[:3, 2]
+        row["tip_in_front_mm"] = round(1e3 * float((believed - true_tip) @ axis), 2)
+        if seen is not None:
+            row["seen_in_front_mm"] = round(1e3 * float((ball - seen) @ axis), 2)
+            row["rest_in_front_mm"] = round(1e3 * (float(np.linalg.norm(seen - believed)) - RADIUS_M), 2)
+        return row
 
-        def recorded(est) -> None:
-            if est.source == "einh":
-                seen["einh"] = np.asarray(est.position_world, dtype=float).copy()
-            on_estimate(est)
-
-        loop._on_estimate = recorded
-        servo = backend.servo
-
-        def ended(trial: int):
-            seen["einh"] = None
-            result = servo(trial)
-            ball = backend.stage.truth()
-            true_tip = sim.true_tip_position()
-            row = {"trial": trial, "short_mm": round(1e3 * (float(np.linalg.norm(true_tip - ball)) - RADIUS_M), 2),
-                   "push_mm": round(1e3 * sim.push_m, 2),
-                   "in_deadband": bool(loop.continuous.velocity_servo.in_deadband)}
-            if loop.inputs.q is None:
-                out.append(row)
-                return result
-            pose = sim.tip_solver.fk(loop.inputs.q)
-            believed, axis = pose[:3, 3], pose[:3, 2]
-            row["tip_in_front_mm"] = round(1e3 * float((believed - true_tip) @ axis), 2)
-            if seen["einh"] is not None:
-                row["seen_in_front_mm"] = round(1e3 * float((ball - seen["einh"]) @ axis), 2)
-                row["rest_in_front_mm"] = round(1e3 * (float(np.linalg.norm(seen["einh"] - believed)) - RADIUS_M), 2)
-            out.append(row)
-            return result
-
-        backend.servo = ended
-
-    results = run_dev_trials(build, "ball", controller, trials, hook)
-    for row, result in zip(out, results):
-        row.update(success=bool(result.success), time_to_goal_s=result.time_to_goal_s, note=result.note)
-    return out
+    return run_dev_rests(build, "ball", controller, trials, row_for)
 
 
 def main(argv: list[str] | None = None) -> int:

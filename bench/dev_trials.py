@@ -1,6 +1,7 @@
 """What the development checks that read the truth share (bench/ball_contact_speed.py,
-bench/straw_rest.py): their command line, limited to the development builds, a scenario's
-trials in-process on a build's calibration with hooks into the servo loop, and their JSON.
+bench/straw_rest.py, bench/ball_rest.py): their command line, limited to the development
+builds, a scenario's trials in-process on a build's calibration with hooks into the servo loop,
+and their JSON.
 """
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import argparse
 import json
 from pathlib import Path
 from typing import Callable, Optional
+
+import numpy as np
 
 from hybrid_vs.config import load_config
 from hybrid_vs.experiments.builds import build_sim_config, calibration_for_build
@@ -52,6 +55,40 @@ def run_dev_trials(build: int, scenario: str, controller: str, trials: int,
         return run_trial_sequence(backend, trials, (), None)
     finally:
         sim.close()
+
+
+def run_dev_rests(build: int, scenario: str, controller: str, trials: int,
+                  row_for: Callable[[Simulation, ServoLoop, InProcessTrials, int, Optional[np.ndarray]], dict]
+                  ) -> list[dict]:
+    """Per trial of :func:`run_dev_trials`: ``row_for(sim, loop, backend, trial, seen)`` as the
+    trial ends, ``seen`` the wrist stereo's last estimate in it (m, world; None: none), with the
+    trial's ``success``, ``time_to_goal_s`` and ``note`` added."""
+    rows: list[dict] = []
+
+    def hook(sim, loop, backend) -> None:
+        seen: dict[str, Optional[np.ndarray]] = {"einh": None}
+        on_estimate = loop._on_estimate
+
+        def recorded(est) -> None:
+            if est.source == "einh":
+                seen["einh"] = np.asarray(est.position_world, dtype=float).copy()
+            on_estimate(est)
+
+        loop._on_estimate = recorded
+        servo = backend.servo
+
+        def ended(trial: int):
+            seen["einh"] = None
+            result = servo(trial)
+            rows.append(row_for(sim, loop, backend, trial, seen["einh"]))
+            return result
+
+        backend.servo = ended
+
+    results = run_dev_trials(build, scenario, controller, trials, hook)
+    for row, result in zip(rows, results):
+        row.update(success=bool(result.success), time_to_goal_s=result.time_to_goal_s, note=result.note)
+    return rows
 
 
 def emit(out: dict, path: Optional[str]) -> None:

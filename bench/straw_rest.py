@@ -30,7 +30,7 @@ import sys
 from typing import Optional
 
 import numpy as np
-from dev_trials import dev_build_args, emit, run_dev_trials
+from dev_trials import dev_build_args, emit, run_dev_rests
 
 from hybrid_vs.sim import props
 from hybrid_vs.transforms import invert
@@ -38,55 +38,33 @@ from hybrid_vs.transforms import invert
 
 def rests(build: int, controller: str, trials: int) -> list[dict]:
     """Per trial: its outcome and where its tip ended, split as the module says."""
-    out: list[dict] = []
 
-    def hook(sim, loop, backend) -> None:
-        seen: dict[str, Optional[np.ndarray]] = {"einh": None}
-        on_estimate = loop._on_estimate
+    def row_for(sim, loop, backend, trial: int, seen: Optional[np.ndarray]) -> dict:
+        world_T_box = sim.world.prop_pose(sim.target)
+        normal = world_T_box[:3, 0]                      # the face's outward normal (box x)
+        surface = backend.stage.truth() + 0.5 * props.SMILEY_MOUTH_THICK_M * normal   # onto its face
+        row = {"trial": trial, "short_mm": round(1e3 * backend.stage.mouth_contact()[0], 2)}
+        if loop.inputs.q is None:
+            return row
+        believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3]
+        row["tip_in_front_mm"] = round(1e3 * float((sim.true_tip_position() - believed) @ normal), 2)
+        optical = loop.pipeline.tool0.fk(loop.inputs.q) @ loop.pipeline.tool0_T_stereo   # as the servo has it
+        true_optical = sim.world.stereo_pose()
 
-        def recorded(est) -> None:
-            if est.source == "einh":
-                seen["einh"] = np.asarray(est.position_world, dtype=float).copy()
-            on_estimate(est)
+        def in_optical(world_T_optical, p):
+            return invert(world_T_optical)[:3, :3] @ p + invert(world_T_optical)[:3, 3]
 
-        loop._on_estimate = recorded
-        servo = backend.servo
+        def error_mm(p_believed, p_true):
+            return [round(1e3 * float(v), 2)
+                    for v in in_optical(optical, p_believed) - in_optical(true_optical, p_true)]
+        row["tip_optical_mm"] = error_mm(believed, sim.true_tip_position())
+        if seen is not None:
+            row["seen_in_front_mm"] = round(1e3 * float((seen - surface) @ normal), 2)
+            row["rest_in_front_mm"] = round(1e3 * float((believed - seen) @ normal), 2)
+            row["mouth_optical_mm"] = error_mm(seen, surface)
+        return row
 
-        def ended(trial: int):
-            seen["einh"] = None
-            result = servo(trial)
-            world_T_box = sim.world.prop_pose(sim.target)
-            normal = world_T_box[:3, 0]                      # the face's outward normal (box x)
-            surface = backend.stage.truth() + 0.5 * props.SMILEY_MOUTH_THICK_M * normal   # onto its face
-            row = {"trial": trial, "short_mm": round(1e3 * backend.stage.mouth_contact()[0], 2)}
-            if loop.inputs.q is None:
-                out.append(row)
-                return result
-            believed = sim.tip_solver.fk(loop.inputs.q)[:3, 3]
-            row["tip_in_front_mm"] = round(1e3 * float((sim.true_tip_position() - believed) @ normal), 2)
-            optical = loop.pipeline.tool0.fk(loop.inputs.q) @ loop.pipeline.tool0_T_stereo   # as the servo has it
-            true_optical = sim.world.stereo_pose()
-
-            def in_optical(world_T_optical, p):
-                return invert(world_T_optical)[:3, :3] @ p + invert(world_T_optical)[:3, 3]
-
-            def error_mm(p_believed, p_true):
-                return [round(1e3 * float(v), 2)
-                        for v in in_optical(optical, p_believed) - in_optical(true_optical, p_true)]
-            row["tip_optical_mm"] = error_mm(believed, sim.true_tip_position())
-            if seen["einh"] is not None:
-                row["seen_in_front_mm"] = round(1e3 * float((seen["einh"] - surface) @ normal), 2)
-                row["rest_in_front_mm"] = round(1e3 * float((believed - seen["einh"]) @ normal), 2)
-                row["mouth_optical_mm"] = error_mm(seen["einh"], surface)
-            out.append(row)
-            return result
-
-        backend.servo = ended
-
-    results = run_dev_trials(build, "straw", controller, trials, hook)
-    for row, result in zip(out, results):
-        row.update(success=bool(result.success), note=result.note)
-    return out
+    return run_dev_rests(build, "straw", controller, trials, row_for)
 
 
 def main(argv: list[str] | None = None) -> int:
