@@ -28,18 +28,15 @@ from typing import Optional
 import numpy as np
 from dev_trials import dev_build_args, emit, run_dev_rests
 
-from hybrid_vs.config import load_config
-
-RADIUS_M = float(load_config("replanner")["goals"]["ball"]["radius_m"])
-
 
 def rests(build: int, controller: str, trials: int) -> list[dict]:
     """Per trial: its outcome and where its tip ended, split as the module says."""
 
     def row_for(sim, loop, backend, trial: int, seen: Optional[np.ndarray]) -> dict:
+        radius_m = loop.config.goal.radius_m
         ball = backend.stage.truth()
         true_tip = sim.true_tip_position()
-        row = {"trial": trial, "short_mm": round(1e3 * (float(np.linalg.norm(true_tip - ball)) - RADIUS_M), 2),
+        row = {"trial": trial, "short_mm": round(1e3 * (float(np.linalg.norm(true_tip - ball)) - radius_m), 2),
                "push_mm": round(1e3 * sim.push_m, 2),
                "in_deadband": bool(loop.continuous.velocity_servo.in_deadband)}
         if loop.inputs.q is None:
@@ -49,7 +46,7 @@ def rests(build: int, controller: str, trials: int) -> list[dict]:
         row["tip_in_front_mm"] = round(1e3 * float((believed - true_tip) @ axis), 2)
         if seen is not None:
             row["seen_in_front_mm"] = round(1e3 * float((ball - seen) @ axis), 2)
-            row["rest_in_front_mm"] = round(1e3 * (float(np.linalg.norm(seen - believed)) - RADIUS_M), 2)
+            row["rest_in_front_mm"] = round(1e3 * (float(np.linalg.norm(seen - believed)) - radius_m), 2)
         return row
 
     return run_dev_rests(build, "ball", controller, trials, row_for)

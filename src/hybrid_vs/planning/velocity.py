@@ -256,10 +256,14 @@ class VelocityServo:
         few tenths of a second): what is sent never closes on the ball faster than the cap either."""
         if closing is None:
             return command
-        toward = float((jac[:3] @ command) @ closing[0])
-        if toward <= closing[1]:
+        return self._held_to(command, float((jac[:3] @ command) @ closing[0]), closing[1])
+
+    def _held_to(self, command: np.ndarray, speed: float, cap: float) -> np.ndarray:
+        """``command`` (rad/s), whose ``speed`` (m/s) is over ``cap`` (m/s), scaled back to it
+        with the limiter's state; else as it is."""
+        if speed <= cap:
             return command
-        self.limiter.scale(closing[1] / toward)
+        self.limiter.scale(cap / speed)
         return self.limiter.velocity.copy()
 
     def update(self, now_s: float, q: Optional[np.ndarray], q_stamp_s: float,
@@ -285,11 +289,6 @@ class VelocityServo:
         tip, axis_now = pose[:3, 3], pose[:3, 2]
         axis = self.axis_for(tip, np.asarray(target_world, dtype=float), axis_now)
         goal = self.goal.touch_point(target_world, axis)
-        if self.goal.press_m > 0.0:
-            # a goal that presses on its target (the straw's mouth): the tip comes along the axis
-            # and rests where it enters the deadband, deadband_m in front of its aim; that edge is
-            # put where the segments aim (press_m beyond the seen surface), so both rest alike
-            goal = goal + (self.goal.press_m + p.deadband_m) * axis   # the segments' aim, plus the band
         front = self.goal.kind == "sphere_surface" and self.goal.touches   # straight at the ball's front
         if front and self.approach_clearance_m > 0.0:
             # from beside or behind the ball, around it first, as the segments go (planning.approach)
@@ -297,13 +296,18 @@ class VelocityServo:
                                self.approach_margin_m)
             if via is not None:
                 goal, front = via, False
+        if self.goal.press_m > 0.0 or front:
+            # the tip comes along the axis and rests where it enters the deadband, deadband_m in
+            # front of its goal; that edge is put where it should rest: for a goal that presses on
+            # its target (the straw's mouth), where the segments aim (press_m beyond the seen
+            # surface), so both rest alike; for a ball met head on, ball_rest_m in front of it
+            rest_m = self.goal.press_m if self.goal.press_m > 0.0 else -p.ball_rest_m   # beyond the surface
+            goal = goal + (rest_m + p.deadband_m) * axis
         closing = None
         if front:   # (on the way round, the path keeps off the ball, and a straight brake would not)
-            # a ball met head on: the band's near edge ball_rest_m in front of its seen surface,
-            # where the tip comes to rest; and the closing cap, toward the nearer of where the
-            # ball is predicted and where it was last seen: when a carried ball stops, the
-            # prediction runs on past it for a few tenths of a second
-            goal = goal + (p.deadband_m - p.ball_rest_m) * axis
+            # the closing cap, toward the nearer of where the ball is predicted and where it was
+            # last seen: when a carried ball stops, the prediction runs on past it for a few
+            # tenths of a second
             centres = [np.asarray(target_world, dtype=float)]
             if seen_world is not None:
                 centres.append(np.asarray(seen_world, dtype=float))
@@ -350,8 +354,5 @@ class VelocityServo:
         command = self._capped(self.limiter.step(qd), jac, closing)
         # ruckig moves each joint on its own profile: on the way between two commands within the
         # TCP limit, their mix may exceed it; what is sent never does
-        tcp = float(np.linalg.norm(jac[:3] @ command))
-        if tcp > speed_max:
-            self.limiter.scale(speed_max / tcp)
-            command = self.limiter.velocity.copy()
+        command = self._held_to(command, float(np.linalg.norm(jac[:3] @ command)), speed_max)
         return VelocityCommand(command, halt, goal, distance, dls.condition, scale)
