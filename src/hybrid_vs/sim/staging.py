@@ -230,6 +230,12 @@ class BallStage(CarriedTargetStage):
             self._held_still = True
             self.sim.reset_push()
 
+    @property
+    def held_still(self) -> bool:
+        """Whether the demonstrator holds the ball still at this trial's waypoint (the push
+        counts from then)."""
+        return self._held_still
+
     def outcome(self) -> tuple[bool, str]:
         if self.sim.push_m > self.pushed_m:
             return False, f"pushed the ball {1000 * self.sim.push_m:.1f} mm"
