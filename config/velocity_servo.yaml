@@ -18,7 +18,6 @@ servo:
   joint_limit_margin_rad: 0.1   # as MoveIt Servo's joint_limit_margin
   deadband_m: 0.0025            # closer to the goal than this: zero velocity (out again at twice it); 1 mm ratchets the ball away on noise (dev build 3)
   ball_rest_m: 0.00125          # a ball the tip touches: the band's near edge this far in front of its seen surface, where the tip rests (half the band; 2.5 = deadband_m put the goal on the surface and the tip rested 1.1-1.9 mm off it by its own estimate; 0 never halts, and 2 of 44 did not converge; chosen on dev builds 1 and 3, 38 -> 42 of 44, 2 and 4: 43 -> 44)
-  closing_floor_m: 0.0           # the closing cap falls to 0 this far in front of the seen surface, and backs the tip off nearer (0: 0 at the surface)
   joint_state_timeout_s: 0.05   # six joint-state periods at 125 Hz
   target_timeout_s: 0.4         # the stereo's 0.1 s latency and 0.1 s period, twice over
 prediction:

@@ -71,8 +71,6 @@ def test_the_config_is_checked():
         VelocityServoParams.from_dict({**spec, "bogus": 1})
     with pytest.raises(ConfigError, match="ball_rest_m"):
         VelocityServoParams.from_dict({**spec, "ball_rest_m": spec["deadband_m"] + 0.001})
-    with pytest.raises(ConfigError, match="closing_floor_m"):
-        VelocityServoParams.from_dict({**spec, "closing_floor_m": spec["ball_rest_m"]})
 
 
 def test_dls_inverts_a_well_conditioned_jacobian_and_damps_a_singular_one(solver):
@@ -238,7 +236,6 @@ def test_the_closing_cap_limits_only_the_part_toward_the_ball():
     assert np.array_equal(approach_capped(away, normal, cap), away)
     _, inside = closing_limit(np.array([0.015, 0.0, 0.0]), centre, 0.04, 3.0)
     assert inside == 0.0                                              # inside it: no closing at all
-    assert np.allclose(approach_capped(np.array([0.12, 0.05, 0.0]), normal, -0.006), [-0.006, 0.05, 0.0])
 
 
 def test_what_is_sent_never_closes_on_the_ball_faster_than_the_cap(solver, limits):
@@ -308,36 +305,14 @@ def test_a_goal_that_presses_comes_to_rest_where_the_segments_aim_not_at_the_dea
         assert short > vs.params.deadband_m - 0.0005
 
 
-@pytest.mark.parametrize("rest_m, floor_m", [(0.0025, 0.0), (0.001, 0.0), (0.00125, 0.000625)])
-def test_at_a_ball_the_tip_rests_ball_rest_m_in_front_of_its_surface(solver, limits, rest_m, floor_m):
+@pytest.mark.parametrize("rest_m", [0.0025, 0.001])
+def test_at_a_ball_the_tip_rests_ball_rest_m_in_front_of_its_surface(solver, limits, rest_m):
     """Coming along the axis, the tip rests where it enters the deadband; for a ball it touches
     that edge lies ``ball_rest_m`` in front of the seen surface (the halt carries it on a few
-    tenths of a millimetre), with the closing cap's floor nearer still."""
-    vs = servo(solver, limits, deadband_m=0.0025, ball_rest_m=rest_m, closing_floor_m=floor_m)
+    tenths of a millimetre)."""
+    vs = servo(solver, limits, deadband_m=0.0025, ball_rest_m=rest_m)
     ball, axis = on_the_axis(vs, solver, 0.08)
     q, tips, commands = run(vs, HOME.copy(), ball, 3.0)
     assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)
     short = float(np.linalg.norm(tips[-1] - ball)) - vs.goal.radius_m   # outside the surface (m)
     assert -0.0006 < short - rest_m < 0.0001
-
-
-@pytest.mark.parametrize("floor_m", [0.0, 0.000625])
-def test_beside_its_goal_and_nearer_the_ball_than_the_floor_the_tip_backs_off(solver, limits, floor_m):
-    """The tip starts 0.3 mm off the ball's surface, 25 degrees above the point on its equator
-    that the horizontal a* aims at (a tip that came down onto a ball low in the cell), and slides
-    round to it. With a floor it backs off to the floor (the arm's lag takes it a few hundredths
-    of a millimetre nearer first) and slides round there; with none it slides round at the
-    surface's 0.3 mm, or nearer. Either way it gets there and halts."""
-    vs = servo(solver, limits, deadband_m=0.0025, ball_rest_m=0.00125, closing_floor_m=floor_m)
-    _, axis = on_the_axis(vs, solver, 0.08)
-    tip = solver.fk(HOME)[:3, 3]
-    angle = math.radians(25.0)
-    from_centre = -math.cos(angle) * axis + math.sin(angle) * np.array([0.0, 0.0, 1.0])   # a* is horizontal
-    ball = tip - (vs.goal.radius_m + 0.0003) * from_centre
-    _, tips, commands = run(vs, HOME.copy(), ball, 3.0)
-    gaps = np.linalg.norm(tips - ball, axis=1) - vs.goal.radius_m
-    if floor_m > 0.0:
-        assert gaps.min() > 0.00025 and gaps[int(0.5 / DT)] > 0.5 * floor_m   # (the arm lags a little)
-    else:
-        assert gaps[: int(0.5 / DT)].max() < 0.0005
-    assert vs.in_deadband and np.allclose(commands[-1].qd, 0.0)           # and it gets there

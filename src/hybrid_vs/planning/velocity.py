@@ -41,8 +41,7 @@ inside ``deadband_m`` of the goal (for a goal that presses on its target, the go
 ``deadband_m`` beyond the segments' aim, ``press_m`` past the seen surface: the tip, coming along
 the axis, rests at the band's near edge, where the segments bring it; for a ball met head on, the
 band's near edge lies ``ball_rest_m`` in front of its seen surface, and the halt too keeps to the
-closing cap; the twist's cap falls to 0 ``closing_floor_m`` in front of the surface, so a tip that
-met the ball beside its goal point backs off to that gap as it slides round). It never stops sending: the UR's velocity
+closing cap). It never stops sending: the UR's velocity
 controller keeps its last command, so a halt is a stream of zeros, not silence.
 
 ROS-free. Units: m, rad, s.
@@ -83,7 +82,6 @@ class VelocityServoParams:
     joint_limit_margin_rad: float = 0.1    # a joint this close to a limit slows toward it
     deadband_m: float = 0.001              # closer to the goal than this: zero velocity
     ball_rest_m: float = 0.001             # a ball it touches: the band's near edge this far in front of its surface
-    closing_floor_m: float = 0.0           # ... and the twist's closing cap falls to 0 this far in front of it
     joint_state_timeout_s: float = 0.05    # an older joint state halts
     target_timeout_s: float = 0.4          # a target estimate stamped longer ago halts
 
@@ -99,7 +97,6 @@ class VelocityServoParams:
             "singular_value_threshold": pos(1e-6, 10.0), "damping_max": pos(0.0, 10.0),
             "condition_slowdown": pos(1.0, 1e6), "condition_halt": pos(1.0, 1e6),
             "joint_limit_margin_rad": pos(1e-4, 1.0), "deadband_m": pos(0.0, 0.1), "ball_rest_m": pos(0.0, 0.1),
-            "closing_floor_m": pos(0.0, 0.1),
             "joint_state_timeout_s": pos(1e-3, 10.0), "target_timeout_s": pos(1e-3, 10.0)}, where)
         params = cls(**fields)
         if params.condition_halt <= params.condition_slowdown:
@@ -108,10 +105,6 @@ class VelocityServoParams:
         if params.ball_rest_m > params.deadband_m:
             raise ConfigError(f"{where}.ball_rest_m: {params.ball_rest_m} must not exceed "
                               f"deadband_m {params.deadband_m}")
-        if params.closing_floor_m >= params.ball_rest_m > 0.0:
-            # the tip would hold off the ball where the band cannot be entered, and never halt
-            raise ConfigError(f"{where}.closing_floor_m: {params.closing_floor_m} must be less than "
-                              f"ball_rest_m {params.ball_rest_m}")
         return params
 
 
@@ -340,11 +333,7 @@ class VelocityServo:
                 feed = feed - max(0.0, float(feed @ axis)) * axis
             linear = linear + feed
         if closing is not None:
-            # what it asks closes no faster than the gain x the gap less the floor (nearer than the
-            # floor, beside its goal point, it backs off as it slides round); what is sent is held
-            # to the cap at the surface (below)
-            normal, cap = closing
-            linear = approach_capped(linear, normal, cap - p.gain_per_s * p.closing_floor_m)
+            linear = approach_capped(linear, *closing)
         speed = float(np.linalg.norm(linear))
         if speed > speed_max:
             linear *= speed_max / speed
