@@ -8,7 +8,8 @@ same index in the other start alike (same build, seed and set-up), so the runner
 measured on the pairs: the difference of their success rates over all the pairs of a scenario,
 with a 95 % bootstrap interval that resamples the pairs (fixed generator). Per build: each
 runner's success, and the median time to goal over all its trials (a failure counts at the
-timeout). Prints markdown tables.
+timeout), and over the builds the median of each side's success and time to goal with the
+sweep's 95 % bootstrap interval. Prints markdown tables.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
+
+from hybrid_vs.experiments.sweep import bootstrap_median
 
 RESAMPLES = 2000
 SCENARIOS = ("ball", "bullseye", "straw", "hand")
@@ -75,6 +78,14 @@ def runs_of_pairs(specs: Sequence[str]) -> dict:
     return out
 
 
+def _median_cell(figure: Optional[dict], scale: float = 1.0, unit: str = "") -> str:
+    """``median [lo, hi]`` of a bootstrap_median figure, scaled (``-`` when there is none)."""
+    if figure is None:
+        return "-"
+    lo, hi = figure["ci95"]
+    return f"{scale * figure['median']:.1f}{unit} [{scale * lo:.1f}, {scale * hi:.1f}]"
+
+
 def table(runs: dict, labels: Sequence[str] = ("ROS", "in-process")) -> tuple[str, dict]:
     a, b = labels
     lines = [f"| scenario, hybrid | build | success, {a} | success, {b} | gap (points) "
@@ -94,11 +105,19 @@ def table(runs: dict, labels: Sequence[str] = ("ROS", "in-process")) -> tuple[st
         gap = paired_gap(pairs)
         ros_rate = 100.0 * float(np.mean([p[0] for p in pairs]))
         inproc_rate = 100.0 * float(np.mean([p[1] for p in pairs]))
+        over_builds = [{key: bootstrap_median([run[side]["summary"].get(key) for run in items])
+                        for key in ("success_rate", "median_time_to_goal_s")} for side in (1, 2)]
         figures[scenario] = {"ros_success_pct": ros_rate, "inprocess_success_pct": inproc_rate, "gap": gap,
-                             "builds": [str(b) for b, _, _ in items]}
+                             "builds": [str(b) for b, _, _ in items],
+                             "over_builds": {a: over_builds[0], b: over_builds[1]}}
         lines.append(f"| **{scenario}, all** | {len(items)} runs, {gap['pairs']} trials | {ros_rate:.1f} % | "
                      f"{inproc_rate:.1f} % | **{gap['points']:+.1f} [{gap['ci95'][0]:+.1f}, {gap['ci95'][1]:+.1f}]** | "
                      f"{gap['disagreeing_pairs']} trials end differently |")
+        lines.append(f"| {scenario}, median over the builds [95 % CI] | {len(items)} runs | "
+                     f"{_median_cell(over_builds[0]['success_rate'], 100, ' %')} | "
+                     f"{_median_cell(over_builds[1]['success_rate'], 100, ' %')} | | "
+                     f"{_median_cell(over_builds[0]['median_time_to_goal_s'])} / "
+                     f"{_median_cell(over_builds[1]['median_time_to_goal_s'])} |")
     return "\n".join(lines), figures
 
 

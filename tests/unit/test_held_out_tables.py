@@ -47,3 +47,21 @@ def test_identical_runners_have_no_gap_and_pairs_must_exist(tmp_path):
     assert tables.paired_gap([]) is None
     with pytest.raises(SystemExit):
         tables.main(["--pairs", f"{tmp_path / 'missing'}:{tmp_path / 'also_missing'}"])
+
+
+def test_the_median_over_the_builds_takes_each_side_apart(tmp_path, capsys):
+    specs = []
+    for build, first, second in ((56, [1, 1, 1, 1], [1, 0, 1, 1]), (57, [1, 1, 0, 1], [0, 0, 1, 1]),
+                                 (58, [1, 1, 1, 1], [1, 1, 1, 1])):
+        a = run(tmp_path / f"a{build}", "ball", build, first)
+        b = run(tmp_path / f"b{build}", "ball", build, second)
+        specs.append(f"{a}:{b}")
+    out = tmp_path / "pairs.json"
+    assert tables.main(["--labels", "factory", "nominal", "--json", str(out), "--pairs", *specs]) == 0
+    over = json.loads(out.read_text())["ball"]["over_builds"]
+    assert over["factory"]["success_rate"]["median"] == pytest.approx(1.0)
+    assert over["nominal"]["success_rate"]["median"] == pytest.approx(0.75)
+    assert over["nominal"]["success_rate"]["ci95"][0] == pytest.approx(0.5)
+    assert over["factory"]["median_time_to_goal_s"]["median"] == pytest.approx(5.0)
+    assert "| ball, median over the builds [95 % CI] | 3 runs | 100.0 % [75.0, 100.0] | 75.0 % [50.0, 100.0]" \
+        in capsys.readouterr().out
