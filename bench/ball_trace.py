@@ -9,11 +9,13 @@ the gaps (mm; negative: inside) of the tip as it truly is to the true ball and o
 servo knows it to the ball as last seen, how far (mm) each is from the truth, the angle (deg)
 between the tip's way to the seen ball's centre and the tool axis a* (0: head on), the push so
 far (mm); while the velocity servo has the arm, the distance to its goal point (mm), whether it
-is in the deadband and what the limits left of the twist. For every trial run (``--trials``: up
-to K+1), when the demonstrator held the ball still at its waypoint (s from the trial's start,
-where the carry from the last one starts; the push counts from then), when the push first passed
-0.5 mm after that, which controller had the arm then, whether the servo was in its deadband and
-how far from its goal (mm), the push when the servo converged (mm) and the trial's outcome.
+is in the deadband and what the limits left of the twist; while the segments have it in EinH,
+the goal point's distance (mm) and the arm's condition number, which the handover weighs. For
+every trial run (``--trials``: up to K+1), when the demonstrator held the ball still at its
+waypoint (s from the trial's start, where the carry from the last one starts; the push counts
+from then), when the push first passed 0.5 mm after that, which controller had the arm then,
+whether the servo was in its deadband and how far from its goal (mm), the push when the servo
+converged (mm) and the trial's outcome.
 
 Reads the truth: for development builds only.
 """
@@ -25,6 +27,7 @@ import sys
 import numpy as np
 from dev_trials import dev_build_args, emit, run_dev_trials
 
+from hybrid_vs.master import EINH
 from hybrid_vs.planning.continuous import VELOCITY
 
 ONSET_M = 0.0005   # a push this large has begun
@@ -69,6 +72,12 @@ def trace(build: int, trial: int, every: int, trials: int) -> dict:
                 row.update(distance_mm=round(1e3 * command.distance_m, 2), halt=command.halt,
                            in_deadband=bool(continuous.velocity_servo.in_deadband),
                            scale=round(float(command.scale), 3))
+            elif continuous.phase != VELOCITY and loop.mode == EINH:
+                # what the handover to the velocity servo weighs (config/velocity_servo.yaml
+                # handover.enter_m, max_condition)
+                goal_m = continuous._goal_distance(now_s, inputs.q)
+                row.update(goal_distance_mm=None if math.isnan(goal_m) else round(1e3 * goal_m, 2),
+                           condition=round(float(np.linalg.cond(continuous.solver.pose_and_jacobian(inputs.q)[1])), 1))
             source = continuous._selection[0] if continuous._selection is not None else None
             seen = continuous.predictors[source].last_estimate if source is not None else None
             if seen is not None:

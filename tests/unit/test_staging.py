@@ -138,3 +138,24 @@ def test_a_resumed_ball_run_starts_from_the_previous_waypoint():
         assert sim.demonstrator.index == 3 and not stage.arrived(), "not carrying the ball to waypoint 3"
     finally:
         sim.close()
+
+
+def test_the_ball_is_held_still_once_carried_to_its_waypoint_and_the_push_counts_from_then():
+    sim = Simulation("ball", 0.25, seed=1, enable_cameras=False)
+    try:
+        stage = make_stage(sim)
+        stage.start_at(3)
+        stage.begin(3)
+        run(sim, stage)
+        assert not stage.held_still, "still being carried to waypoint 3"
+        sim.push_m = 0.004   # what the carry met: the demonstrator's doing
+        t0 = sim.time
+        while not stage.held_still:
+            assert sim.time - t0 < 20.0, "the ball never arrived"
+            sim.step()
+            stage.step()
+        assert stage.arrived() and sim.push_m == 0.0
+        stage.begin(4)
+        assert not stage.held_still, "a new trial's carry starts"
+    finally:
+        sim.close()
