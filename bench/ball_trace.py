@@ -10,12 +10,12 @@ servo knows it to the ball as last seen, how far (mm) each is from the truth, th
 between the tip's way to the seen ball's centre and the tool axis a* (0: head on), the push so
 far (mm); while the velocity servo has the arm, the distance to its goal point (mm), whether it
 is in the deadband and what the limits left of the twist; while the segments have it in EinH,
-the goal point's distance (mm) and the arm's condition number, which the handover weighs. For
-every trial run (``--trials``: up to K+1), when the demonstrator held the ball still at its
-waypoint (s from the trial's start, where the carry from the last one starts; the push counts
-from then), when the push first passed 0.5 mm after that, which controller had the arm then,
-whether the servo was in its deadband and how far from its goal (mm), the push when the servo
-converged (mm) and the trial's outcome.
+the goal point's distance (mm) and the arm's condition number, which the handover weighs, and
+the joints (rad). For every trial run (``--trials``: up to K+1), when the demonstrator held the
+ball still at its waypoint (s from the trial's start, where the carry from the last one starts;
+the push counts from then), when the push first passed 0.5 mm after that, which controller had
+the arm then, whether the servo was in its deadband and how far from its goal (mm), the push
+when the servo converged (mm) and the trial's outcome.
 
 Reads the truth: for development builds only.
 """
@@ -77,7 +77,8 @@ def trace(build: int, trial: int, every: int, trials: int) -> dict:
                 # handover.enter_m, max_condition)
                 goal_m = continuous._goal_distance(now_s, inputs.q)
                 row.update(goal_distance_mm=None if math.isnan(goal_m) else round(1e3 * goal_m, 2),
-                           condition=round(float(np.linalg.cond(continuous.solver.pose_and_jacobian(inputs.q)[1])), 1))
+                           condition=round(float(np.linalg.cond(continuous.solver.pose_and_jacobian(inputs.q)[1])), 1),
+                           q_rad=[round(float(x), 4) for x in inputs.q])
             source = continuous._selection[0] if continuous._selection is not None else None
             seen = continuous.predictors[source].last_estimate if source is not None else None
             if seen is not None:
