@@ -63,6 +63,7 @@
     <param name="trials" value="$(arg trials)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="results_dir" value="$(arg results_dir)"/>
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>
@@ -72,6 +73,7 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="controller" value="$(arg controller)"/>
     <param name="speed" value="$(arg speed)" type="double"/>
     <param name="duration" value="$(arg follow_duration)" type="double"/>
@@ -85,6 +87,7 @@
     <param name="trials" value="$(arg trials)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="build" value="$(arg build)"/>
+    <param name="kinematics_file" value="$(arg kinematics_file)"/>
     <param name="results_dir" value="$(arg results_dir)"/>
     <param name="wall_timeout" value="$(arg wall_timeout)"/>
     <param name="resume" value="$(arg resume)"/>

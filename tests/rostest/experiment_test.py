@@ -70,6 +70,8 @@ class ExperimentTest(unittest.TestCase):
         shutil.rmtree(inprocess_dir, ignore_errors=True)
         self.assertEqual(cli.main(args + ["--out", str(inprocess_dir), "--workers", "0"]), 0)
         inproc = json.loads((inprocess_dir / "summary.json").read_text())
+        # both record the model of the arm they ran on (the launch's kinematics_file: none here)
+        self.assertEqual((ros.get("kinematics"), inproc.get("kinematics")), ("nominal", "nominal"))
         rospy.loginfo("success: ros %.2f, bag %.2f, in-process %.2f; time to goal: ros %s, in-process %s",
                       ros["success_rate"], replayed["success_rate"], inproc["success_rate"],
                       ros["median_time_to_goal_s"], inproc["median_time_to_goal_s"])

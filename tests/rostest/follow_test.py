@@ -34,6 +34,7 @@ class FollowTest(unittest.TestCase):
         self.assertNotIn("/experiment_runner", nodes)
         ros = json.loads(summary_path.read_text())
         self.assertEqual((ros["runner"], ros["scenario"], ros["speed_mps"]), ("ros", "follow", speed))
+        self.assertEqual(ros.get("kinematics"), "nominal", "the arm's model, recorded (no kinematics_file)")
         self.assertEqual([r["path"] for r in ros["runs"]], ["circle", "figure_eight"])
         for run in ros["runs"]:
             self.assertTrue(run["caught"], run)

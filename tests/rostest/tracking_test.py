@@ -35,6 +35,7 @@ class TrackingTest(unittest.TestCase):
         ros = json.loads(summary_path.read_text())
         self.assertTrue(SUMMARY_KEYS <= set(ros), f"summary lacks {SUMMARY_KEYS - set(ros)}")
         self.assertEqual((ros["runner"], ros["scenario"], ros["trials"]), ("ros", scenario, trials))
+        self.assertEqual(ros.get("kinematics"), "nominal", "the arm's model, recorded (no kinematics_file)")
         ros_rows = list(csv.DictReader((out / "trials.csv").open()))
         self.assertEqual(len(ros_rows), trials)
         self.assertTrue(all(int(r["detections"]) > 0 for r in ros_rows), ros_rows)
