@@ -75,9 +75,9 @@ def trace(build: int, trial: int, every: int, trials: int) -> dict:
             elif continuous.phase != VELOCITY and loop.mode == EINH:
                 # what the handover to the velocity servo weighs (config/velocity_servo.yaml
                 # handover.enter_m, max_condition)
-                goal_m = continuous._goal_distance(now_s, inputs.q)
+                goal_m = continuous.goal_distance(now_s, inputs.q)
                 row.update(goal_distance_mm=None if math.isnan(goal_m) else round(1e3 * goal_m, 2),
-                           condition=round(float(np.linalg.cond(continuous.solver.pose_and_jacobian(inputs.q)[1])), 1),
+                           condition=round(continuous.arm_condition(inputs.q), 1),
                            q_rad=[round(float(x), 4) for x in inputs.q])
             source = continuous._selection[0] if continuous._selection is not None else None
             seen = continuous.predictors[source].last_estimate if source is not None else None

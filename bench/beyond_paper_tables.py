@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Optional
 
+from hybrid_vs.experiments.sweep import median_cell
+
 CONTROLLERS = ("segmented", "hybrid")
 
 
@@ -26,11 +28,7 @@ def sweep_rows(path: Path) -> list[dict]:
 
 def cell(row: Optional[dict], key: str, scale: float = 1.0, digits: int = 1, unit: str = "") -> str:
     """'median [lo, hi]' of one figure of a row (the unit after the median), '-' without it."""
-    if row is None or not row.get(key):
-        return "-"
-    fig = row[key]
-    lo, hi = fig["ci95"]
-    return f"{fig['median'] * scale:.{digits}f}{unit} [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
+    return median_cell(row.get(key) if row is not None else None, scale, digits, unit)
 
 
 def ball_table(rows: list[dict]) -> str:

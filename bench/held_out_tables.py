@@ -22,7 +22,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from hybrid_vs.experiments.sweep import bootstrap_median
+from hybrid_vs.experiments.sweep import bootstrap_median, median_cell
 
 RESAMPLES = 2000
 SCENARIOS = ("ball", "bullseye", "straw", "hand")
@@ -78,14 +78,6 @@ def runs_of_pairs(specs: Sequence[str]) -> dict:
     return out
 
 
-def _median_cell(figure: Optional[dict], scale: float = 1.0, unit: str = "") -> str:
-    """``median [lo, hi]`` of a bootstrap_median figure, scaled (``-`` when there is none)."""
-    if figure is None:
-        return "-"
-    lo, hi = figure["ci95"]
-    return f"{scale * figure['median']:.1f}{unit} [{scale * lo:.1f}, {scale * hi:.1f}]"
-
-
 def table(runs: dict, labels: Sequence[str] = ("ROS", "in-process")) -> tuple[str, dict]:
     a, b = labels
     lines = [f"| scenario, hybrid | build | success, {a} | success, {b} | gap (points) "
@@ -114,10 +106,10 @@ def table(runs: dict, labels: Sequence[str] = ("ROS", "in-process")) -> tuple[st
                      f"{inproc_rate:.1f} % | **{gap['points']:+.1f} [{gap['ci95'][0]:+.1f}, {gap['ci95'][1]:+.1f}]** | "
                      f"{gap['disagreeing_pairs']} trials end differently |")
         lines.append(f"| {scenario}, median over the builds [95 % CI] | {len(items)} runs | "
-                     f"{_median_cell(over_builds[0]['success_rate'], 100, ' %')} | "
-                     f"{_median_cell(over_builds[1]['success_rate'], 100, ' %')} | | "
-                     f"{_median_cell(over_builds[0]['median_time_to_goal_s'])} / "
-                     f"{_median_cell(over_builds[1]['median_time_to_goal_s'])} |")
+                     f"{median_cell(over_builds[0]['success_rate'], 100, unit=' %')} | "
+                     f"{median_cell(over_builds[1]['success_rate'], 100, unit=' %')} | | "
+                     f"{median_cell(over_builds[0]['median_time_to_goal_s'])} / "
+                     f"{median_cell(over_builds[1]['median_time_to_goal_s'])} |")
     return "\n".join(lines), figures
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Optional
 
 from hybrid_vs.config import load_config
+from hybrid_vs.experiments.sweep import median_cell
 
 FIGURES = ("success_rate", "median_time_to_goal_s", "median_error_mm")
 
@@ -36,11 +37,8 @@ def builds_of(path: Path) -> list:
 
 
 def cell(row: Optional[dict], key: str, scale: float = 1.0, unit: str = "", digits: int = 1) -> str:
-    if row is None or not row.get(key):
-        return "-"
-    fig = row[key]
-    lo, hi = fig["ci95"]
-    return f"{fig['median'] * scale:.{digits}f}{unit} [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
+    """'median [lo, hi]' of one figure of a row, '-' without it."""
+    return median_cell(row.get(key) if row is not None else None, scale, digits, unit)
 
 
 def paper_figure(paper: dict, scenario: str, mode: str, key: str) -> str:

@@ -25,6 +25,12 @@ LINK_JOINTS = {"shoulder": "shoulder_pan_joint", "upper_arm": "shoulder_lift_joi
 ORIGIN_KEYS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
+def kinematics_label(factory: bool) -> str:
+    """A result's record of the arm's model it ran on: 'factory' (its factory calibration) or
+    'nominal'."""
+    return "factory" if factory else "nominal"
+
+
 def load_factory_kinematics(path: Path | str) -> dict[str, tuple[float, ...]]:
     """{joint name: (x, y, z, roll, pitch, yaw)} from a ur_calibration file; ConfigError naming
     what is wrong."""

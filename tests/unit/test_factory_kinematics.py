@@ -8,7 +8,12 @@ import yaml
 
 from hybrid_vs.config import ConfigError, load_config
 from hybrid_vs.description import workcell_urdf
-from hybrid_vs.factory_kinematics import LINK_JOINTS, apply_factory_kinematics, load_factory_kinematics
+from hybrid_vs.factory_kinematics import (
+    LINK_JOINTS,
+    apply_factory_kinematics,
+    kinematics_label,
+    load_factory_kinematics,
+)
 from hybrid_vs.kinematics import IKSolver, pose_error
 from hybrid_vs.urdf_chain import UrdfModel
 
@@ -169,3 +174,7 @@ def test_the_bag_replay_places_the_tip_on_the_runs_model(tmp_path):
     with pytest.raises(SystemExit) as exit_info:
         analysis.main([str(bag), "--out", str(tmp_path / "out"), "--kinematics-file", str(bad)])
     assert exit_info.value.code == 2
+
+
+def test_a_result_records_the_factory_calibration_or_the_nominal_kinematics():
+    assert (kinematics_label(True), kinematics_label(False)) == ("factory", "nominal")

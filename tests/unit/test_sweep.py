@@ -93,3 +93,10 @@ def test_speeds_belong_to_follow(capsys):
     with pytest.raises(SystemExit):
         sweep.main(["--scenarios", "ball", "--speeds", "0.1", "--out", "/tmp/never"])
     assert "--speeds" in capsys.readouterr().err
+
+
+def test_a_median_cell_reads_median_and_interval_scaled_and_a_missing_figure_is_a_dash():
+    figure = {"median": 0.955, "ci95": [0.909, 1.0]}
+    assert sweep.median_cell(figure, 100, unit=" %") == "95.5 % [90.9, 100.0]"
+    assert sweep.median_cell({"median": 5.55, "ci95": [5.1, 7.06]}, digits=2) == "5.55 [5.10, 7.06]"
+    assert sweep.median_cell(None) == "-" and sweep.median_cell({}) == "-"

@@ -32,7 +32,7 @@ from hybrid_vs.experiments.results import summarise, write_summary, write_trials
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import TrialMonitor, TrialRules
 from hybrid_vs.experiments.trials import with_outcome
-from hybrid_vs.factory_kinematics import apply_factory_kinematics, load_factory_kinematics
+from hybrid_vs.factory_kinematics import apply_factory_kinematics, kinematics_label, load_factory_kinematics
 from hybrid_vs.kinematics import IKSolver
 from hybrid_vs.master import ETOH
 from hybrid_vs.planning.replanner import goal_axis
@@ -192,7 +192,7 @@ def analyse(bag: Path, out: Path, kinematics_file: Optional[Path] = None) -> dic
     out.mkdir(parents=True, exist_ok=True)
     sim_span = series["/joint_states"].times[-1] - series["/joint_states"].times[0]
     rules = TrialRules.of(load_config("scenarios")["scenarios"][info["scenario"]])
-    extra = {"source": str(bag), "kinematics": "nominal" if kinematics is None else "factory"}
+    extra = {"source": str(bag), "kinematics": kinematics_label(kinematics is not None)}
     summary = summarise(info["scenario"], info["mode"], "ros", int(info["seed"]), results, sim_span,
                         time.perf_counter() - wall0, extra=extra, timeout_s=rules.timeout_s)
     write_trials(out / "trials.csv", results)

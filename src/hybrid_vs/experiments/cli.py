@@ -24,6 +24,7 @@ from hybrid_vs.experiments.results import resume_trials, summarise, write_summar
 from hybrid_vs.experiments.servo import replanner_config
 from hybrid_vs.experiments.servoing import TrialRules, run_trials
 from hybrid_vs.experiments.tracking import is_tracking, run_tracking
+from hybrid_vs.factory_kinematics import kinematics_label
 from hybrid_vs.planning.handover import CONTROLLERS, load_continuous_config
 from hybrid_vs.sim.errors import SOURCES, WORLDS, active_errors, with_world
 from hybrid_vs.sim.rendering import RENDERERS
@@ -213,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             extra.update(refined)
         extra["build"] = int(sim_cfg["mount_error"]["seed"])
         extra["controller"] = controller
-        extra["kinematics"] = "factory" if kinematics is not None else "nominal"
+        extra["kinematics"] = kinematics_label(kinematics is not None)
         extra["tcp"] = "stereo" if tcp is not None else "design"
         extra["world"] = str(sim_cfg.get("world", "paper"))
         extra["errors_on"] = sorted(active_errors(sim_cfg))

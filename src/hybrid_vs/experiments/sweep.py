@@ -51,6 +51,15 @@ def bootstrap_median(values: Sequence[float], resamples: int = BOOTSTRAP_RESAMPL
     return {"median": float(np.median(vals)), "ci95": [float(lo), float(hi)]}
 
 
+def median_cell(figure: Optional[dict], scale: float = 1.0, digits: int = 1, unit: str = "") -> str:
+    """'median [lo, hi]' of a :func:`bootstrap_median` figure, scaled (the unit after the
+    median); '-' without one."""
+    if not figure:
+        return "-"
+    lo, hi = figure["ci95"]
+    return f"{figure['median'] * scale:.{digits}f}{unit} [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
+
+
 def aggregate(tasks: Sequence[dict]) -> list[dict]:
     """The rows of sweep.json: per (scenario, mode, controller, speed), in the order first met,
     over its runs (a row names its controller and speed where the tasks did)."""

@@ -93,7 +93,7 @@ class ContinuousServo:
             self.predictors[source].update(float(target_stamp_s), np.asarray(target_world, dtype=float))
         self._selection = (source, float(target_stamp_s))
 
-    def _goal_distance(self, now_s: float, q: Optional[np.ndarray]) -> float:
+    def goal_distance(self, now_s: float, q: Optional[np.ndarray]) -> float:
         """The tip's distance (m) from the goal point of the predicted target; NaN without one."""
         if self._selection is None or q is None:
             return float("nan")
@@ -103,6 +103,11 @@ class ContinuousServo:
         pose = self.solver.fk_batch(q)[0]
         axis = self.axis_for(pose[:3, 3], target, pose[:3, 2])
         return float(np.linalg.norm(self.goal.touch_point(target, axis) - pose[:3, 3]))
+
+    def arm_condition(self, q: Optional[np.ndarray]) -> float:
+        """The tip Jacobian's condition number at the joints ``q`` (rad), which the handover
+        weighs; 1 without joints."""
+        return 1.0 if q is None else float(np.linalg.cond(self.solver.pose_and_jacobian(q)[1]))
 
     def _transition(self, old: str, new: str, qd_measured: np.ndarray) -> ContinuousStep:
         switch = None
@@ -123,9 +128,9 @@ class ContinuousServo:
         q = inputs.q
         last = self.command
         held = bool(inputs.hold_reason(now_s))
-        distance = last.distance_m if phase == VELOCITY and last is not None else self._goal_distance(now_s, q)
-        def condition() -> float:   # the tip Jacobian's, at 125 Hz only where the handover asks
-            return 1.0 if q is None else float(np.linalg.cond(self.solver.pose_and_jacobian(q)[1]))
+        distance = last.distance_m if phase == VELOCITY and last is not None else self.goal_distance(now_s, q)
+        def condition() -> float:   # at 125 Hz only where the handover asks
+            return self.arm_condition(q)
         qd_measured = np.asarray(qd_measured, dtype=float)
         new = self.handover.decide(now_s, self.mode, self._selection is not None and not held, distance,
                                    last.halt if last is not None else "", float(np.max(np.abs(qd_measured))),
